@@ -1,0 +1,14 @@
+# The command-line tool: a thin main that dispatches to one file per subcommand.
+add_executable(stevedore
+  main.cpp
+  cli.cpp
+  cmd_detect.cpp
+  cmd_eval.cpp
+  cmd_info.cpp
+  detect_json.cpp
+  cmd_simulate.cpp
+  cmd_lms4000_decode.cpp
+)
+target_link_libraries(stevedore PRIVATE stevedore_sim stevedore_vision nlohmann_json::nlohmann_json)
+target_link_libraries(stevedore PRIVATE stevedore_sensors)
+stevedore_set_warnings(stevedore)

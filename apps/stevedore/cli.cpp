@@ -1,0 +1,91 @@
+#include "apps/stevedore/cli.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cstdio>
+#include <cstdlib>
+
+namespace stevedore::cli {
+
+Args::Args(int argc, char** argv, std::vector<std::string> switches)
+    : switches_(std::move(switches)) {
+  for (int i = 0; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a.size() > 2 && a.rfind("--", 0) == 0) {
+      std::string name = a.substr(2), value;
+      if (auto eq = name.find('='); eq != std::string::npos) {
+        value = name.substr(eq + 1);
+        name = name.substr(0, eq);
+      } else if (std::find(switches_.begin(), switches_.end(), name) == switches_.end()) {
+        if (i + 1 >= argc) {
+          status_ = InvalidArgument("--" + name + " needs a value");
+          return;
+        }
+        value = argv[++i];
+      }
+      flags_.emplace_back(name, value);
+    } else {
+      positionals_.push_back(a);
+    }
+  }
+}
+
+bool Args::Has(const std::string& flag) const {
+  return std::any_of(flags_.begin(), flags_.end(), [&](const auto& f) { return f.first == flag; });
+}
+
+std::optional<std::string> Args::Get(const std::string& flag) const {
+  for (auto it = flags_.rbegin(); it != flags_.rend(); ++it)
+    if (it->first == flag) return it->second;
+  return std::nullopt;
+}
+
+std::vector<std::string> Args::GetAll(const std::string& flag) const {
+  std::vector<std::string> out;
+  for (const auto& f : flags_)
+    if (f.first == flag) out.push_back(f.second);
+  return out;
+}
+
+std::string Args::GetOr(const std::string& flag, const std::string& fallback) const {
+  auto v = Get(flag);
+  return v ? *v : fallback;
+}
+
+Expected<long long> Args::GetInt(const std::string& flag, long long fallback) const {
+  auto v = Get(flag);
+  if (!v) return fallback;
+  long long out = 0;
+  auto [ptr, ec] = std::from_chars(v->data(), v->data() + v->size(), out);
+  if (ec != std::errc() || ptr != v->data() + v->size())
+    return InvalidArgument("--" + flag + " = '" + *v + "' is not an integer");
+  return out;
+}
+
+Expected<double> Args::GetDouble(const std::string& flag, double fallback) const {
+  auto v = Get(flag);
+  if (!v) return fallback;
+  char* end = nullptr;
+  double out = std::strtod(v->c_str(), &end);
+  if (v->empty() || end != v->c_str() + v->size())
+    return InvalidArgument("--" + flag + " = '" + *v + "' is not a number");
+  return out;
+}
+
+Status Args::CheckKnown(const std::vector<std::string>& known) const {
+  for (const auto& f : flags_)
+    if (std::find(known.begin(), known.end(), f.first) == known.end())
+      return InvalidArgument("unknown option --" + f.first);
+  return {};
+}
+
+int Fail(const std::string& command, const Status& status) {
+  std::fprintf(stderr, "stevedore %s: %s\n", command.c_str(), status.message().c_str());
+  return status.code() == StatusCode::kInternal ? kExitInternal : kExitUsage;
+}
+
+int FailUsage(const std::string& command, const std::string& message) {
+  return Fail(command, InvalidArgument(message));
+}
+
+}  // namespace stevedore::cli

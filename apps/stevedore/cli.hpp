@@ -1,0 +1,48 @@
+#pragma once
+// Small argument-parsing helpers shared by the subcommands. Errors are one line on stderr and
+// exit code 2 (kExitUsage); success is 0; an internal failure is 1.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vision/status.hpp"
+
+namespace stevedore::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitInternal = 1;
+inline constexpr int kExitUsage = 2;
+
+/// Arguments of one subcommand: flags (--name value / --name=value / --switch) and positionals.
+class Args {
+ public:
+  /// `switches` are flags that take no value; every other --flag takes one.
+  Args(int argc, char** argv, std::vector<std::string> switches);
+
+  const Status& status() const { return status_; }
+  bool Has(const std::string& flag) const;
+  std::optional<std::string> Get(const std::string& flag) const;
+  /// Every value of a repeatable flag, in order.
+  std::vector<std::string> GetAll(const std::string& flag) const;
+  std::string GetOr(const std::string& flag, const std::string& fallback) const;
+  /// Parses an integer flag; a malformed value sets the returned status.
+  Expected<long long> GetInt(const std::string& flag, long long fallback) const;
+  Expected<double> GetDouble(const std::string& flag, double fallback) const;
+  const std::vector<std::string>& positionals() const { return positionals_; }
+  /// Flags given that are not in `known`: an error naming the first one.
+  Status CheckKnown(const std::vector<std::string>& known) const;
+
+ private:
+  std::vector<std::pair<std::string, std::string>> flags_;
+  std::vector<std::string> positionals_;
+  std::vector<std::string> switches_;
+  Status status_;
+};
+
+/// Prints "stevedore <command>: <message>" on stderr and returns kExitUsage (or kExitInternal
+/// for kInternal statuses).
+int Fail(const std::string& command, const Status& status);
+int FailUsage(const std::string& command, const std::string& message);
+
+}  // namespace stevedore::cli

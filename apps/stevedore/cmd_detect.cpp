@@ -1,0 +1,93 @@
+// stevedore detect: find the visible cartons of a scan.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "apps/stevedore/cli.hpp"
+#include "apps/stevedore/commands.hpp"
+#include "apps/stevedore/detect_json.hpp"
+#include "vision/detect.hpp"
+#include "vision/detect_params.hpp"
+#include "vision/io/scan_io.hpp"
+#include "vision/pictures.hpp"
+
+namespace stevedore::cli {
+
+Expected<DetectParams> ParamsByName(const std::string& name) {
+  if (name == "default") return DetectParams{};
+  if (name == "thesis") return ThesisParams();
+  return InvalidArgument("--params '" + name + "' is not one of: default, thesis");
+}
+
+Status WriteDebug(const Scan& scan, const Detection& det, const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return NotFound(dir + ": cannot create directory: " + ec.message());
+  for (const auto& [stem, image] : RenderDetectionImages(det)) {
+    const std::string path = dir + "/" + stem + ".png";
+    if (!cv::imwrite(path, image)) return DataLoss(path + ": cannot write");
+  }
+  PlyWriteOptions options;
+  options.organised = false;
+  return WritePly(ColourByLabels(scan, det.point_labels), dir + "/labels.ply", options);
+}
+
+void PrintTable(const Detection& det) {
+  std::printf(" id   center x      y      z [m]   width  height [m]   tilt  points  conf\n");
+  for (const DetectedBox& b : det.boxes)
+    std::printf("%3d  %6.3f %6.3f %6.3f      %5.3f  %5.3f       %4.1f  %6d  %.2f\n", b.id,
+                b.center.x(), b.center.y(), b.center.z(), b.width, b.height, b.alpha_deg,
+                b.num_points, b.confidence);
+  std::printf("%zu boxes, %zu rejected candidates; timing [ms]:", det.boxes.size(), det.rejected.size());
+  for (const auto& [stage, ms] : det.timing_ms) std::printf(" %s %.1f", stage.c_str(), ms);
+  std::printf("\n");
+}
+
+int RunDetect(int argc, char** argv) {
+  const std::string cmd = "detect";
+  Args args(argc, argv, {"help"});
+  if (!args.status().ok()) return Fail(cmd, args.status());
+  if (Status s = args.CheckKnown({"help", "json", "debug-dir", "params", "threads", "set"}); !s.ok())
+    return Fail(cmd, s);
+  if (args.Has("help")) {
+    std::printf("usage: stevedore detect SCAN [--json OUT|-] [--debug-dir DIR] [--params default|thesis]\n"
+                "       [--set STAGE.FIELD=VALUE ...]\n"
+                "                        [--threads N]\n");
+    return kExitOk;
+  }
+  if (args.positionals().size() != 1) return FailUsage(cmd, "expects exactly one scan file");
+  auto params = ParamsByName(args.GetOr("params", "default"));
+  if (!params) return Fail(cmd, params.status());
+  if (Status s = ApplyDetectOverrides(*params, args.GetAll("set")); !s.ok()) return Fail(cmd, s);
+  auto threads = args.GetInt("threads", 0);
+  if (!threads) return Fail(cmd, threads.status());
+  params->normals.threads = static_cast<int>(*threads);
+  const std::string path = args.positionals()[0];
+  auto scan = ReadScan(path);
+  if (!scan) return Fail(cmd, scan.status());
+  const Detection det = DetectBoxes(*scan, *params);
+  if (!det.status.ok() && det.status.code() != StatusCode::kFailedPrecondition)
+    return Fail(cmd, det.status);
+  const auto json_out = args.Get("json");
+  if (json_out) {
+    const std::string text = DetectionToJson(det, path, scan->size());
+    if (*json_out == "-") {
+      std::fwrite(text.data(), 1, text.size(), stdout);
+    } else {
+      std::ofstream out(*json_out, std::ios::binary);
+      out << text;
+      if (!out) return Fail(cmd, DataLoss(*json_out + ": cannot write"));
+    }
+  }
+  if (!json_out || *json_out != "-") {
+    if (!det.status.ok()) std::printf("no boxes: %s\n", det.status.message().c_str());
+    PrintTable(det);
+  }
+  if (auto dir = args.Get("debug-dir"))
+    if (Status s = WriteDebug(*scan, det, *dir); !s.ok()) return Fail(cmd, s);
+  return kExitOk;
+}
+
+}  // namespace stevedore::cli

@@ -1,0 +1,89 @@
+// stevedore eval: detection scored against the simulator's exact ground truth.
+#include <cstdio>
+#include <vector>
+
+#include "apps/stevedore/cli.hpp"
+#include "apps/stevedore/commands.hpp"
+#include "sim/ground_truth.hpp"
+#include "sim/scene.hpp"
+#include "sim/simulator.hpp"
+#include "vision/box_eval.hpp"
+#include "vision/detect.hpp"
+#include "vision/detect_params.hpp"
+
+namespace stevedore::cli {
+
+Expected<DetectParams> ParamsByName(const std::string& name);
+
+std::vector<FaceRectangle> Faces(const Detection& det) {
+  std::vector<FaceRectangle> out;
+  for (const DetectedBox& b : det.boxes)
+    out.push_back({b.center, b.normal, b.x_axis, b.y_axis, b.width, b.height});
+  return out;
+}
+
+int RunEval(int argc, char** argv) {
+  const std::string cmd = "eval";
+  Args args(argc, argv, {"help"});
+  if (!args.status().ok()) return Fail(cmd, args.status());
+  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set"}); !s.ok())
+    return Fail(cmd, s);
+  if (args.Has("help")) {
+    std::printf("usage: stevedore eval [--scene NAME|all] [--seed N] [--seeds K] [--params default|thesis]\n"
+                "       [--set STAGE.FIELD=VALUE ...]\n"
+                "                      [--profiles N]\n"
+                "Simulates each scene, detects, and scores against the ground truth: precision,\n"
+                "recall and F1 at IoU 0.8 and 0.5, over/under-segmentation, geometry errors.\n");
+    return kExitOk;
+  }
+  auto params = ParamsByName(args.GetOr("params", "default"));
+  if (!params) return Fail(cmd, params.status());
+  if (Status s = ApplyDetectOverrides(*params, args.GetAll("set")); !s.ok()) return Fail(cmd, s);
+  auto seed0 = args.GetInt("seed", 1);
+  auto seeds = args.GetInt("seeds", 1);
+  auto profiles = args.GetInt("profiles", 0);
+  if (!seed0) return Fail(cmd, seed0.status());
+  if (!seeds) return Fail(cmd, seeds.status());
+  if (!profiles) return Fail(cmd, profiles.status());
+  if (*seeds < 1) return FailUsage(cmd, "--seeds must be >= 1");
+  std::vector<sim::ScenePreset> presets;
+  const std::string scene = args.GetOr("scene", "all");
+  if (scene == "all") {
+    presets = sim::ScenePresets();
+  } else {
+    auto p = sim::FindPreset(scene);
+    if (!p) return Fail(cmd, p.status());
+    presets.push_back(*p);
+  }
+  std::printf("| scene | seed | required | found | P@0.8 | R@0.8 | F1@0.8 | F1@0.5 | over | under | centre mm | normal deg | size mm | detect ms |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  double f1_sum = 0, f1_min = 1;
+  int rows = 0;
+  for (const auto& preset : presets) {
+    for (long long k = 0; k < *seeds; ++k) {
+      const uint64_t seed = static_cast<uint64_t>(*seed0 + k);
+      sim::SimParams sp = sim::ParamsForPreset(preset);
+      if (*profiles > 0) sp.sweep.profiles = static_cast<int>(*profiles);
+      auto sim_result = sim::Simulate(sim::BuildScene(preset, seed), sp, seed);
+      if (!sim_result) return Fail(cmd, sim_result.status());
+      const Detection det = DetectBoxes(sim_result->scan, *params);
+      const auto refs = sim::ReferencesFromTruth(sim_result->truth);
+      const Eigen::Isometry3d T = det.status.ok() ? det.frame.T_sensor_pile : Eigen::Isometry3d::Identity();
+      const BoxEvalResult e = EvaluateBoxes(Faces(det), refs, T);
+      std::printf("| %s | %llu | %d | %d | %.3f | %.3f | %.3f | %.3f | %d | %d | %.1f | %.2f | %.1f | %.0f |\n",
+                  preset.name.c_str(), static_cast<unsigned long long>(seed), e.required,
+                  e.detections, e.strict.precision, e.strict.recall, e.strict.f1, e.loose.f1,
+                  e.over_segmented, e.under_segmented, e.median_center_error_m * 1000,
+                  e.median_normal_error_deg, e.median_size_error_m * 1000,
+                  det.timing_ms.count("total") ? det.timing_ms.at("total") : 0.0);
+      std::fflush(stdout);
+      f1_sum += e.strict.f1;
+      f1_min = std::min(f1_min, e.strict.f1);
+      ++rows;
+    }
+  }
+  std::printf("\nmean F1@0.8 %.3f, min %.3f over %d scans\n", f1_sum / rows, f1_min, rows);
+  return kExitOk;
+}
+
+}  // namespace stevedore::cli

@@ -1,0 +1,79 @@
+// stevedore simulate: LMS4000 container scans with exact ground truth.
+#include <cstdio>
+
+#include "apps/stevedore/cli.hpp"
+#include "apps/stevedore/commands.hpp"
+#include "sim/output.hpp"
+#include "sim/scene.hpp"
+#include "sim/simulator.hpp"
+
+namespace stevedore::cli {
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: stevedore simulate [--scene NAME] [--seed N] [--out DIR] [--profiles N] [--colour]\n"
+    "                          [--threads N]\n"
+    "       stevedore simulate --list\n"
+    "Simulates one LMS4000 sweep of a container scene and prints its summary; with --out writes\n"
+    "scan.ply, scan_unorganised.ply, ground_truth.json, labels_*.bin and pictures to DIR.\n"
+    "The same scene and seed always give identical files.\n";
+
+}  // namespace
+
+int RunSimulate(int argc, char** argv) {
+  const std::string cmd = "simulate";
+  Args args(argc, argv, {"list", "colour", "help"});
+  if (!args.status().ok()) return Fail(cmd, args.status());
+  if (Status s = args.CheckKnown({"list", "colour", "help", "scene", "seed", "out", "profiles",
+                                  "threads"});
+      !s.ok())
+    return Fail(cmd, s);
+  if (args.Has("help")) {
+    std::printf("%s", kUsage);
+    return kExitOk;
+  }
+  if (!args.positionals().empty())
+    return FailUsage(cmd, "unexpected argument '" + args.positionals()[0] + "'");
+  if (args.Has("list")) {
+    for (const auto& p : sim::ScenePresets()) {
+      const sim::Scene scene = sim::BuildScene(p, 1);
+      int cartons = 0, sacks = 0;
+      for (const auto& o : scene.objects)
+        (o.kind == sim::SceneObject::Kind::kBox ? cartons : sacks)++;
+      std::printf("%-18s %3d cartons%s  %s%s\n", p.name.c_str(), cartons,
+                  sacks ? (", " + std::to_string(sacks) + " sacks").c_str() : "",
+                  p.description.c_str(), &p == &sim::DefaultPreset() ? "" : "");
+    }
+    return kExitOk;
+  }
+  auto preset = sim::FindPreset(args.GetOr("scene", sim::DefaultPreset().name));
+  if (!preset) return Fail(cmd, preset.status());
+  auto seed = args.GetInt("seed", 1);
+  if (!seed) return Fail(cmd, seed.status());
+  if (*seed < 0) return FailUsage(cmd, "--seed must be >= 0");
+  sim::SimParams params = sim::ParamsForPreset(*preset);
+  auto profiles = args.GetInt("profiles", params.sweep.profiles);
+  if (!profiles) return Fail(cmd, profiles.status());
+  auto threads = args.GetInt("threads", 0);
+  if (!threads) return Fail(cmd, threads.status());
+  params.sweep.profiles = static_cast<int>(*profiles);
+  params.threads = static_cast<int>(*threads);
+  params.colour = args.Has("colour");
+
+  const sim::Scene scene = sim::BuildScene(*preset, static_cast<uint64_t>(*seed));
+  auto result = sim::Simulate(scene, params, static_cast<uint64_t>(*seed));
+  if (!result) return Fail(cmd, result.status());
+  result->truth.scene = preset->name;
+  result->truth.seed = static_cast<uint64_t>(*seed);
+  std::printf("%s", sim::Summary(*result).c_str());
+  if (auto out = args.Get("out")) {
+    if (Status s = sim::WriteSimulation(*result, *out); !s.ok()) return Fail(cmd, s);
+    std::printf("  written   %s/{scan.ply, scan_unorganised.ply, ground_truth.json, "
+                "labels_instance.bin, labels_plane.bin, range.png, intensity.png, truth.png}\n",
+                out->c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace stevedore::cli

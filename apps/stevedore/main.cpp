@@ -1,0 +1,43 @@
+// stevedore: the command-line tool. A thin dispatcher; each subcommand lives in cmd_*.cpp.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "apps/stevedore/cli.hpp"
+#include "apps/stevedore/commands.hpp"
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(int, char**);
+  const char* summary;
+};
+
+constexpr Command kCommands[] = {
+    {"simulate", stevedore::cli::RunSimulate,
+     "simulate an LMS4000 container scan with ground truth (--list for the scenes)"},
+    {"detect", stevedore::cli::RunDetect, "find the visible cartons of a PLY/PCD scan"},
+    {"eval", stevedore::cli::RunEval, "score detection on simulated scenes against ground truth"},
+    {"info", stevedore::cli::RunInfo, "load a PLY/PCD scan and print what it holds"},
+    {"lms4000-decode", stevedore::cli::RunLms4000Decode, "decode LMDscandata of a capture"},
+};
+
+void PrintUsage(std::FILE* out) {
+  std::fprintf(out, "usage: stevedore <command> [options]\n\ncommands:\n");
+  for (const auto& c : kCommands) std::fprintf(out, "  %-16s %s\n", c.name, c.summary);
+  std::fprintf(out, "\n'stevedore <command> --help' describes a command.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+    PrintUsage(argc < 2 ? stderr : stdout);
+    return argc < 2 ? stevedore::cli::kExitUsage : stevedore::cli::kExitOk;
+  }
+  for (const auto& c : kCommands)
+    if (std::string(argv[1]) == c.name) return c.run(argc - 2, argv + 2);
+  std::fprintf(stderr, "stevedore: unknown command '%s' (see stevedore --help)\n", argv[1]);
+  return stevedore::cli::kExitUsage;
+}

@@ -1,0 +1,20 @@
+# Sensor adapters: protocol cores and offline decoders. Depends on vision only for Status.
+add_library(stevedore_sensors STATIC
+  lms4000/cola_b.cpp
+  lms4000/lmd_scandata.cpp
+  lms4000/pcapng.cpp
+  lms4000/decode.cpp
+)
+target_include_directories(stevedore_sensors PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(stevedore_sensors PUBLIC stevedore_vision PRIVATE nlohmann_json::nlohmann_json)
+stevedore_set_warnings(stevedore_sensors)
+
+# libFuzzer targets (fuzz/): only with clang, see tools/fuzz.sh.
+option(STEVEDORE_BUILD_FUZZ "Build the libFuzzer targets (needs clang++)" OFF)
+if(STEVEDORE_BUILD_FUZZ)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz ${PROJECT_BINARY_DIR}/fuzz)
+  else()
+    message(WARNING "STEVEDORE_BUILD_FUZZ needs clang++ (libFuzzer); fuzz targets not built")
+  endif()
+endif()

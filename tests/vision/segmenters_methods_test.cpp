@@ -1,0 +1,246 @@
+// Every registered plane segmenter: known planes of a synthetic scene are recovered, empty and
+// all-NaN input, colour-less input to colour methods, thread-count independence, and runs on
+// the simulator and on the real recordings.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <set>
+#include <string>
+
+#include "sim/scene.hpp"
+#include "sim/simulator.hpp"
+#include "tests/test_paths.hpp"
+#include "tests/vision/segmenters_synthetic.hpp"
+#include "vision/io/scan_io.hpp"
+#include "vision/segmenters/metrics.hpp"
+#include "vision/segmenters/registry.hpp"
+
+namespace stevedore {
+namespace {
+
+/// What each method must achieve on the synthetic scene. A method in the registry without an
+/// entry here fails the suite, so new methods cannot skip these tests.
+struct Expectation {
+  std::set<uint32_t> planes;   ///< synthetic plane ids it must recover (all 5 unless noted)
+  ParamOverrides overrides;    ///< for the small synthetic scene
+  bool unorganised = true;     ///< also run on the unorganised copy
+};
+
+const std::map<std::string, Expectation>& Expectations() {
+  static const std::map<std::string, Expectation> e = {
+      {"ransac", {{1, 2, 3, 4, 5}, {{"distance_threshold", "0.01"}}, true}},
+      {"region_growing", {{1, 2, 3, 4, 5}, {}, true}},
+      {"graph_segmentation", {{1, 2, 3, 4, 5}, {}, true}},
+      // The thesis's method finds the surfaces that face along its axis only: the wall and
+      // the two box fronts (box B is turned 20 deg: |cos| = 0.94 >= 0.90).
+      {"segment_growing", {{1, 3, 5}, {{"axis", "0"}, {"majority_filter", "false"}}, true}},
+  };
+  return e;
+}
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(std::abs(a.normalized().dot(b.normalized())), 0.0, 1.0)) * 180.0 /
+         M_PI;
+}
+
+/// Checks that every plane in `want` has a segment with >= 85 % of its points, >= 85 % of the
+/// segment on it, a normal within 2 deg and the true centre within 5 mm of the fitted plane.
+void ExpectPlanesRecovered(const std::string& name,
+                           const testing::SyntheticScene& scene,
+                           const PlaneSegmentation& r,
+                           const std::set<uint32_t>& want) {
+  ASSERT_TRUE(r.status.ok()) << name << ": " << r.status.ToString();
+  ASSERT_EQ(r.labels.size(), scene.scan.size());
+  for (size_t k = 0; k < r.segments.size(); ++k) {
+    const auto& s = r.segments[k];
+    EXPECT_EQ(s.label, k + 1);
+    EXPECT_NEAR(s.plane.normal.norm(), 1.0, 1e-9);
+    EXPECT_GT(s.inliers, 0u);
+  }
+  std::map<std::pair<uint32_t, uint32_t>, size_t> overlap;
+  std::map<uint32_t, size_t> truth_size;
+  for (size_t i = 0; i < r.labels.size(); ++i) {
+    if (scene.truth[i] == 0) {
+      EXPECT_EQ(r.labels[i], 0u) << name << ": invalid point " << i << " got a label";
+      continue;
+    }
+    ++truth_size[scene.truth[i]];
+    if (r.labels[i] > 0) ++overlap[{scene.truth[i], r.labels[i]}];
+  }
+  for (uint32_t g : want) {
+    uint32_t best = 0;
+    size_t best_n = 0;
+    for (const auto& [key, n] : overlap)
+      if (key.first == g && n > best_n) best = key.second, best_n = n;
+    ASSERT_GT(best, 0u) << name << ": plane " << g << " not found";
+    const PlaneSegment& s = r.segments[best - 1];
+    const auto& rect = scene.rects[g - 1];
+    EXPECT_GE(static_cast<double>(best_n) / truth_size[g], 0.85)
+        << name << ": plane " << g << " only " << best_n << " of " << truth_size[g];
+    EXPECT_GE(static_cast<double>(best_n) / s.inliers, 0.85)
+        << name << ": segment of plane " << g << " has " << s.inliers << " points, " << best_n
+        << " on it";
+    EXPECT_LT(AngleDeg(s.plane.normal, rect.normal), 2.0) << name << ": plane " << g;
+    EXPECT_LT(std::abs(s.plane.Distance(rect.centre)), 0.005) << name << ": plane " << g;
+    EXPECT_GT(s.plane.normal.dot(-s.centroid), 0) << name << ": normal not towards the sensor";
+    EXPECT_LT(s.rmse_m, 0.003) << name << ": plane " << g;
+    EXPECT_GE(s.hull.size(), 3u) << name << ": plane " << g;
+    for (const auto& h : s.hull) EXPECT_LT(std::abs(s.plane.Distance(h)), 1e-6);
+  }
+  EXPECT_GT(r.StageMs("total"), 0.0);
+  EXPECT_EQ(r.timing_ms.back().stage, "total");
+}
+
+TEST(Segmenters, EveryMethodHasExpectations) {
+  for (const auto& m : ListSegmenters())
+    EXPECT_TRUE(Expectations().count(m.name)) << m.name << " has no synthetic-scene test";
+}
+
+TEST(Segmenters, RecoverTheKnownPlanesOfASyntheticOrganisedScene) {
+  const auto scene = testing::MakeSyntheticScene();
+  for (const auto& m : ListSegmenters()) {
+    SCOPED_TRACE(m.name);
+    const auto& e = Expectations().at(m.name);
+    const PlaneSegmentation r = RunSegmenter(m.name, scene.scan, e.overrides);
+    EXPECT_EQ(r.method, m.name);
+    ExpectPlanesRecovered(m.name, scene, r, e.planes);
+  }
+}
+
+TEST(Segmenters, RecoverTheKnownPlanesOfTheSameSceneUnorganised) {
+  const auto scene = testing::Unorganised(testing::MakeSyntheticScene());
+  ASSERT_FALSE(scene.scan.IsOrganised());
+  for (const auto& m : ListSegmenters()) {
+    const auto& e = Expectations().at(m.name);
+    if (!e.unorganised) continue;
+    SCOPED_TRACE(m.name);
+    ExpectPlanesRecovered(m.name, scene, RunSegmenter(m.name, scene.scan, e.overrides), e.planes);
+  }
+}
+
+TEST(Segmenters, EmptyAndAllNaNInputGiveNoSegments) {
+  Scan empty;
+  Scan nan_organised = Scan::Organised(20, 30);
+  nan_organised.rgb.assign(nan_organised.size(), Rgb{});
+  Scan nan_unorganised = Scan::Unorganised(50);
+  nan_unorganised.rgb.assign(50, Rgb{});
+  for (const auto& m : ListSegmenters()) {
+    for (const Scan* s : {&empty, &nan_organised, &nan_unorganised}) {
+      const PlaneSegmentation r = RunSegmenter(m.name, *s);
+      ASSERT_TRUE(r.status.ok()) << m.name << ": " << r.status.ToString();
+      EXPECT_EQ(r.labels.size(), s->size()) << m.name;
+      EXPECT_TRUE(r.segments.empty()) << m.name;
+      EXPECT_EQ(r.labelled_points, 0u) << m.name;
+      EXPECT_EQ(r.valid_points, 0u) << m.name;
+      for (uint32_t l : r.labels) EXPECT_EQ(l, 0u);
+    }
+  }
+}
+
+TEST(Segmenters, ColourMethodsRefuseColourlessInputClearly) {
+  auto scene = testing::MakeSyntheticScene(60, 80);
+  scene.scan.rgb.clear();
+  int colour_methods = 0;
+  for (const auto& m : ListSegmenters()) {
+    const PlaneSegmentation r = RunSegmenter(m.name, scene.scan);
+    if (m.needs_colour) {
+      ++colour_methods;
+      EXPECT_EQ(r.status.code(), StatusCode::kFailedPrecondition) << m.name;
+      EXPECT_NE(r.status.message().find("needs colour"), std::string::npos) << r.status.message();
+      EXPECT_TRUE(r.labels.empty());
+    } else {
+      EXPECT_TRUE(r.status.ok()) << m.name << ": " << r.status.ToString();
+    }
+  }
+  EXPECT_GE(colour_methods, 1);
+}
+
+TEST(Segmenters, ResultsDoNotDependOnTheThreadCount) {
+  const auto scene = testing::MakeSyntheticScene(80, 100);
+  for (const auto& m : ListSegmenters()) {
+    bool has_threads = false;
+    for (const auto& p : m.params) has_threads |= p.name == "threads";
+    if (!has_threads) continue;
+    const auto a = RunSegmenter(m.name, scene.scan, {{"threads", "1"}});
+    const auto b = RunSegmenter(m.name, scene.scan, {{"threads", "2"}});
+    ASSERT_TRUE(a.status.ok() && b.status.ok()) << m.name;
+    EXPECT_EQ(a.labels, b.labels) << m.name;
+  }
+}
+
+TEST(Segmenters, RunOnTheSimulatorAndScoreAgainstItsPlaneLabels) {
+  const auto& preset = sim::DefaultPreset();
+  sim::SimParams sp = sim::ParamsForPreset(preset);
+  sp.sweep.profiles = 150;
+  sp.colour = true;
+  auto sim = sim::Simulate(sim::BuildScene(preset, 3), sp, 3);
+  ASSERT_TRUE(sim.ok()) << sim.status().ToString();
+  for (const auto& m : ListSegmenters()) {
+    const PlaneSegmentation r = RunSegmenter(m.name, sim->scan);
+    ASSERT_TRUE(r.status.ok()) << m.name << ": " << r.status.ToString();
+    EXPECT_GT(r.segments.size(), 3u) << m.name;
+    const auto metrics = EvaluateSegmentation(r.labels, sim->truth.plane_label);
+    ASSERT_TRUE(metrics.status.ok());
+    // Loose floors: this guards against breakage; docs/segmenters.md has the measured figures.
+    EXPECT_GT(metrics.pointwise_accuracy, 0.3) << m.name;
+    EXPECT_GT(metrics.hoover.correct, 0) << m.name;
+  }
+}
+
+TEST(Segmenters, RunOnTheRealLms400TableScene) {
+  auto scan = ReadScan(testing::RealDataFile("table_scene_lms400_downsampled.pcd"));
+  ASSERT_TRUE(scan.ok()) << scan.status().ToString();
+  ASSERT_FALSE(scan->HasRgb());
+  for (const auto& m : ListSegmenters()) {
+    const PlaneSegmentation r = RunSegmenter(m.name, *scan);
+    if (m.needs_colour) {
+      EXPECT_EQ(r.status.code(), StatusCode::kFailedPrecondition) << m.name;
+      continue;
+    }
+    ASSERT_TRUE(r.status.ok()) << m.name << ": " << r.status.ToString();
+    ASSERT_FALSE(r.segments.empty()) << m.name;
+    // The largest segment is a real plane (floor or table top): flat to a centimetre.
+    EXPECT_LT(r.segments[0].rmse_m, 0.01) << m.name;
+    EXPECT_GT(r.segments[0].inliers, 2000u) << m.name;
+  }
+}
+
+/// Every second row and column of an organised scan, attributes kept.
+Scan Subsample2(const Scan& in) {
+  const int rows = in.rows() / 2, cols = in.cols() / 2;
+  Scan out = Scan::Organised(rows, cols);
+  if (in.HasRgb()) out.rgb.resize(out.size());
+  if (in.HasLabel()) out.label.resize(out.size());
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const size_t i = static_cast<size_t>(2 * r) * in.cols() + 2 * c;
+      const size_t o = static_cast<size_t>(r) * cols + c;
+      if (in.HasRgb()) out.rgb[o] = in.rgb[i];
+      if (in.HasLabel()) out.label[o] = in.label[i];
+      if (!in.IsValid(i)) continue;
+      (*out.points)[o] = (*in.points)[i];
+      out.status[o] = ReturnStatus::kValid;
+    }
+  return out;
+}
+
+TEST(Segmenters, RunOnTheRealMosdScanWithItsLabels) {
+  auto full = ReadScan(testing::RealDataFile("mOSD_learn21_stacked_boxes.pcd"));
+  ASSERT_TRUE(full.ok()) << full.status().ToString();
+  ASSERT_TRUE(full->IsOrganised() && full->HasRgb() && full->HasLabel());
+  const Scan scan = Subsample2(*full);
+  for (const auto& m : ListSegmenters()) {
+    const PlaneSegmentation r = RunSegmenter(m.name, scan);
+    ASSERT_TRUE(r.status.ok()) << m.name << ": " << r.status.ToString();
+    EXPECT_FALSE(r.segments.empty()) << m.name;
+    const auto metrics = EvaluateSegmentation(r.labels, scan.label);
+    ASSERT_TRUE(metrics.status.ok()) << m.name;
+    // mOSD labels objects, not planes: a box is one truth label but 2-3 planes, so
+    // over-segmentation is expected; the table (the largest truth region) must be found.
+    EXPECT_GT(metrics.pointwise_accuracy, 0.3) << m.name;
+  }
+}
+
+}  // namespace
+}  // namespace stevedore

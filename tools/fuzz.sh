@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets (fuzz/) with clang++ -fsanitize=fuzzer,address,undefined in their
+# own build directory and runs each for a fixed number of runs, seeded with the real TiM
+# telegrams. Exit status 0 = no crash, no leak, no sanitizer report, no property violation.
+#
+#   tools/fuzz.sh                 # 200000 runs per target
+#   RUNS=1000000 tools/fuzz.sh    # longer
+#   FRESH=1 tools/fuzz.sh         # forget the corpus grown by earlier runs
+# Env: RUNS, JOBS (build parallelism, default 2), BUILD_DIR (default ../build-fuzz beside the
+# project), STEVEDORE_SHARED_DIR (where data/real lives, default ../shared). The corpus grown by
+# a run is kept in BUILD_DIR/fuzz/work/corpus and reused by the next run unless FRESH=1.
+set -euo pipefail
+
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${BUILD_DIR:-$root/../build-fuzz}
+runs=${RUNS:-200000}
+jobs=${JOBS:-2}
+shared=${STEVEDORE_SHARED_DIR:-$root/../shared}
+capture=$shared/data/real/sick_scan_xd_tim_cola_b_test.pcapng
+
+[[ -f $capture ]] || { echo "fuzz.sh: $capture not found" >&2; exit 2; }
+command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }
+
+launcher=()
+command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ "${launcher[@]}" \
+  -DSTEVEDORE_BUILD_FUZZ=ON -DSTEVEDORE_BUILD_TESTS=OFF -DSTEVEDORE_BUILD_BENCH=OFF >/dev/null
+cmake --build "$build" -j "$jobs" --target cola_b_fuzz pcapng_fuzz fuzz_seeds
+
+work=$build/fuzz/work
+rm -rf "$work/seeds" "$work/artifacts"
+[[ ${FRESH:-0} == 1 ]] && rm -rf "$work/corpus"
+mkdir -p "$work/seeds/cola_b" "$work/seeds/pcapng" "$work/corpus/cola_b" "$work/corpus/pcapng" \
+  "$work/artifacts"
+"$build/fuzz/fuzz_seeds" "$capture" "$work/seeds/cola_b"
+cp "$capture" "$work/seeds/pcapng/"
+
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+
+run() {  # target max_len
+  local target=$1 max_len=$2 log=$work/$1.log start end
+  start=$(date +%s)
+  if ! "$build/fuzz/$target" -runs="$runs" -seed=1 -max_len="$max_len" -print_final_stats=1 \
+      -artifact_prefix="$work/artifacts/$target-" "$work/corpus/${target%_fuzz}" \
+      "$work/seeds/${target%_fuzz}" >"$log" 2>&1; then
+    tail -n 40 "$log" >&2
+    echo "fuzz.sh: $target FAILED (log: $log, artifacts: $work/artifacts)" >&2
+    exit 1
+  fi
+  end=$(date +%s)
+  echo "fuzz.sh: $target clean: $(grep -Eo 'stat::number_of_executed_units: *[0-9]+' "$log" |
+    grep -Eo '[0-9]+$') runs in $((end - start)) s, $(grep -Eo 'cov: [0-9]+' "$log" | tail -1)," \
+    "corpus $(ls "$work/corpus/${target%_fuzz}" | wc -l) files"
+}
+
+run cola_b_fuzz 16384
+run pcapng_fuzz 65536

@@ -1,0 +1,22 @@
+# The algorithm core. Knows nothing of gRPC, protobuf, Modbus or sockets; file I/O only for scans.
+add_library(stevedore_vision STATIC
+  status.cpp
+  scan.cpp
+  io/lzf.cpp
+  io/ply.cpp
+  io/pcd.cpp
+  io/scan_io.cpp
+  geometry.cpp
+  normals.cpp
+  pile_frame.cpp
+  projection.cpp
+  watershed.cpp
+  postprocess.cpp
+  detect.cpp
+  detect_params.cpp
+  box_eval.cpp
+  pictures.cpp
+)
+target_include_directories(stevedore_vision PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(stevedore_vision PUBLIC stevedore_pcl ${OpenCV_LIBS} Threads::Threads)
+stevedore_set_warnings(stevedore_vision)

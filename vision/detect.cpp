@@ -1,0 +1,257 @@
+#include "vision/detect.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "vision/geometry.hpp"
+
+namespace stevedore {
+
+Status BoxGeometryParams::Validate() const {
+  if (min_points < 3)
+    return OutOfRange("geometry.min_points = " + std::to_string(min_points) + ", must be >= 3");
+  if (!(max_plane_rmse_m > 0)) return OutOfRange("geometry.max_plane_rmse_m must be > 0");
+  if (!(min_size_m >= 0 && max_size_m > min_size_m))
+    return OutOfRange("geometry.max_size_m must be > geometry.min_size_m >= 0");
+  if (!(max_tilt_deg > 0 && max_tilt_deg <= 90))
+    return OutOfRange("geometry.max_tilt_deg must be in (0, 90]");
+  if (!(grow_m >= 0)) return OutOfRange("geometry.grow_m must be >= 0");
+  if (!(extent_bin_m > 0)) return OutOfRange("geometry.extent_bin_m must be > 0");
+  if (!(extent_min_share >= 0 && extent_min_share < 1))
+    return OutOfRange("geometry.extent_min_share must be in [0, 1)");
+  return {};
+}
+
+Status DetectParams::Validate() const {
+  for (const Status& s : {normals.Validate(), pile.Validate(), projection.Validate(),
+                          watershed.Validate(), post.Validate(), geometry.Validate()})
+    if (!s.ok()) return s;
+  return {};
+}
+
+DetectParams ThesisParams() {
+  DetectParams p;
+  p.projection.footprint_px = 5;      // thesis 4.1.5
+  p.projection.occlusion_m = 10.0;    // no occlusion test
+  p.projection.depth_edge_m = 10.0;   // no depth edges
+  p.projection.edge_curvature = 1.0;  // z-normal only, no edge vote
+  p.projection.edge_znormal = 0.0;
+  p.projection.edge_share = 1.0;
+  p.watershed.threshold = 0.0;        // Otsu
+  p.watershed.min_threshold = 0.0;
+  p.watershed.open_iterations = 0;
+  p.post.method = PostProcessParams::Method::kThesis;
+  return p;
+}
+
+namespace {
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// [lo, hi] of values: the first and last histogram bins holding at least min_share x the
+/// median non-empty bin; robust to a few stray (veil) points, unbiased for dense faces.
+std::pair<double, double> RobustExtent(std::vector<double>& values, double bin, double min_share) {
+  const auto [mn, mx] = std::minmax_element(values.begin(), values.end());
+  const double lo = *mn;
+  const int nbins = std::max(1, static_cast<int>(std::ceil((*mx - lo) / bin)) + 1);
+  std::vector<int> h(static_cast<size_t>(nbins), 0);
+  for (double v : values) h[static_cast<size_t>(std::min(nbins - 1, static_cast<int>((v - lo) / bin)))]++;
+  std::vector<int> nonzero;
+  for (int c : h)
+    if (c > 0) nonzero.push_back(c);
+  auto mid = nonzero.begin() + static_cast<std::ptrdiff_t>(nonzero.size() / 2);
+  std::nth_element(nonzero.begin(), mid, nonzero.end());
+  const double need = std::max(1.0, min_share * *mid);
+  int first = 0, last = nbins - 1;
+  while (first < last && h[static_cast<size_t>(first)] < need) ++first;
+  while (last > first && h[static_cast<size_t>(last)] < need) --last;
+  return {lo + first * bin, lo + (last + 1) * bin};
+}
+
+}  // namespace
+
+Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
+  Detection det;
+  const auto t_total = std::chrono::steady_clock::now();
+  if (Status s = params.Validate(); !s.ok()) {
+    det.status = s;
+    return det;
+  }
+  if (Status s = scan.Validate(); !s.ok()) {
+    det.status = InvalidArgument("scan: " + s.message());
+    return det;
+  }
+  det.point_labels.assign(scan.size(), 0);
+  if (scan.CountValid() == 0) {
+    det.status = FailedPrecondition("the scan has no valid point");
+    return det;
+  }
+
+  auto normals = EstimateNormals(scan, params.normals);
+  if (!normals) {
+    det.status = normals.status();
+    return det;
+  }
+  det.normals = std::move(normals).value();
+  det.timing_ms["normals"] = det.normals.elapsed_ms;
+
+  auto frame = FindPileFrame(scan, det.normals, params.pile);
+  if (!frame) {
+    det.status = frame.status();
+    det.timing_ms["total"] = MsSince(t_total);
+    return det;
+  }
+  det.frame = *frame;
+  det.timing_ms["pile_frame"] = det.frame.elapsed_ms;
+
+  auto image = ProjectZNormals(scan, det.normals, det.frame, params.projection);
+  if (!image) {
+    det.status = image.status();
+    det.timing_ms["total"] = MsSince(t_total);
+    return det;
+  }
+  det.image = std::move(image).value();
+  det.timing_ms["projection"] = det.image.elapsed_ms;
+
+  det.watershed = SegmentWatershed(det.image, params.watershed);
+  if (!det.watershed.status.ok()) {
+    det.status = det.watershed.status;
+    det.timing_ms["total"] = MsSince(t_total);
+    return det;
+  }
+  det.timing_ms["watershed"] = det.watershed.elapsed_ms;
+  det.post = PostProcess(det.watershed, det.image, params.post);
+  det.timing_ms["postprocess"] = det.post.elapsed_ms;
+
+  // Back to 3D (thesis 4.2.1): a front point takes the label of its pixel.
+  const auto t_geom = std::chrono::steady_clock::now();
+  {
+    cv::Mat1b mask = det.image.depth == det.image.depth;  // non-empty (NaN != NaN)
+    mask.setTo(0, det.image.boundary);
+    const int steps = static_cast<int>(std::lround(params.geometry.grow_m / det.image.pixel_size_m));
+    det.regions = GrowRegions(det.post.labels, mask, steps);
+  }
+  const cv::Mat1i& labels = det.regions;
+  const int cols = labels.cols;
+  int max_label = 0;
+  for (const auto& s : det.post.segments) max_label = std::max(max_label, s.label);
+  std::vector<std::vector<uint32_t>> members(static_cast<size_t>(max_label) + 1);
+  for (size_t i = 0; i < scan.size(); ++i) {
+    const int p = det.image.point_pixel[i];
+    if (p < 0 || !det.image.point_front[i]) continue;
+    const int l = labels(p / cols, p % cols);
+    if (l > 0) members[static_cast<size_t>(l)].push_back(static_cast<uint32_t>(i));
+  }
+  const Eigen::Matrix3d R_sp = det.frame.T_sensor_pile.linear();
+  const Eigen::Vector3d pile_x = R_sp.col(0), pile_y = R_sp.col(1), pile_n = R_sp.col(2);
+  const BoxGeometryParams& g = params.geometry;
+  for (const ImageSegment& seg : det.post.segments) {
+    const auto& idx = members[static_cast<size_t>(seg.label)];
+    RejectedCandidate rej;
+    rej.image_label = seg.label;
+    rej.num_points = static_cast<int>(idx.size());
+    if (static_cast<int>(idx.size()) < g.min_points) {
+      rej.reason = "too few points (" + std::to_string(idx.size()) + " < " + std::to_string(g.min_points) + ")";
+      det.rejected.push_back(rej);
+      continue;
+    }
+    std::vector<Eigen::Vector3d> pts;
+    pts.reserve(idx.size());
+    for (uint32_t i : idx) pts.push_back((*scan.points)[i].getVector3fMap().cast<double>());
+    // Plane by PCA, then again without the points beyond 3 sigma (rounded edges, veil).
+    double rmse = 0;
+    auto plane = FitPlane(pts, &rmse);
+    if (plane) {
+      std::vector<Eigen::Vector3d> inliers;
+      const double cut = 3 * std::max(rmse, 0.001);
+      for (const auto& p : pts)
+        if (std::abs(plane->Distance(p)) < cut) inliers.push_back(p);
+      if (inliers.size() >= 3) plane = FitPlane(inliers, &rmse), pts.swap(inliers);
+    }
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto& p : pts) centroid += p;
+    centroid /= static_cast<double>(pts.size());
+    rej.center = centroid;
+    if (!plane) {
+      rej.reason = "degenerate points";
+      det.rejected.push_back(rej);
+      continue;
+    }
+    Eigen::Vector3d n = plane->normal;
+    if (n.dot(pile_n) < 0) n = -n;
+    const double tilt = std::acos(std::clamp(n.dot(pile_n), -1.0, 1.0)) * 180 / M_PI;
+    if (tilt > g.max_tilt_deg) {
+      rej.reason = "not a front face (tilt " + std::to_string(static_cast<int>(tilt)) + " deg)";
+      det.rejected.push_back(rej);
+      continue;
+    }
+    if (rmse > g.max_plane_rmse_m) {
+      rej.reason = "not flat (plane RMSE " + std::to_string(rmse * 1000).substr(0, 4) + " mm): a sack?";
+      det.rejected.push_back(rej);
+      continue;
+    }
+    // In-plane axes from the region's rectangle: image x = pile u, image y = -pile v.
+    const double ang = seg.rotated.angle * M_PI / 180;
+    const Eigen::Vector3d a1_img = std::cos(ang) * pile_x - std::sin(ang) * pile_y;
+    const Eigen::Vector3d a2_img = std::sin(ang) * pile_x + std::cos(ang) * pile_y;
+    Eigen::Vector3d x_axis = std::abs(a1_img.dot(pile_x)) >= std::abs(a2_img.dot(pile_x)) ? a1_img : a2_img;
+    x_axis = (x_axis - x_axis.dot(n) * n).normalized();
+    if (x_axis.dot(pile_x) < 0) x_axis = -x_axis;
+    const Eigen::Vector3d y_axis = n.cross(x_axis);
+    std::vector<double> px, py;
+    px.reserve(pts.size()), py.reserve(pts.size());
+    for (const auto& p : pts) px.push_back((p - centroid).dot(x_axis)), py.push_back((p - centroid).dot(y_axis));
+    const auto [x0, x1] = RobustExtent(px, g.extent_bin_m, g.extent_min_share);
+    const auto [y0, y1] = RobustExtent(py, g.extent_bin_m, g.extent_min_share);
+    DetectedBox box;
+    box.width = x1 - x0;
+    box.height = y1 - y0;
+    box.center = centroid + 0.5 * (x0 + x1) * x_axis + 0.5 * (y0 + y1) * y_axis;
+    box.center -= plane->Distance(box.center) * plane->normal;
+    if (std::min(box.width, box.height) < g.min_size_m || std::max(box.width, box.height) > g.max_size_m) {
+      rej.reason = "face size " + std::to_string(box.width).substr(0, 5) + " x " +
+                   std::to_string(box.height).substr(0, 5) + " m outside [" +
+                   std::to_string(g.min_size_m).substr(0, 4) + ", " + std::to_string(g.max_size_m).substr(0, 4) + "]";
+      det.rejected.push_back(rej);
+      continue;
+    }
+    box.normal = n;
+    box.x_axis = x_axis;
+    box.y_axis = y_axis;
+    box.centroid = centroid;
+    box.alpha_deg = tilt;
+    Eigen::Matrix3d R_sb;
+    R_sb << x_axis, y_axis, n;
+    box.rpy_rad = RollPitchYaw(R_sp.transpose() * R_sb);
+    box.num_points = static_cast<int>(idx.size());
+    box.plane_rmse_m = rmse;
+    box.fill = seg.fill;
+    box.confidence = std::clamp(seg.fill, 0.0, 1.0) * std::clamp(1.0 - rmse / g.max_plane_rmse_m, 0.0, 1.0);
+    box.image_label = seg.label;
+    box.rect_px = seg.rotated;
+    det.boxes.push_back(box);
+  }
+  // Ids in reading order: top to bottom by rows of boxes, then left to right.
+  std::sort(det.boxes.begin(), det.boxes.end(), [&](const DetectedBox& a, const DetectedBox& b) {
+    const double va = a.center.dot(pile_y), vb = b.center.dot(pile_y);
+    if (std::abs(va - vb) > 0.5 * std::min(a.height, b.height)) return va > vb;
+    return a.center.dot(pile_x) < b.center.dot(pile_x);
+  });
+  std::vector<int> label_to_id(static_cast<size_t>(max_label) + 1, 0);
+  for (size_t k = 0; k < det.boxes.size(); ++k) {
+    det.boxes[k].id = static_cast<int>(k) + 1;
+    label_to_id[static_cast<size_t>(det.boxes[k].image_label)] = det.boxes[k].id;
+  }
+  for (size_t l = 1; l < members.size(); ++l)
+    if (label_to_id[l])
+      for (uint32_t i : members[l]) det.point_labels[i] = static_cast<uint32_t>(label_to_id[l]);
+  det.timing_ms["geometry"] = MsSince(t_geom);
+  det.timing_ms["total"] = MsSince(t_total);
+  det.status = {};
+  return det;
+}
+
+}  // namespace stevedore

@@ -1,0 +1,163 @@
+#include "vision/detect_params.hpp"
+
+#include <charconv>
+#include <cstdlib>
+#include <functional>
+#include <sstream>
+
+namespace stevedore {
+
+namespace {
+
+struct Field {
+  const char* name;
+  const char* type;
+  std::function<std::string(const DetectParams&)> get;
+  std::function<Status(DetectParams&, const std::string&)> set;
+  const char* choices = "";
+};
+
+Status ParseDouble(const std::string& name, const std::string& text, double& out) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size())
+    return InvalidArgument(name + " = '" + text + "' is not a number");
+  out = v;
+  return {};
+}
+
+Status ParseInt(const std::string& name, const std::string& text, int& out) {
+  int v = 0;
+  auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || ptr != text.data() + text.size())
+    return InvalidArgument(name + " = '" + text + "' is not an integer");
+  out = v;
+  return {};
+}
+
+Status ParseBool(const std::string& name, const std::string& text, bool& out) {
+  if (text == "true" || text == "1") return out = true, Status{};
+  if (text == "false" || text == "0") return out = false, Status{};
+  return InvalidArgument(name + " = '" + text + "' is not true or false");
+}
+
+std::string Text(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
+#define D(NAME, MEMBER)                                                               \
+  Field {                                                                             \
+    NAME, "double", [](const DetectParams& p) { return Text(p.MEMBER); },             \
+        [](DetectParams& p, const std::string& t) { return ParseDouble(NAME, t, p.MEMBER); } \
+  }
+#define I(NAME, MEMBER)                                                               \
+  Field {                                                                             \
+    NAME, "int", [](const DetectParams& p) { return std::to_string(p.MEMBER); },      \
+        [](DetectParams& p, const std::string& t) { return ParseInt(NAME, t, p.MEMBER); } \
+  }
+#define B(NAME, MEMBER)                                                               \
+  Field {                                                                             \
+    NAME, "bool", [](const DetectParams& p) { return std::string(p.MEMBER ? "true" : "false"); }, \
+        [](DetectParams& p, const std::string& t) { return ParseBool(NAME, t, p.MEMBER); } \
+  }
+
+const std::vector<Field>& Fields() {
+  static const std::vector<Field> fields = {
+      D("normals.radius_m", normals.radius_m),
+      I("normals.max_stencil_half", normals.max_stencil_half),
+      I("normals.samples_per_axis", normals.samples_per_axis),
+      I("normals.min_neighbours", normals.min_neighbours),
+      I("normals.threads", normals.threads),
+      Field{"pile.method", "enum",
+            [](const DetectParams& p) {
+              return std::string(p.pile.method == PileFrameParams::Method::kAuto ? "auto" : "three_points");
+            },
+            [](DetectParams& p, const std::string& t) -> Status {
+              if (t == "auto") return p.pile.method = PileFrameParams::Method::kAuto, Status{};
+              if (t == "three_points") return p.pile.method = PileFrameParams::Method::kThreePoints, Status{};
+              return InvalidArgument("pile.method = '" + t + "' is not one of auto|three_points");
+            },
+            "auto|three_points"},
+      I("pile.ransac_iterations", pile.ransac_iterations),
+      D("pile.inlier_distance_m", pile.inlier_distance_m),
+      D("pile.min_facing", pile.min_facing),
+      I("pile.max_samples", pile.max_samples),
+      D("projection.pixel_size_m", projection.pixel_size_m),
+      D("projection.pixel_per_spacing", projection.pixel_per_spacing),
+      I("projection.footprint_px", projection.footprint_px),
+      B("projection.adaptive_footprint", projection.adaptive_footprint),
+      D("projection.front_m", projection.front_m),
+      D("projection.behind_m", projection.behind_m),
+      D("projection.occlusion_m", projection.occlusion_m),
+      D("projection.depth_edge_m", projection.depth_edge_m),
+      D("projection.edge_curvature", projection.edge_curvature),
+      D("projection.edge_znormal", projection.edge_znormal),
+      I("projection.edge_window_px", projection.edge_window_px),
+      D("projection.edge_share", projection.edge_share),
+      I("watershed.gaussian_px", watershed.gaussian_px),
+      D("watershed.threshold", watershed.threshold),
+      D("watershed.min_threshold", watershed.min_threshold),
+      I("watershed.close_iterations", watershed.close_iterations),
+      I("watershed.open_iterations", watershed.open_iterations),
+      D("watershed.marker_distance_m", watershed.marker_distance_m),
+      Field{"post.method", "enum",
+            [](const DetectParams& p) {
+              return std::string(p.post.method == PostProcessParams::Method::kEvidence ? "evidence" : "thesis");
+            },
+            [](DetectParams& p, const std::string& t) -> Status {
+              if (t == "evidence") return p.post.method = PostProcessParams::Method::kEvidence, Status{};
+              if (t == "thesis") return p.post.method = PostProcessParams::Method::kThesis, Status{};
+              return InvalidArgument("post.method = '" + t + "' is not one of evidence|thesis");
+            },
+            "evidence|thesis"},
+      D("post.merge_line_foreground", post.merge_line_foreground),
+      D("post.merge_min_fill", post.merge_min_fill),
+      D("post.min_side_m", post.min_side_m),
+      D("post.min_fill", post.min_fill),
+      D("post.small_sigma_k", post.small_sigma_k),
+      D("post.merge_distance_fraction", post.merge_distance_fraction),
+      D("post.keep_fraction", post.keep_fraction),
+      D("post.overlap_iou", post.overlap_iou),
+      I("geometry.min_points", geometry.min_points),
+      D("geometry.max_plane_rmse_m", geometry.max_plane_rmse_m),
+      D("geometry.min_size_m", geometry.min_size_m),
+      D("geometry.max_size_m", geometry.max_size_m),
+      D("geometry.max_tilt_deg", geometry.max_tilt_deg),
+      D("geometry.grow_m", geometry.grow_m),
+      D("geometry.extent_bin_m", geometry.extent_bin_m),
+      D("geometry.extent_min_share", geometry.extent_min_share),
+  };
+  return fields;
+}
+
+#undef D
+#undef I
+#undef B
+
+}  // namespace
+
+std::vector<ParamInfo> ListDetectParams(const DetectParams& params) {
+  std::vector<ParamInfo> out;
+  for (const Field& f : Fields()) out.push_back({f.name, f.type, f.get(params), f.choices});
+  return out;
+}
+
+Status SetDetectParam(DetectParams& params, const std::string& name, const std::string& value) {
+  for (const Field& f : Fields())
+    if (name == f.name) return f.set(params, value);
+  return NotFound("unknown parameter '" + name + "'");
+}
+
+Status ApplyDetectOverrides(DetectParams& params, const std::vector<std::string>& assignments) {
+  for (const std::string& a : assignments) {
+    const auto eq = a.find('=');
+    if (eq == std::string::npos || eq == 0)
+      return InvalidArgument("parameter override '" + a + "' is not NAME=VALUE");
+    if (Status s = SetDetectParam(params, a.substr(0, eq), a.substr(eq + 1)); !s.ok()) return s;
+  }
+  return params.Validate();
+}
+
+}  // namespace stevedore

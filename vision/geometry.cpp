@@ -1,0 +1,37 @@
+#include "vision/geometry.hpp"
+
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+
+namespace stevedore {
+
+std::optional<Plane> FitPlane(const std::vector<Eigen::Vector3d>& points, double* rmse) {
+  if (points.size() < 3) return std::nullopt;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) cov += (p - mean) * (p - mean).transpose();
+  cov /= static_cast<double>(points.size());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  const Eigen::Vector3d ev = es.eigenvalues();
+  if (!(ev(1) > 1e-12)) return std::nullopt;  // collinear or a single point
+  Plane plane;
+  plane.normal = es.eigenvectors().col(0).normalized();
+  plane.d = -plane.normal.dot(mean);
+  if (rmse) *rmse = std::sqrt(std::max(0.0, ev(0)));
+  return plane;
+}
+
+Eigen::Vector3d RollPitchYaw(const Eigen::Matrix3d& R) {
+  // Thesis eq. 20: R31 = -sin(pitch), R32 = sin(roll) cos(pitch), R21 = cos(pitch) sin(yaw).
+  const double pitch = std::asin(std::clamp(-R(2, 0), -1.0, 1.0));
+  if (std::abs(std::cos(pitch)) < 1e-9) {
+    // Gimbal lock: yaw and roll are coupled; report yaw = 0.
+    return {std::atan2(-R(1, 2), R(1, 1)), pitch, 0.0};
+  }
+  return {std::atan2(R(2, 1), R(2, 2)), pitch, std::atan2(R(1, 0), R(0, 0))};
+}
+
+}  // namespace stevedore

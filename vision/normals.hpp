@@ -1,0 +1,49 @@
+#pragma once
+// Surface normals of a scan, oriented towards the sensor.
+//
+// Organised scans (the fast path): neighbours come from the profile/beam grid. The stencil's
+// half-width in cells is chosen per point from the local point spacing so that it spans
+// `radius_m`; neighbours farther than radius_m in 3D (across a depth jump, or a veil point)
+// are rejected. Unorganised clouds: all points within radius_m, found through a voxel grid.
+// Both fit a plane by PCA (smallest eigenvector of the neighbourhood covariance).
+//
+// Output contract: for a point with fewer than `min_neighbours` accepted neighbours, or an
+// invalid point, normal = (NaN, NaN, NaN) and curvature = NaN.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "vision/scan.hpp"
+#include "vision/status.hpp"
+
+namespace stevedore {
+
+struct NormalParams {
+  double radius_m = 0.02;       ///< neighbourhood radius [m] (thesis 4.1.3: 2 cm); (0, 0.5]
+  int max_stencil_half = 8;     ///< organised: largest stencil half-width [cells]; >= 1
+  int samples_per_axis = 5;     ///< organised: stencil samples along each grid axis; >= 3, odd
+  int min_neighbours = 5;       ///< fewer accepted neighbours (incl. the point) -> NaN; >= 3
+  int threads = 0;              ///< 0 = all cores; results do not depend on it
+  Status Validate() const;
+};
+
+struct Normals {
+  std::vector<Eigen::Vector3f> normal;  ///< unit, towards the sensor; NaN where not estimated
+  std::vector<float> curvature;         ///< lambda_min / (sum of eigenvalues); NaN likewise
+  size_t estimated = 0;                 ///< points with a normal
+  double elapsed_ms = 0;
+  bool organised_path = false;
+};
+
+/// Dispatches on scan.IsOrganised().
+Expected<Normals> EstimateNormals(const Scan& scan, const NormalParams& params = {});
+Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams& params = {});
+Expected<Normals> EstimateNormalsUnorganised(const Scan& scan, const NormalParams& params = {});
+
+/// Where the sensor was when point i was measured (sensor frame): the origin for tilt sweeps,
+/// (0, 0, sweep_position_m) of its profile for linear sweeps.
+Eigen::Vector3f ViewpointOf(const Scan& scan, size_t i);
+
+}  // namespace stevedore

@@ -1,0 +1,321 @@
+#include "vision/postprocess.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <set>
+
+#include <opencv2/imgproc.hpp>
+
+namespace stevedore {
+
+Status PostProcessParams::Validate() const {
+  auto unit = [](double v, const char* name) -> Status {
+    if (!(v >= 0 && v <= 1))
+      return OutOfRange(std::string("postprocess.") + name + " = " + std::to_string(v) +
+                        ", must be in [0, 1]");
+    return {};
+  };
+  if (Status s = unit(merge_line_foreground, "merge_line_foreground"); !s.ok()) return s;
+  if (Status s = unit(merge_min_fill, "merge_min_fill"); !s.ok()) return s;
+  if (Status s = unit(min_fill, "min_fill"); !s.ok()) return s;
+  if (Status s = unit(overlap_iou, "overlap_iou"); !s.ok()) return s;
+  if (!(min_side_m >= 0)) return OutOfRange("postprocess.min_side_m must be >= 0");
+  if (!(small_sigma_k >= 0)) return OutOfRange("postprocess.small_sigma_k must be >= 0");
+  if (!(merge_distance_fraction >= 0)) return OutOfRange("postprocess.merge_distance_fraction must be >= 0");
+  if (!(keep_fraction >= 0)) return OutOfRange("postprocess.keep_fraction must be >= 0");
+  return {};
+}
+
+namespace {
+
+/// Pairs of labels that touch (4-neighbourhood), with the number of touching pixel pairs.
+std::map<std::pair<int, int>, int> Adjacency(const cv::Mat1i& labels) {
+  int max_label = 0;
+  for (int r = 0; r < labels.rows; ++r)
+    for (int c = 0; c < labels.cols; ++c) max_label = std::max(max_label, labels(r, c));
+  const size_t n = static_cast<size_t>(max_label) + 1;
+  std::vector<int> counts(n * n, 0);  // a few hundred labels at most: dense is fastest
+  for (int r = 0; r < labels.rows; ++r) {
+    const int* row = labels[r];
+    const int* below = r + 1 < labels.rows ? labels[r + 1] : nullptr;
+    for (int c = 0; c < labels.cols; ++c) {
+      const int a = row[c];
+      if (a <= 0) continue;
+      if (c + 1 < labels.cols && row[c + 1] > 0 && row[c + 1] != a)
+        counts[static_cast<size_t>(std::min(a, row[c + 1])) * n + static_cast<size_t>(std::max(a, row[c + 1]))]++;
+      if (below && below[c] > 0 && below[c] != a)
+        counts[static_cast<size_t>(std::min(a, below[c])) * n + static_cast<size_t>(std::max(a, below[c]))]++;
+    }
+  }
+  std::map<std::pair<int, int>, int> adj;
+  for (size_t a = 1; a < n; ++a)
+    for (size_t b = a + 1; b < n; ++b)
+      if (counts[a * n + b]) adj[{static_cast<int>(a), static_cast<int>(b)}] = counts[a * n + b];
+  return adj;
+}
+
+int Find(std::vector<int>& parent, int x) {
+  while (parent[static_cast<size_t>(x)] != x)
+    x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+  return x;
+}
+
+cv::Mat1i Relabel(const cv::Mat1i& labels, std::vector<int>& parent, const std::set<int>& drop) {
+  // Label -> compact id table, built once: roots in label order, dropped roots map to 0.
+  std::vector<int> root_id(parent.size(), -1), table(parent.size(), 0);
+  int next = 1;
+  for (size_t l = 1; l < parent.size(); ++l) {
+    const int root = Find(parent, static_cast<int>(l));
+    if (drop.count(root)) continue;
+    int& id = root_id[static_cast<size_t>(root)];
+    if (id < 0) id = next++;
+    table[l] = id;
+  }
+  cv::Mat1i out(labels.size(), 0);
+  for (int r = 0; r < labels.rows; ++r)
+    for (int c = 0; c < labels.cols; ++c) {
+      const int l = labels(r, c);
+      if (l > 0 && static_cast<size_t>(l) < table.size()) out(r, c) = table[static_cast<size_t>(l)];
+    }
+  return out;
+}
+
+/// Share of foreground pixels on the cut between regions a and b: the line perpendicular to
+/// the direction between their centroids, through the middle of the gap between their extents
+/// along that direction, clipped to the union's extent across.
+double CutLineForeground(const std::vector<cv::Point2f>& pa, const std::vector<cv::Point2f>& pb,
+                         const cv::Mat1b& binary) {
+  if (pa.empty() || pb.empty()) return 0;
+  auto mean = [](const std::vector<cv::Point2f>& p) {
+    cv::Point2f m(0, 0);
+    for (const auto& q : p) m += q;
+    return m * (1.0f / static_cast<float>(p.size()));
+  };
+  const cv::Point2f ca = mean(pa), cb = mean(pb);
+  cv::Point2f d = cb - ca;
+  const float len = std::hypot(d.x, d.y);
+  if (len < 1e-3f) return 0;
+  d *= 1.0f / len;
+  // Snap to the image axes when close: cartons are mostly axis aligned in the pile frame.
+  if (std::abs(d.x) > 0.95f) d = {d.x > 0 ? 1.0f : -1.0f, 0};
+  else if (std::abs(d.y) > 0.95f) d = {0, d.y > 0 ? 1.0f : -1.0f};
+  const cv::Point2f perp(-d.y, d.x);
+  float a_max = -1e9f, b_min = 1e9f, lo = 1e9f, hi = -1e9f;
+  for (const auto& q : pa) a_max = std::max(a_max, (q - ca).dot(d)), lo = std::min(lo, (q - ca).dot(perp)), hi = std::max(hi, (q - ca).dot(perp));
+  for (const auto& q : pb) b_min = std::min(b_min, (q - ca).dot(d)), lo = std::min(lo, (q - ca).dot(perp)), hi = std::max(hi, (q - ca).dot(perp));
+  // Only the overlap of the two regions across the cut counts.
+  float a_lo = 1e9f, a_hi = -1e9f, b_lo = 1e9f, b_hi = -1e9f;
+  for (const auto& q : pa) a_lo = std::min(a_lo, (q - ca).dot(perp)), a_hi = std::max(a_hi, (q - ca).dot(perp));
+  for (const auto& q : pb) b_lo = std::min(b_lo, (q - ca).dot(perp)), b_hi = std::max(b_hi, (q - ca).dot(perp));
+  lo = std::max(a_lo, b_lo), hi = std::min(a_hi, b_hi);
+  if (hi - lo < 2) return 0;
+  const float mid = 0.5f * (a_max + b_min);
+  // A position along the cut counts as foreground only if the whole band +-kBand px across
+  // the cut is foreground: a faint edge shows as scattered background pixels near the line.
+  constexpr int kBand = 3;
+  int total = 0, fg = 0;
+  for (float s = lo; s <= hi; s += 1.0f) {
+    bool inside = false, clear = true;
+    for (int t = -kBand; t <= kBand; ++t) {
+      const cv::Point2f q = ca + d * (mid + static_cast<float>(t)) + perp * s;
+      const int c = static_cast<int>(std::lround(q.x)), r = static_cast<int>(std::lround(q.y));
+      if (r < 0 || r >= binary.rows || c < 0 || c >= binary.cols) continue;
+      inside = true;
+      if (!binary(r, c)) clear = false;
+    }
+    if (!inside) continue;
+    ++total;
+    fg += clear ? 1 : 0;
+  }
+  return total ? static_cast<double>(fg) / total : 0.0;
+}
+
+double UnionFill(const std::vector<cv::Point2f>& pa, const std::vector<cv::Point2f>& pb) {
+  std::vector<cv::Point2f> px(pa);
+  px.insert(px.end(), pb.begin(), pb.end());
+  if (px.size() < 3) return 0;
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(px, hull);
+  const cv::RotatedRect rr = cv::minAreaRect(hull);
+  const double area = (rr.size.width + 1.0) * (rr.size.height + 1.0);
+  return area > 0 ? std::min(1.0, px.size() / area) : 0.0;
+}
+
+PostProcessResult Evidence(const WatershedResult& ws, const ZNormalImage& image,
+                           const PostProcessParams& params) {
+  PostProcessResult out;
+  cv::Mat1i labels = ws.labels.clone();
+  int max_label = 0;
+  for (const auto& s : ws.segments) max_label = std::max(max_label, s.label);
+  std::vector<int> parent(static_cast<size_t>(max_label) + 1);
+  std::iota(parent.begin(), parent.end(), 0);
+  // Merge touching pairs without an edge between them, longest contact first, re-evaluating
+  // on the merged labels so chains of pieces collapse.
+  for (int round = 0; round < 4; ++round) {
+    std::vector<int> root(parent.size());
+    for (size_t l = 0; l < parent.size(); ++l) root[l] = Find(parent, static_cast<int>(l));
+    cv::Mat1i current(labels.size(), 0);
+    for (int r = 0; r < labels.rows; ++r)
+      for (int c = 0; c < labels.cols; ++c)
+        if (labels(r, c) > 0) current(r, c) = root[static_cast<size_t>(labels(r, c))];
+    auto adj = Adjacency(current);
+    std::vector<std::vector<cv::Point2f>> pix(static_cast<size_t>(max_label) + 1);
+    for (int r = 0; r < current.rows; ++r)
+      for (int c = 0; c < current.cols; ++c)
+        if (current(r, c) > 0)
+          pix[static_cast<size_t>(current(r, c))].emplace_back(static_cast<float>(c), static_cast<float>(r));
+    std::vector<std::pair<int, std::pair<int, int>>> pairs;
+    for (const auto& [p, n] : adj) pairs.push_back({n, p});
+    std::sort(pairs.rbegin(), pairs.rend());
+    bool any = false;
+    std::set<int> touched;
+    for (const auto& [n, p] : pairs) {
+      if (n < 3 || touched.count(p.first) || touched.count(p.second)) continue;
+      const auto& pa = pix[static_cast<size_t>(p.first)];
+      const auto& pb = pix[static_cast<size_t>(p.second)];
+      const double fg = CutLineForeground(pa, pb, ws.binary);
+      if (fg < params.merge_line_foreground) continue;
+      if (UnionFill(pa, pb) < params.merge_min_fill) continue;
+      parent[static_cast<size_t>(p.second)] = p.first;
+      touched.insert(p.first), touched.insert(p.second);
+      ++out.merged;
+      any = true;
+    }
+    if (!any) break;
+  }
+  std::set<int> none;
+  cv::Mat1i merged = Relabel(labels, parent, none);
+  // Drop what cannot be a carton face.
+  const double min_side_px = params.min_side_m / image.pixel_size_m;
+  std::vector<int> keep_parent(1, 0);
+  std::set<int> drop;
+  const auto segments = DescribeSegments(merged);
+  int max_merged = 0;
+  for (const auto& s : segments) max_merged = std::max(max_merged, s.label);
+  keep_parent.resize(static_cast<size_t>(max_merged) + 1);
+  std::iota(keep_parent.begin(), keep_parent.end(), 0);
+  for (const auto& s : segments) {
+    const double side = std::min(s.rotated.size.width, s.rotated.size.height) + 1.0;
+    if (side < min_side_px || s.fill < params.min_fill) {
+      drop.insert(s.label);
+      ++out.dropped;
+    }
+  }
+  out.labels = Relabel(merged, keep_parent, drop);
+  out.segments = DescribeSegments(out.labels);
+  return out;
+}
+
+double RectIoU(const cv::Rect& a, const cv::Rect& b) {
+  const double inter = (a & b).area();
+  const double uni = a.area() + b.area() - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
+PostProcessResult Thesis(const WatershedResult& ws, const PostProcessParams& params) {
+  PostProcessResult out;
+  const auto& segs = ws.segments;
+  if (segs.empty()) {
+    out.labels = cv::Mat1i(ws.labels.size(), 0);
+    return out;
+  }
+  // Thesis 4.1.6.4: ideal vs too small by the bounding-rectangle area statistics.
+  double mean = 0, var = 0;
+  for (const auto& s : segs) mean += s.bbox.area();
+  mean /= static_cast<double>(segs.size());
+  for (const auto& s : segs) var += (s.bbox.area() - mean) * (s.bbox.area() - mean);
+  const double sigma = std::sqrt(var / static_cast<double>(segs.size()));
+  const double small_limit = mean - params.small_sigma_k * sigma;
+  double ideal_mean = 0;
+  int ideal_n = 0;
+  std::vector<size_t> small;
+  for (size_t i = 0; i < segs.size(); ++i) {
+    if (segs[i].bbox.area() < small_limit) small.push_back(i);
+    else ideal_mean += segs[i].bbox.area(), ++ideal_n;
+  }
+  ideal_mean = ideal_n ? ideal_mean / ideal_n : mean;
+  // Small ones sorted by x; merge each with the nearest small candidate closer than a fraction
+  // of its mean distance to all candidates.
+  std::sort(small.begin(), small.end(), [&](size_t a, size_t b) { return segs[a].bbox.x < segs[b].bbox.x; });
+  int max_label = 0;
+  for (const auto& s : segs) max_label = std::max(max_label, s.label);
+  std::vector<int> parent(static_cast<size_t>(max_label) + 1);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto centre = [&](size_t i) {
+    return cv::Point2d(segs[i].bbox.x + segs[i].bbox.width / 2.0, segs[i].bbox.y + segs[i].bbox.height / 2.0);
+  };
+  std::set<size_t> merged_small;
+  for (size_t a = 0; a < small.size(); ++a) {
+    if (small.size() < 2) break;
+    double sum = 0;
+    size_t best = a;
+    double best_d = 1e300;
+    for (size_t b = 0; b < small.size(); ++b) {
+      if (b == a) continue;
+      const double d = cv::norm(centre(small[a]) - centre(small[b]));
+      sum += d;
+      if (d < best_d) best_d = d, best = b;
+    }
+    const double mean_d = sum / static_cast<double>(small.size() - 1);
+    if (best != a && best_d < params.merge_distance_fraction * mean_d) {
+      const int ra = Find(parent, segs[small[a]].label), rb = Find(parent, segs[small[best]].label);
+      if (ra != rb) parent[static_cast<size_t>(rb)] = ra, ++out.merged;
+      merged_small.insert(a), merged_small.insert(best);
+    }
+  }
+  std::set<int> drop;
+  for (size_t a = 0; a < small.size(); ++a)
+    if (!merged_small.count(a) && segs[small[a]].bbox.area() <= params.keep_fraction * ideal_mean)
+      drop.insert(segs[small[a]].label), ++out.dropped;
+  out.labels = Relabel(ws.labels, parent, drop);
+  out.segments = DescribeSegments(out.labels);
+  // Overlap pruning: share each overlap half/half along the axis of least overlap, shrinking
+  // both rectangles (never growing either).
+  std::vector<cv::Rect> rects;
+  for (const auto& s : out.segments) rects.push_back(s.bbox);
+  for (size_t i = 0; i < rects.size(); ++i)
+    for (size_t j = i + 1; j < rects.size(); ++j) {
+      if (RectIoU(rects[i], rects[j]) <= params.overlap_iou) continue;
+      const cv::Rect inter = rects[i] & rects[j];
+      if (inter.area() <= 0) continue;
+      cv::Rect& a = rects[i];
+      cv::Rect& b = rects[j];
+      if (inter.width <= inter.height) {
+        cv::Rect& left = a.x <= b.x ? a : b;
+        cv::Rect& right = a.x <= b.x ? b : a;
+        const int cut = inter.x + inter.width / 2;
+        left.width = std::max(1, cut - left.x);
+        const int right_end = right.x + right.width;
+        right.x = cut;
+        right.width = std::max(1, right_end - cut);
+      } else {
+        cv::Rect& top = a.y <= b.y ? a : b;
+        cv::Rect& bottom = a.y <= b.y ? b : a;
+        const int cut = inter.y + inter.height / 2;
+        top.height = std::max(1, cut - top.y);
+        const int bottom_end = bottom.y + bottom.height;
+        bottom.y = cut;
+        bottom.height = std::max(1, bottom_end - cut);
+      }
+    }
+  out.thesis_rects = rects;
+  return out;
+}
+
+}  // namespace
+
+PostProcessResult PostProcess(const WatershedResult& watershed, const ZNormalImage& image,
+                              const PostProcessParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  PostProcessResult out = params.method == PostProcessParams::Method::kThesis
+                              ? Thesis(watershed, params)
+                              : Evidence(watershed, image, params);
+  out.elapsed_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace stevedore

@@ -1,0 +1,50 @@
+#pragma once
+// Post-processing of the watershed regions (thesis 4.1.6.4) and what goes beyond it.
+//
+// kThesis: split the regions into ideal and too small by the area statistics (mean - k sigma),
+// merge small regions with neighbours closer than a fraction of the mean neighbour distance,
+// keep leftovers larger than half the ideal area, prune overlapping bounding rectangles by
+// sharing the overlap half/half without growing either.
+// kEvidence (default): merge two touching regions only when the line between them shows no
+// edge in the thresholded z-normal image and their union is a rectangle; drop regions that
+// are too small, too thin or not rectangular. No area statistics, so mixed sizes are safe.
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "vision/projection.hpp"
+#include "vision/status.hpp"
+#include "vision/watershed.hpp"
+
+namespace stevedore {
+
+struct PostProcessParams {
+  enum class Method { kEvidence, kThesis };
+  Method method = Method::kEvidence;
+  // kEvidence
+  double merge_line_foreground = 0.85;  ///< merge if this share of the cut line is foreground
+  double merge_min_fill = 0.85;         ///< and the union fills its rotated rectangle this well
+  double min_side_m = 0.08;             ///< regions narrower than this are dropped [m]
+  double min_fill = 0.70;               ///< regions filling less of their rectangle are dropped
+  // kThesis
+  double small_sigma_k = 1.0;           ///< too small: area < mean - k sigma
+  double merge_distance_fraction = 0.5; ///< merge if centre distance < this x mean distance
+  double keep_fraction = 0.5;           ///< keep unmerged small ones above this x ideal area
+  double overlap_iou = 0.0;             ///< prune rectangle pairs whose IoU exceeds this
+  Status Validate() const;
+};
+
+struct PostProcessResult {
+  cv::Mat1i labels;                     ///< final regions 1..N (0 = none)
+  std::vector<ImageSegment> segments;
+  std::vector<cv::Rect> thesis_rects;   ///< kThesis: the pruned rectangles, by segment
+  int merged = 0, dropped = 0;
+  double elapsed_ms = 0;
+};
+
+PostProcessResult PostProcess(const WatershedResult& watershed,
+                              const ZNormalImage& image,
+                              const PostProcessParams& params = {});
+
+}  // namespace stevedore

@@ -1,0 +1,247 @@
+#include "vision/projection.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "vision/parallel.hpp"
+
+namespace stevedore {
+
+Status ProjectionParams::Validate() const {
+  if (!(pixel_size_m >= 0 && pixel_size_m <= 0.05))
+    return OutOfRange("projection.pixel_size_m = " + std::to_string(pixel_size_m) +
+                      ", must be 0 (derive) or in (0, 0.05]");
+  if (!(pixel_per_spacing > 0 && pixel_per_spacing <= 4))
+    return OutOfRange("projection.pixel_per_spacing = " + std::to_string(pixel_per_spacing) +
+                      ", must be in (0, 4]");
+  if (footprint_px < 1 || footprint_px % 2 == 0 || footprint_px > 31)
+    return OutOfRange("projection.footprint_px = " + std::to_string(footprint_px) +
+                      ", must be odd and in [1, 31]");
+  if (!(front_m >= 0) || !(behind_m >= 0))
+    return OutOfRange("projection.front_m and projection.behind_m must be >= 0");
+  if (!(occlusion_m > 0)) return OutOfRange("projection.occlusion_m must be > 0");
+  if (!(depth_edge_m > 0)) return OutOfRange("projection.depth_edge_m must be > 0");
+  if (!(edge_znormal >= 0 && edge_znormal <= 1))
+    return OutOfRange("projection.edge_znormal must be in [0, 1]");
+  if (edge_window_px < 1 || edge_window_px % 2 == 0)
+    return OutOfRange("projection.edge_window_px = " + std::to_string(edge_window_px) +
+                      ", must be odd and >= 1");
+  if (!(edge_share > 0 && edge_share <= 1))
+    return OutOfRange("projection.edge_share must be in (0, 1]");
+  if (!(edge_curvature > 0 && edge_curvature <= 1))
+    return OutOfRange("projection.edge_curvature = " + std::to_string(edge_curvature) +
+                      ", must be in (0, 1]");
+  if (max_image_side < 16) return OutOfRange("projection.max_image_side must be >= 16");
+  return {};
+}
+
+namespace {
+
+constexpr float kEmpty = -1e9f;
+
+/// Counts of points in 2 cm cells of the face plane.
+struct DensityGrid {
+  static constexpr double kCell = 0.02;
+  double u0 = 0, v0 = 0;
+  int nu = 0, nv = 0;
+  std::vector<int> count;
+  DensityGrid(double umin, double umax, double vmin, double vmax) : u0(umin), v0(vmin) {
+    nu = static_cast<int>((umax - umin) / kCell) + 1;
+    nv = static_cast<int>((vmax - vmin) / kCell) + 1;
+    count.assign(static_cast<size_t>(nu) * static_cast<size_t>(nv), 0);
+  }
+  size_t Cell(float u, float v) const {
+    const int a = std::clamp(static_cast<int>((u - u0) / kCell), 0, nu - 1);
+    const int b = std::clamp(static_cast<int>((v - v0) / kCell), 0, nv - 1);
+    return static_cast<size_t>(b) * static_cast<size_t>(nu) + static_cast<size_t>(a);
+  }
+  /// Mean spacing of the points in a cell [m].
+  double Spacing(size_t cell) const { return kCell / std::sqrt(std::max(1, count[cell])); }
+};
+
+/// Median spacing of face points: area per point in each well-filled 2 cm cell. Independent
+/// of point order and of organisation.
+double MeasureSpacing(const DensityGrid& face) {
+  std::vector<double> s;
+  for (size_t k = 0; k < face.count.size(); ++k)
+    if (face.count[k] >= 4) s.push_back(face.Spacing(k));
+  if (s.empty()) return 0.0;
+  auto mid = s.begin() + static_cast<std::ptrdiff_t>(s.size() / 2);
+  std::nth_element(s.begin(), mid, s.end());
+  return *mid;
+}
+
+}  // namespace
+
+Expected<ZNormalImage> ProjectZNormals(const Scan& scan, const Normals& normals,
+                                       const PileFrame& frame, const ProjectionParams& params) {
+  if (Status s = params.Validate(); !s.ok()) return s;
+  if (!frame.status.ok()) return FailedPrecondition("projection needs a pile frame: " + frame.status.message());
+  if (normals.normal.size() != scan.size())
+    return InvalidArgument("projection: normals do not belong to this scan");
+  const auto t0 = std::chrono::steady_clock::now();
+  ZNormalImage img;
+  img.T_sensor_pile = frame.T_sensor_pile;
+  const Eigen::Matrix3f R = frame.T_sensor_pile.linear().transpose().cast<float>();
+  const Eigen::Vector3f t = frame.T_sensor_pile.translation().cast<float>();
+  const Eigen::Vector3f f = frame.T_sensor_pile.linear().col(2).cast<float>();
+
+  // Points in the pile frame.
+  const size_t n = scan.size();
+  std::vector<uint32_t> kept;
+  kept.reserve(n);
+  std::vector<float> u, v, h, zn;
+  std::vector<uint8_t> edge_point;
+  u.reserve(n), v.reserve(n), h.reserve(n), zn.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (!scan.IsValid(i) || !std::isfinite(normals.normal[i].x())) continue;
+    const Eigen::Vector3f q = R * ((*scan.points)[i].getVector3fMap() - t);
+    if (q.z() > params.front_m || q.z() < -params.behind_m) continue;
+    kept.push_back(static_cast<uint32_t>(i));
+    u.push_back(q.x()), v.push_back(q.y()), h.push_back(q.z());
+    zn.push_back(std::clamp(normals.normal[i].dot(f), 0.0f, 1.0f));
+    edge_point.push_back(normals.curvature[i] > static_cast<float>(params.edge_curvature) ||
+                         zn.back() < static_cast<float>(params.edge_znormal));
+  }
+  img.point_pixel.assign(n, -1);
+  img.point_front.assign(n, 0);
+  if (kept.empty()) return FailedPrecondition("projection: no point lies near the pile face");
+
+  const auto [umin_it, umax_it] = std::minmax_element(u.begin(), u.end());
+  const auto [vmin_it, vmax_it] = std::minmax_element(v.begin(), v.end());
+  DensityGrid face(*umin_it, *umax_it, *vmin_it, *vmax_it), all = face;
+  for (size_t k = 0; k < kept.size(); ++k) {
+    all.count[all.Cell(u[k], v[k])]++;
+    if (std::abs(h[k]) <= 0.05f && zn[k] >= 0.9f) face.count[face.Cell(u[k], v[k])]++;
+  }
+  img.spacing_m = MeasureSpacing(face);
+  double px = params.pixel_size_m;
+  if (px == 0) {
+    if (img.spacing_m <= 0) return FailedPrecondition("projection: cannot measure the point spacing");
+    px = std::clamp(params.pixel_per_spacing * img.spacing_m, 0.0015, 0.010);
+  }
+  img.pixel_size_m = px;
+  img.u_min = *umin_it;
+  img.v_max = *vmax_it;
+  const int cols = static_cast<int>(std::floor((*umax_it - *umin_it) / px)) + 1;
+  const int rows = static_cast<int>(std::floor((*vmax_it - *vmin_it) / px)) + 1;
+  if (cols > params.max_image_side || rows > params.max_image_side)
+    return ResourceExhausted("projection: image would be " + std::to_string(cols) + " x " +
+                             std::to_string(rows) + " px (max " +
+                             std::to_string(params.max_image_side) +
+                             "); the cloud is too wide or the pixel too small");
+
+  std::vector<int32_t> pix(kept.size());
+  for (size_t k = 0; k < kept.size(); ++k) {
+    const int c = std::min(cols - 1, static_cast<int>((u[k] - img.u_min) / px));
+    const int r = std::min(rows - 1, static_cast<int>((img.v_max - v[k]) / px));
+    pix[k] = r * cols + c;
+  }
+
+  // Footprint per point: k, or (adaptive) the local spacing in pixels, odd, >= k.
+  const int k0 = params.footprint_px;
+  cv::Mat1f depth0(rows, cols, kEmpty), depth;
+  for (size_t k = 0; k < kept.size(); ++k) {
+    float& d = depth0(pix[k] / cols, pix[k] % cols);
+    d = std::max(d, h[k]);
+  }
+  std::vector<int> footprint;
+  if (params.adaptive_footprint) {
+    // Local spacing from the density in the 2 cm cell of each point.
+    footprint.resize(kept.size());
+    for (size_t k = 0; k < kept.size(); ++k) {
+      const double s = all.Spacing(all.Cell(u[k], v[k]));
+      int side = static_cast<int>(std::ceil(1.5 * s / px));
+      side = std::clamp(side | 1, 1, 31);
+      footprint[k] = std::max(1, std::min(side, 2 * k0 + 1));
+    }
+    depth = cv::Mat1f(rows, cols, kEmpty);
+    for (size_t k = 0; k < kept.size(); ++k) {
+      const int r = pix[k] / cols, c = pix[k] % cols, half = footprint[k] / 2;
+      for (int rr = std::max(0, r - half); rr <= std::min(rows - 1, r + half); ++rr)
+        for (int cc = std::max(0, c - half); cc <= std::min(cols - 1, c + half); ++cc)
+          depth(rr, cc) = std::max(depth(rr, cc), h[k]);
+    }
+  } else {
+    // Max over k x k footprints == dilation of the centre image by a k x k box.
+    cv::dilate(depth0, depth, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k0, k0)));
+  }
+
+  // Occlusion: a point far behind the front-most surface at its pixel paints nothing.
+  cv::Mat1f z0(rows, cols, 0.0f), z;
+  cv::Mat1f edge_count(rows, cols, 0.0f), all_count(rows, cols, 0.0f);
+  for (size_t k = 0; k < kept.size(); ++k) {
+    const int r = pix[k] / cols, c = pix[k] % cols;
+    const size_t i = kept[k];
+    img.point_pixel[i] = pix[k];
+    if (h[k] < depth(r, c) - static_cast<float>(params.occlusion_m)) continue;
+    img.point_front[i] = 1;
+    all_count(r, c) += 1;
+    if (edge_point[k]) {
+      edge_count(r, c) += 1;
+      continue;
+    }
+    if (params.adaptive_footprint) {
+      const int half = footprint[k] / 2;
+      for (int rr = std::max(0, r - half); rr <= std::min(rows - 1, r + half); ++rr)
+        for (int cc = std::max(0, c - half); cc <= std::min(cols - 1, c + half); ++cc)
+          z0(rr, cc) = std::max(z0(rr, cc), zn[k]);
+    } else {
+      z0(r, c) = std::max(z0(r, c), zn[k]);
+    }
+  }
+  if (params.adaptive_footprint)
+    z = z0;
+  else
+    cv::dilate(z0, z, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k0, k0)));
+  // Edge vote over a window: edges win over faces where enough of the points are edge points.
+  {
+    const cv::Size win(params.edge_window_px, params.edge_window_px);
+    cv::Mat1f e, a;
+    cv::boxFilter(edge_count, e, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+    cv::boxFilter(all_count, a, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+    img.edges = cv::Mat1b(rows, cols, uint8_t{0});
+    const float share = static_cast<float>(params.edge_share);
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c)
+        if (e(r, c) >= 2.0f && e(r, c) >= share * a(r, c)) img.edges(r, c) = 255;
+    z.setTo(0.0f, img.edges);
+  }
+
+  // Depth edges: neighbouring pixels whose front surfaces differ by more than depth_edge_m.
+  img.boundary = cv::Mat1b(rows, cols, uint8_t{0});
+  const float edge = static_cast<float>(params.depth_edge_m);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const float d = depth(r, c);
+      if (d == kEmpty) continue;
+      if (c + 1 < cols && depth(r, c + 1) != kEmpty && std::abs(d - depth(r, c + 1)) > edge)
+        img.boundary(r, c) = img.boundary(r, c + 1) = 255;
+      if (r + 1 < rows && depth(r + 1, c) != kEmpty && std::abs(d - depth(r + 1, c)) > edge)
+        img.boundary(r, c) = img.boundary(r + 1, c) = 255;
+    }
+  z.setTo(0.0f, img.boundary);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c)
+      if (depth(r, c) == kEmpty) depth(r, c) = std::numeric_limits<float>::quiet_NaN();
+  img.znormal = z;
+  img.depth = depth;
+
+  // Pixel -> points index (CSR, points in scan order within a pixel).
+  img.pixel_offsets.assign(static_cast<size_t>(rows) * cols + 1, 0);
+  for (int32_t p : pix) img.pixel_offsets[static_cast<size_t>(p) + 1]++;
+  for (size_t p = 1; p < img.pixel_offsets.size(); ++p) img.pixel_offsets[p] += img.pixel_offsets[p - 1];
+  img.pixel_points.resize(kept.size());
+  std::vector<uint32_t> fill(img.pixel_offsets.begin(), img.pixel_offsets.end() - 1);
+  for (size_t k = 0; k < kept.size(); ++k) img.pixel_points[fill[static_cast<size_t>(pix[k])]++] = kept[k];
+  img.projected = kept.size();
+  img.elapsed_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return img;
+}
+
+}  // namespace stevedore

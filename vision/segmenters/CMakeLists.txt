@@ -1,0 +1,17 @@
+# The plane segmenters (issue 5): one registry, one result type, metrics against ground truth.
+# PCL component libraries are linked one by one (never ${PCL_LIBRARIES}); the k-d tree is used
+# in neighbours.cpp only.
+add_library(stevedore_segmenters STATIC
+  common.cpp
+  neighbours.cpp
+  registry.cpp
+  metrics.cpp
+  ransac.cpp
+  region_growing.cpp
+  graph_segmentation.cpp
+  segment_growing.cpp
+)
+target_include_directories(stevedore_segmenters PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(stevedore_segmenters PUBLIC stevedore_vision PRIVATE stevedore_pcl pcl_kdtree
+  pcl_search)
+stevedore_set_warnings(stevedore_segmenters)
