@@ -3,3 +3,9 @@
 add_executable(bench_scan_io scan_io_bench.cpp)
 target_link_libraries(bench_scan_io PRIVATE stevedore_vision pcl_io benchmark::benchmark)
 stevedore_set_warnings(bench_scan_io)
+
+# pcl_features: PCL's NormalEstimationOMP is the reference for our organised normals.
+add_executable(bench_detect detect_bench.cpp)
+target_link_libraries(bench_detect PRIVATE stevedore_vision stevedore_sim pcl_features pcl_search
+  benchmark::benchmark)
+stevedore_set_warnings(bench_detect)

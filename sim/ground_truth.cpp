@@ -2,7 +2,6 @@
 
 #include <cstdio>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 namespace stevedore::sim {
@@ -20,8 +19,11 @@ json Pose(const Eigen::Isometry3d& T) {
 }
 
 json Rect(const FaceRect& r) {
-  return {{"center", Vec(r.center)}, {"normal", Vec(r.normal)}, {"x_axis", Vec(r.x_axis)},
-          {"y_axis", Vec(r.y_axis)}, {"size", json::array({r.width, r.height})}};
+  return {{"center", Vec(r.center)},
+          {"normal", Vec(r.normal)},
+          {"x_axis", Vec(r.x_axis)},
+          {"y_axis", Vec(r.y_axis)},
+          {"size", json::array({r.width, r.height})}};
 }
 
 Eigen::Vector3d ToVec(const json& j) {
@@ -52,7 +54,8 @@ FaceRect ToRect(const json& j) {
 
 }  // namespace
 
-std::string GroundTruthToJson(const GroundTruth& truth, const std::string& labels_instance_file,
+std::string GroundTruthToJson(const GroundTruth& truth,
+                              const std::string& labels_instance_file,
                               const std::string& labels_plane_file) {
   json j;
   j["schema"] = "stevedore.ground_truth/v1";
@@ -83,7 +86,10 @@ std::string GroundTruthToJson(const GroundTruth& truth, const std::string& label
   j["boxes"] = boxes;
   json planes = json::array();
   for (const PlaneTruth& p : truth.planes) {
-    json e = {{"id", p.id}, {"kind", p.kind}, {"normal", Vec(p.normal)}, {"d", p.d},
+    json e = {{"id", p.id},
+              {"kind", p.kind},
+              {"normal", Vec(p.normal)},
+              {"d", p.d},
               {"num_points", p.num_points}};
     if (p.kind == "box_face") {
       e["box_id"] = p.box_id;
@@ -158,7 +164,8 @@ Status WriteLabels(const std::vector<uint32_t>& labels, const std::string& path)
 Expected<std::vector<uint32_t>> ReadLabels(const std::string& path, size_t expected_count) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return NotFound(path + ": cannot open");
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
   if (bytes.size() % 4 != 0)
     return DataLoss(path + ": " + std::to_string(bytes.size()) + " bytes is not a multiple of 4");
   if (expected_count != 0 && bytes.size() / 4 != expected_count)
@@ -175,7 +182,8 @@ Expected<std::vector<uint32_t>> ReadLabels(const std::string& path, size_t expec
 
 namespace stevedore::sim {
 
-std::vector<ReferenceBox> ReferencesFromTruth(const GroundTruth& truth, const ReferenceRules& rules) {
+std::vector<ReferenceBox> ReferencesFromTruth(const GroundTruth& truth,
+                                              const ReferenceRules& rules) {
   std::vector<ReferenceBox> out;
   for (const BoxTruth& b : truth.boxes) {
     if (b.kind != "box" || b.visible_fraction <= 0) continue;

@@ -5,10 +5,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "vision/io/scan_io.hpp"
 
@@ -83,9 +82,9 @@ Status WritePictures(const SimResult& result, const std::string& dir) {
       intensity.at<uint8_t>(r, flip - c) =
           static_cast<uint8_t>(std::clamp(255.0f * rssi / rssi_white, 0.0f, 255.0f));
       const uint32_t inst = result.truth.instance_label[i];
-      truth.at<cv::Vec3b>(r, flip - c) = inst ? LabelColour(inst)
-                                        : result.truth.plane_label[i] ? cv::Vec3b(70, 70, 70)
-                                                                      : cv::Vec3b(255, 255, 255);
+      truth.at<cv::Vec3b>(r, flip - c) = inst                          ? LabelColour(inst)
+                                         : result.truth.plane_label[i] ? cv::Vec3b(70, 70, 70)
+                                                                       : cv::Vec3b(255, 255, 255);
     }
   cv::Mat range8, range_colour;
   range.convertTo(range8, CV_8U);

@@ -67,8 +67,12 @@ std::vector<int> SceneCaster::ObjectsNearPlane(const Eigen::Vector3d& plane_orig
 namespace {
 
 /// Slab test of a ray against an axis-aligned box [lo, hi]; returns [t0, t1] or false.
-bool Slab(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& lo,
-          const Eigen::Vector3d& hi, double& t0, double& t1) {
+bool Slab(const Eigen::Vector3d& o,
+          const Eigen::Vector3d& d,
+          const Eigen::Vector3d& lo,
+          const Eigen::Vector3d& hi,
+          double& t0,
+          double& t1) {
   t0 = 0;
   t1 = std::numeric_limits<double>::infinity();
   for (int k = 0; k < 3; ++k) {

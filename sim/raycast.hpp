@@ -2,25 +2,32 @@
 // Ray casting against the simulated scene: analytic planes for the container, sphere tracing
 // of a signed distance function for the rounded, bulging cartons and sacks.
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
 
 #include "sim/scene.hpp"
 
 namespace stevedore::sim {
 
-enum class SurfaceKind : uint8_t { kNone, kFloor, kLeftWall, kRightWall, kRoof, kBackWall, kObject };
+enum class SurfaceKind : uint8_t {
+  kNone,
+  kFloor,
+  kLeftWall,
+  kRightWall,
+  kRoof,
+  kBackWall,
+  kObject
+};
 
 /// Face of an object's box frame the hit point belongs to (largest normalised coordinate).
 enum class BoxFace : uint8_t { kFront = 0, kBack, kLeft, kRight, kBottom, kTop };
 
 struct RayHit {
-  double t = 0;                          ///< distance along the unit ray [m]; valid if kind != kNone
+  double t = 0;  ///< distance along the unit ray [m]; valid if kind != kNone
   SurfaceKind kind = SurfaceKind::kNone;
-  int object_index = -1;                 ///< into Scene::objects when kind == kObject
+  int object_index = -1;  ///< into Scene::objects when kind == kObject
   BoxFace face = BoxFace::kFront;
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  ///< unit surface normal (container frame)
   double reflectivity = 0;
@@ -53,11 +60,11 @@ class SceneCaster {
   struct Prepared {
     Eigen::Matrix3d R_object_container;
     Eigen::Vector3d t_object_container;
-    Eigen::Vector3d half;      ///< half extents [m]
-    double radius;             ///< edge rounding [m]
-    double bulge;              ///< front bulge [m]
-    Eigen::Vector3d centre;    ///< container frame
-    double bound_radius;       ///< bounding sphere [m]
+    Eigen::Vector3d half;    ///< half extents [m]
+    double radius;           ///< edge rounding [m]
+    double bulge;            ///< front bulge [m]
+    Eigen::Vector3d centre;  ///< container frame
+    double bound_radius;     ///< bounding sphere [m]
   };
   double LocalDistance(const Prepared& o, const Eigen::Vector3d& q) const;
 

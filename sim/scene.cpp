@@ -20,9 +20,9 @@ std::vector<ScenePreset> MakePresets() {
   // Default: two carton sizes by column, gaps 0-30 mm, labels and tape. Thesis dataset 7/8
   // style (~53 boxes).
   WallParams standard;
-  standard.catalogue = {{0.48, 0.31, 0.40}, {0.30, 0.29, 0.35}};
+  standard.catalogue = {{0.38, 0.29, 0.35}, {0.29, 0.255, 0.30}};
   standard.mix = WallParams::Mix::kPerColumn;
-  add("standard", "two carton sizes by column, gaps 0-30 mm, labels and tape (default)",
+  add("standard", "two carton sizes by column (~50 boxes), gaps 0-30 mm, labels and tape",
       standard);
 
   WallParams large;
@@ -38,8 +38,11 @@ std::vector<ScenePreset> MakePresets() {
   add("uniform_small", "one small carton size, ~64 boxes (thesis dataset 3)", small);
 
   WallParams mixed;
-  mixed.catalogue = {{0.60, 0.40, 0.40}, {0.48, 0.31, 0.40}, {0.40, 0.25, 0.30},
-                     {0.30, 0.30, 0.30}, {0.36, 0.20, 0.30}};
+  mixed.catalogue = {{0.60, 0.40, 0.40},
+                     {0.48, 0.31, 0.40},
+                     {0.40, 0.25, 0.30},
+                     {0.30, 0.30, 0.30},
+                     {0.36, 0.20, 0.30}};
   mixed.mix = WallParams::Mix::kPerBox;
   add("mixed_sizes", "five carton sizes mixed box by box (thesis dataset 7's hard case)", mixed);
 
@@ -69,8 +72,7 @@ std::vector<ScenePreset> MakePresets() {
   WallParams unloaded = standard;
   unloaded.unload_fraction = 0.6;
   unloaded.unload_max_rows = 3;
-  add("unloaded_rows", "top rows of several columns unloaded, revealing the wall behind",
-      unloaded);
+  add("unloaded_rows", "top rows of several columns unloaded, revealing the wall behind", unloaded);
 
   WallParams misaligned = medium;
   misaligned.misaligned_column = 4;
@@ -102,23 +104,29 @@ void AddFacePatches(SceneObject& box, const WallParams& wall, std::mt19937_64& r
     const double lw = std::min(0.10, hy * 0.6), lh = std::min(0.15, hz * 0.6);
     const double cy = Uniform(rng, -hy + lw + 0.01, hy - lw - 0.01);
     const double cz = Uniform(rng, -hz + lh / 2 + 0.01, hz - lh / 2 - 0.01);
-    box.patches.push_back({cy - lw / 2, cy + lw / 2, cz - lh / 2, cz + lh / 2, 0.92, 245, 245, 240});
+    box.patches.push_back(
+        {cy - lw / 2, cy + lw / 2, cz - lh / 2, cz + lh / 2, 0.92, 245, 245, 240});
   }
 }
 
 /// One wall of cartons: columns from the left wall to the right, each stacked from the floor.
-void BuildWall(Scene& scene, const WallParams& wall, int layer, double front_x, std::mt19937_64& rng,
+void BuildWall(Scene& scene,
+               const WallParams& wall,
+               int layer,
+               double front_x,
+               std::mt19937_64& rng,
                int& next_id) {
   const Container& c = scene.container;
   std::uniform_int_distribution<size_t> pick(0, wall.catalogue.size() - 1);
   const size_t column_type = pick(rng);  // kUniform uses catalogue[0]
   double y_left = c.width / 2 - Uniform(rng, 0.0, 0.02);
   for (int column = 0;; ++column) {
-    const size_t type_index = wall.mix == WallParams::Mix::kUniform ? 0
-                              : wall.mix == WallParams::Mix::kPerColumn
-                                  ? (layer == 0 ? static_cast<size_t>(column) % wall.catalogue.size()
-                                                : (column_type + column) % wall.catalogue.size())
-                                  : pick(rng);
+    const size_t type_index =
+        wall.mix == WallParams::Mix::kUniform ? 0
+        : wall.mix == WallParams::Mix::kPerColumn
+            ? (layer == 0 ? static_cast<size_t>(column) % wall.catalogue.size()
+                          : (column_type + column) % wall.catalogue.size())
+            : pick(rng);
     const BoxType column_box = wall.catalogue[type_index];
     const double column_width = column_box.width;
     if (y_left - column_width < -c.width / 2) break;
@@ -146,10 +154,12 @@ void BuildWall(Scene& scene, const WallParams& wall, int layer, double front_x, 
       o.size = {t.depth, t.width, t.height};
       const double yaw = Uniform(rng, -wall.max_yaw_deg, wall.max_yaw_deg) * kDeg;
       const double roll = Uniform(rng, -wall.max_roll_deg, wall.max_roll_deg) * kDeg;
-      const double dx = Uniform(rng, -wall.depth_jitter, wall.depth_jitter) - (proud ? wall.misaligned_shift : 0);
-      const double y = (wall.mix == WallParams::Mix::kPerBox && t.width < column_width)
-                           ? y_centre + Uniform(rng, -(column_width - t.width) / 2, (column_width - t.width) / 2)
-                           : y_centre;
+      const double dx =
+          Uniform(rng, -wall.depth_jitter, wall.depth_jitter) - (proud ? wall.misaligned_shift : 0);
+      const double y =
+          (wall.mix == WallParams::Mix::kPerBox && t.width < column_width)
+              ? y_centre + Uniform(rng, -(column_width - t.width) / 2, (column_width - t.width) / 2)
+              : y_centre;
       o.T_container_object = Eigen::Translation3d(front_x + t.depth / 2 + dx, y, z + t.height / 2) *
                              Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
                              Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());

@@ -6,11 +6,10 @@
 // Box frame B: origin at the box centre, x along its depth (into the container), y along its
 // width (left), z along its height (up); the front face is the -x face, the one the sensor sees.
 
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "vision/status.hpp"
 
@@ -19,22 +18,22 @@ namespace stevedore::sim {
 /// A rectangle on a box's front face that changes only reflectivity/colour (label, tape).
 struct FacePatch {
   double y_min = 0, y_max = 0, z_min = 0, z_max = 0;  ///< in box-frame y/z [m]
-  double reflectivity = 0.9;                           ///< [0, 1]
-  uint8_t r = 240, g = 240, b = 240;                   ///< colour for coloured scans
+  double reflectivity = 0.9;                          ///< [0, 1]
+  uint8_t r = 240, g = 240, b = 240;                  ///< colour for coloured scans
 };
 
 /// A carton or a sack: a rounded box with a bulging front face.
 struct SceneObject {
   enum class Kind { kBox, kSack };
   Kind kind = Kind::kBox;
-  int id = 0;                    ///< box id >= 1 (sacks also get ids, but label 0 in the GT)
-  int layer = 0;                 ///< 0 = front wall of the pile, 1 = the wall behind it
-  int column = 0, row = 0;       ///< position in the wall (row 0 on the floor)
+  int id = 0;               ///< box id >= 1 (sacks also get ids, but label 0 in the GT)
+  int layer = 0;            ///< 0 = front wall of the pile, 1 = the wall behind it
+  int column = 0, row = 0;  ///< position in the wall (row 0 on the floor)
   Eigen::Isometry3d T_container_object = Eigen::Isometry3d::Identity();
   Eigen::Vector3d size = Eigen::Vector3d::Zero();  ///< depth (x), width (y), height (z) [m]
-  double edge_radius = 0.006;    ///< rounding of all edges [m]; cartons 0.004-0.010
-  double front_bulge = 0.0;      ///< outward bulge of the front-face centre [m]
-  double reflectivity = 0.55;    ///< diffuse reflectivity of the surface [0, 1]
+  double edge_radius = 0.006;        ///< rounding of all edges [m]; cartons 0.004-0.010
+  double front_bulge = 0.0;          ///< outward bulge of the front-face centre [m]
+  double reflectivity = 0.55;        ///< diffuse reflectivity of the surface [0, 1]
   uint8_t r = 181, g = 140, b = 96;  ///< surface colour (brown cardboard)
   std::vector<FacePatch> patches;
 };
@@ -64,31 +63,31 @@ struct BoxType {
 struct WallParams {
   std::vector<BoxType> catalogue = {{0.48, 0.31, 0.40}};  ///< carton types
   enum class Mix { kUniform, kPerColumn, kPerBox };
-  Mix mix = Mix::kUniform;        ///< which type each column / box gets
-  double front_x = 1.0;           ///< X of the front faces of the front layer [m]
+  Mix mix = Mix::kUniform;                ///< which type each column / box gets
+  double front_x = 1.0;                   ///< X of the front faces of the front layer [m]
   double gap_min = 0.0, gap_max = 0.030;  ///< horizontal gap between columns [m] (0 = touching)
-  double depth_jitter = 0.010;    ///< uniform +- offset of each box along X [m]
-  double max_yaw_deg = 1.5;       ///< uniform +- rotation about Z [deg]
-  double max_roll_deg = 0.7;      ///< uniform +- rotation about X [deg]
+  double depth_jitter = 0.010;            ///< uniform +- offset of each box along X [m]
+  double max_yaw_deg = 1.5;               ///< uniform +- rotation about Z [deg]
+  double max_roll_deg = 0.7;              ///< uniform +- rotation about X [deg]
   double edge_radius_min = 0.004, edge_radius_max = 0.010;  ///< [m]
-  double bulge_max = 0.004;       ///< front bulge drawn in [0, bulge_max] [m]
-  double label_probability = 0.6; ///< chance of a shipping label on a front face
-  double tape_probability = 0.5;  ///< chance of a tape strip across a front face
-  int sack_rows = 0;              ///< bottom rows filled with sacks instead of cartons
-  double unload_fraction = 0.0;   ///< fraction of front columns with their top rows unloaded
-  int unload_max_rows = 0;        ///< at most this many rows removed from such a column
-  int misaligned_column = -1;     ///< index of a column shifted towards the sensor; -1 = none
-  double misaligned_shift = 0.12; ///< how far that column stands proud [m]
-  bool back_layer = true;         ///< a second wall behind the first
+  double bulge_max = 0.004;        ///< front bulge drawn in [0, bulge_max] [m]
+  double label_probability = 0.6;  ///< chance of a shipping label on a front face
+  double tape_probability = 0.5;   ///< chance of a tape strip across a front face
+  int sack_rows = 0;               ///< bottom rows filled with sacks instead of cartons
+  double unload_fraction = 0.0;    ///< fraction of front columns with their top rows unloaded
+  int unload_max_rows = 0;         ///< at most this many rows removed from such a column
+  int misaligned_column = -1;      ///< index of a column shifted towards the sensor; -1 = none
+  double misaligned_shift = 0.12;  ///< how far that column stands proud [m]
+  bool back_layer = true;          ///< a second wall behind the first
 };
 
 /// Sensor placement and sweep of a scene preset.
 struct SensorPlacement {
-  double distance = 2.1;     ///< from the front faces along X [m]
-  double y = 0.35;           ///< lateral position (left of the centre line) [m]
-  double z = 1.55;           ///< height above the floor [m]
-  double yaw_deg = -6.0;     ///< turn about Z (negative = towards the right) [deg]
-  double pitch_deg = 0.0;    ///< tilt of the sweep centre about y [deg]
+  double distance = 2.1;           ///< from the front faces along X [m]
+  double y = 0.35;                 ///< lateral position (left of the centre line) [m]
+  double z = 1.55;                 ///< height above the floor [m]
+  double yaw_deg = -6.0;           ///< turn about Z (negative = towards the right) [deg]
+  double pitch_deg = 0.0;          ///< tilt of the sweep centre about y [deg]
   double sweep_start_deg = -24.0;  ///< first profile's tilt (negative = up) [deg]
   double sweep_end_deg = 38.0;     ///< last profile's tilt [deg]
 };

@@ -49,7 +49,9 @@ Eigen::Vector3d BeamDirection(const LidarParams& lidar, int beam) {
   return {std::cos(theta), std::sin(theta), 0.0};
 }
 
-int PlaneId(int object_index, BoxFace face) { return 6 + 6 * object_index + static_cast<int>(face); }
+int PlaneId(int object_index, BoxFace face) {
+  return 6 + 6 * object_index + static_cast<int>(face);
+}
 
 const char* FaceName(BoxFace f) {
   static const char* names[] = {"front", "back", "left", "right", "bottom", "top"};
@@ -153,7 +155,8 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
         const double rssi_n = lidar.rssi_noise > 0 ? rssi_noise(rng) : 0.0;
         if (hit.kind == SurfaceKind::kNone) continue;  // stays kNoEcho
         double r = hit.t + noise;
-        if (lidar.range_quantum_m > 0) r = std::round(r / lidar.range_quantum_m) * lidar.range_quantum_m;
+        if (lidar.range_quantum_m > 0)
+          r = std::round(r / lidar.range_quantum_m) * lidar.range_quantum_m;
         if (r < lidar.min_range_m || r > lidar.max_range_m) {
           scan.status[i] = ReturnStatus::kOutOfRange;
           continue;
@@ -163,8 +166,9 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
                                           static_cast<float>(p.z()));
         scan.status[i] = ReturnStatus::kValid;
         const double cos_i = std::abs(hit.normal.dot(R_CS * d_S));
-        const double rssi = lidar.rssi_gain * hit.reflectivity * (0.3 + 0.7 * cos_i) *
-                                (2.5 / r) * (2.5 / r) + rssi_n;
+        const double rssi =
+            lidar.rssi_gain * hit.reflectivity * (0.3 + 0.7 * cos_i) * (2.5 / r) * (2.5 / r) +
+            rssi_n;
         scan.intensity[i] = static_cast<float>(std::clamp(std::round(rssi), 1.0, 65534.0));
         if (params.colour) scan.rgb[i] = {hit.r, hit.g, hit.b};
         cells[i] = {static_cast<float>(r), hit.object_index, static_cast<uint8_t>(hit.kind),
@@ -200,10 +204,12 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
       const int fr = static_cast<int>(far / cols), fc = static_cast<int>(far % cols);
       const ProfileGeometry g = Profile(params.sweep, fr);
       const Eigen::Vector3d d_S = g.R_S_profile * BeamDirection(lidar, fc);
-      const Eigen::Vector3d p_far((*scan.points)[far].x, (*scan.points)[far].y, (*scan.points)[far].z);
+      const Eigen::Vector3d p_far((*scan.points)[far].x, (*scan.points)[far].y,
+                                  (*scan.points)[far].z);
       const double r_far = (p_far - g.origin_S).norm();
       double r = r_far + w * (cells[near].true_range - cells[far].true_range);
-      if (lidar.range_quantum_m > 0) r = std::round(r / lidar.range_quantum_m) * lidar.range_quantum_m;
+      if (lidar.range_quantum_m > 0)
+        r = std::round(r / lidar.range_quantum_m) * lidar.range_quantum_m;
       const Eigen::Vector3d p = g.origin_S + r * d_S;
       (*scan.points)[far] = pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
                                           static_cast<float>(p.z()));
@@ -233,7 +239,11 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
   const Eigen::Isometry3d T_SC = T_CS.inverse();
 
   // Planes: container surfaces 1..5, then six faces per object.
-  struct ContainerPlane { const char* kind; Eigen::Vector3d n; Eigen::Vector3d p; };
+  struct ContainerPlane {
+    const char* kind;
+    Eigen::Vector3d n;
+    Eigen::Vector3d p;
+  };
   const Container& cont = scene.container;
   const ContainerPlane container_planes[] = {
       {"floor", Eigen::Vector3d::UnitZ(), Eigen::Vector3d::Zero()},
@@ -277,7 +287,8 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
       const SceneObject& o = scene.objects[static_cast<size_t>(cells[i].object)];
       if (o.kind != SceneObject::Kind::kBox) continue;
       truth.instance_label[i] = static_cast<uint32_t>(o.id);
-      truth.plane_label[i] = static_cast<uint32_t>(PlaneId(cells[i].object, static_cast<BoxFace>(cells[i].face)));
+      truth.plane_label[i] =
+          static_cast<uint32_t>(PlaneId(cells[i].object, static_cast<BoxFace>(cells[i].face)));
     } else {
       truth.plane_label[i] = static_cast<uint32_t>(cells[i].kind);  // kFloor = 1 ... kBackWall = 5
     }
@@ -291,7 +302,8 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
   // Boxes: pose, faces and what the sensor can see of the front face.
   std::vector<int> box_points(scene.objects.size() + 2, 0);
   for (uint32_t l : truth.instance_label) box_points[l]++;
-  const double first_beam = lidar.first_beam_deg, last_beam = lidar.first_beam_deg + (cols - 1) * lidar.beam_step_deg;
+  const double first_beam = lidar.first_beam_deg,
+               last_beam = lidar.first_beam_deg + (cols - 1) * lidar.beam_step_deg;
   const double sweep_lo = std::min(params.sweep.start, params.sweep.end);
   const double sweep_hi = std::max(params.sweep.start, params.sweep.end);
   for (size_t oi = 0; oi < scene.objects.size(); ++oi) {
@@ -356,8 +368,10 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
         v_lo = std::min(v_lo, v - dv / 2), v_hi = std::max(v_hi, v + dv / 2);
       }
     bt.visible_fraction = static_cast<double>(seen) / (nu * nv);
-    if (seen > 0) bt.visible = face_rect(u_lo, u_hi, v_lo, v_hi);
-    else bt.visible = face_rect(0, 0, 0, 0);
+    if (seen > 0)
+      bt.visible = face_rect(u_lo, u_hi, v_lo, v_hi);
+    else
+      bt.visible = face_rect(0, 0, 0, 0);
     truth.boxes.push_back(bt);
   }
   result.truth_ms = MsSince(t_truth);

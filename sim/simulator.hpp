@@ -39,9 +39,9 @@ struct LidarParams {
 struct SweepParams {
   enum class Kind { kTilt, kLinear };
   Kind kind = Kind::kTilt;
-  int profiles = 1200;              ///< profiles per sweep (real cell: 1000-1400)
-  double start = -24.0;             ///< first tilt [deg] or linear position [m]
-  double end = 38.0;                ///< last tilt [deg] or linear position [m]
+  int profiles = 1200;                      ///< profiles per sweep (real cell: 1000-1400)
+  double start = -24.0;                     ///< first tilt [deg] or linear position [m]
+  double end = 38.0;                        ///< last tilt [deg] or linear position [m]
   double encoder_ticks_per_unit = 10000.0;  ///< encoder ticks per degree (tilt) or metre
   Status Validate() const;
 };
@@ -49,8 +49,8 @@ struct SweepParams {
 struct SimParams {
   LidarParams lidar;
   SweepParams sweep;
-  bool colour = false;   ///< also fill scan.rgb from surface colours (for colour segmenters)
-  int threads = 0;       ///< 0 = hardware concurrency; the result does not depend on it
+  bool colour = false;  ///< also fill scan.rgb from surface colours (for colour segmenters)
+  int threads = 0;      ///< 0 = hardware concurrency; the result does not depend on it
   Status Validate() const;
 };
 
@@ -58,8 +58,8 @@ struct SimParams {
 SimParams ParamsForPreset(const ScenePreset& preset);
 
 struct SimResult {
-  Scan scan;                 ///< organised profiles x beams, sensor frame
-  GroundTruth truth;         ///< boxes, planes, per-point labels (same order as scan)
+  Scan scan;                         ///< organised profiles x beams, sensor frame
+  GroundTruth truth;                 ///< boxes, planes, per-point labels (same order as scan)
   double cast_ms = 0, truth_ms = 0;  ///< timings [ms]
 };
 

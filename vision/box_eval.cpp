@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <opencv2/imgproc.hpp>
 
 namespace stevedore {
@@ -55,7 +54,8 @@ double FaceIoU(const FaceRectangle& a, const FaceRectangle& b, const Eigen::Isom
 
 BoxEvalResult EvaluateBoxes(const std::vector<FaceRectangle>& dets,
                             const std::vector<ReferenceBox>& refs,
-                            const Eigen::Isometry3d& T, const BoxEvalParams& params) {
+                            const Eigen::Isometry3d& T,
+                            const BoxEvalParams& params) {
   BoxEvalResult out;
   out.detections = static_cast<int>(dets.size());
   out.references = static_cast<int>(refs.size());
@@ -85,11 +85,13 @@ BoxEvalResult EvaluateBoxes(const std::vector<FaceRectangle>& dets,
     std::vector<int> d_match(dets.size(), -1), r_match(refs.size(), -1);
     for (const Pair& p : pairs) {
       if (p.iou < s->iou) break;
-      if (d_match[static_cast<size_t>(p.d)] >= 0 || r_match[static_cast<size_t>(p.r)] >= 0) continue;
+      if (d_match[static_cast<size_t>(p.d)] >= 0 || r_match[static_cast<size_t>(p.r)] >= 0)
+        continue;
       d_match[static_cast<size_t>(p.d)] = p.r;
       r_match[static_cast<size_t>(p.r)] = p.d;
       if (s == &out.loose) {
-        const FaceRectangle &a = dets[static_cast<size_t>(p.d)], &b = refs[static_cast<size_t>(p.r)].face;
+        const FaceRectangle &a = dets[static_cast<size_t>(p.d)],
+                            &b = refs[static_cast<size_t>(p.r)].face;
         BoxMatch m;
         m.detection = p.d, m.reference = p.r, m.iou = p.iou;
         m.center_error_m = (a.center - b.center).norm();
@@ -107,7 +109,8 @@ BoxEvalResult EvaluateBoxes(const std::vector<FaceRectangle>& dets,
         // Unmatched: a false positive unless it mostly covers a box that is not required.
         bool on_optional = false;
         for (size_t j = 0; j < refs.size(); ++j)
-          if (!refs[j].required && inter[i][j] >= params.part_share * Area(pd[i])) on_optional = true;
+          if (!refs[j].required && inter[i][j] >= params.part_share * Area(pd[i]))
+            on_optional = true;
         if (!on_optional) ++s->fp;
       }
     }
@@ -120,7 +123,8 @@ BoxEvalResult EvaluateBoxes(const std::vector<FaceRectangle>& dets,
     if (!refs[j].required) continue;
     int parts = 0;
     for (size_t i = 0; i < dets.size(); ++i)
-      if (inter[i][j] >= params.part_share * Area(pd[i]) && inter[i][j] < 0.8 * Area(pr[j])) ++parts;
+      if (inter[i][j] >= params.part_share * Area(pd[i]) && inter[i][j] < 0.8 * Area(pr[j]))
+        ++parts;
     if (parts >= 2) ++out.over_segmented;
   }
   for (size_t i = 0; i < dets.size(); ++i) {

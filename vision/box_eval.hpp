@@ -4,10 +4,9 @@
 // (the thesis's threshold) and, reported beside it, at 0.5; over- and under-segmentation as
 // in the thesis's Table 5-3; geometry errors of the matched pairs.
 
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "vision/status.hpp"
 
@@ -49,8 +48,8 @@ struct BoxMatch {
 struct BoxEvalResult {
   int detections = 0, references = 0, required = 0;
   ScoreAt strict, loose;
-  int over_segmented = 0;   ///< references split into >= 2 detections
-  int under_segmented = 0;  ///< sum over detections holding n >= 2 references of n - 1
+  int over_segmented = 0;         ///< references split into >= 2 detections
+  int under_segmented = 0;        ///< sum over detections holding n >= 2 references of n - 1
   std::vector<BoxMatch> matches;  ///< at iou_loose, one-to-one
   double median_center_error_m = 0, median_normal_error_deg = 0, median_size_error_m = 0;
 };
@@ -62,6 +61,8 @@ BoxEvalResult EvaluateBoxes(const std::vector<FaceRectangle>& detections,
                             const BoxEvalParams& params = {});
 
 /// IoU of two face rectangles projected onto the pile plane.
-double FaceIoU(const FaceRectangle& a, const FaceRectangle& b, const Eigen::Isometry3d& T_sensor_pile);
+double FaceIoU(const FaceRectangle& a,
+               const FaceRectangle& b,
+               const Eigen::Isometry3d& T_sensor_pile);
 
 }  // namespace stevedore

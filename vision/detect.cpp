@@ -38,7 +38,7 @@ DetectParams ThesisParams() {
   p.projection.edge_curvature = 1.0;  // z-normal only, no edge vote
   p.projection.edge_znormal = 0.0;
   p.projection.edge_share = 1.0;
-  p.watershed.threshold = 0.0;        // Otsu
+  p.watershed.threshold = 0.0;  // Otsu
   p.watershed.min_threshold = 0.0;
   p.watershed.open_iterations = 0;
   p.post.method = PostProcessParams::Method::kThesis;
@@ -58,7 +58,8 @@ std::pair<double, double> RobustExtent(std::vector<double>& values, double bin, 
   const double lo = *mn;
   const int nbins = std::max(1, static_cast<int>(std::ceil((*mx - lo) / bin)) + 1);
   std::vector<int> h(static_cast<size_t>(nbins), 0);
-  for (double v : values) h[static_cast<size_t>(std::min(nbins - 1, static_cast<int>((v - lo) / bin)))]++;
+  for (double v : values)
+    h[static_cast<size_t>(std::min(nbins - 1, static_cast<int>((v - lo) / bin)))]++;
   std::vector<int> nonzero;
   for (int c : h)
     if (c > 0) nonzero.push_back(c);
@@ -85,8 +86,16 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     return det;
   }
   det.point_labels.assign(scan.size(), 0);
-  if (scan.CountValid() == 0) {
+  const size_t valid = scan.CountValid();
+  if (valid == 0) {
     det.status = FailedPrecondition("the scan has no valid point");
+    return det;
+  }
+  size_t in_front = 0;
+  for (size_t i = 0; i < scan.size(); ++i) in_front += scan.IsValid(i) && (*scan.points)[i].x > 0;
+  if (in_front == 0) {
+    det.status = FailedPrecondition("all " + std::to_string(valid) +
+                                    " points are behind the sensor (x <= 0 in the sensor frame)");
     return det;
   }
 
@@ -131,7 +140,8 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   {
     cv::Mat1b mask = det.image.depth == det.image.depth;  // non-empty (NaN != NaN)
     mask.setTo(0, det.image.boundary);
-    const int steps = static_cast<int>(std::lround(params.geometry.grow_m / det.image.pixel_size_m));
+    const int steps =
+        static_cast<int>(std::lround(params.geometry.grow_m / det.image.pixel_size_m));
     det.regions = GrowRegions(det.post.labels, mask, steps);
   }
   const cv::Mat1i& labels = det.regions;
@@ -154,7 +164,8 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     rej.image_label = seg.label;
     rej.num_points = static_cast<int>(idx.size());
     if (static_cast<int>(idx.size()) < g.min_points) {
-      rej.reason = "too few points (" + std::to_string(idx.size()) + " < " + std::to_string(g.min_points) + ")";
+      rej.reason = "too few points (" + std::to_string(idx.size()) + " < " +
+                   std::to_string(g.min_points) + ")";
       det.rejected.push_back(rej);
       continue;
     }
@@ -189,7 +200,8 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
       continue;
     }
     if (rmse > g.max_plane_rmse_m) {
-      rej.reason = "not flat (plane RMSE " + std::to_string(rmse * 1000).substr(0, 4) + " mm): a sack?";
+      rej.reason =
+          "not flat (plane RMSE " + std::to_string(rmse * 1000).substr(0, 4) + " mm): a sack?";
       det.rejected.push_back(rej);
       continue;
     }
@@ -197,13 +209,15 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     const double ang = seg.rotated.angle * M_PI / 180;
     const Eigen::Vector3d a1_img = std::cos(ang) * pile_x - std::sin(ang) * pile_y;
     const Eigen::Vector3d a2_img = std::sin(ang) * pile_x + std::cos(ang) * pile_y;
-    Eigen::Vector3d x_axis = std::abs(a1_img.dot(pile_x)) >= std::abs(a2_img.dot(pile_x)) ? a1_img : a2_img;
+    Eigen::Vector3d x_axis =
+        std::abs(a1_img.dot(pile_x)) >= std::abs(a2_img.dot(pile_x)) ? a1_img : a2_img;
     x_axis = (x_axis - x_axis.dot(n) * n).normalized();
     if (x_axis.dot(pile_x) < 0) x_axis = -x_axis;
     const Eigen::Vector3d y_axis = n.cross(x_axis);
     std::vector<double> px, py;
     px.reserve(pts.size()), py.reserve(pts.size());
-    for (const auto& p : pts) px.push_back((p - centroid).dot(x_axis)), py.push_back((p - centroid).dot(y_axis));
+    for (const auto& p : pts)
+      px.push_back((p - centroid).dot(x_axis)), py.push_back((p - centroid).dot(y_axis));
     const auto [x0, x1] = RobustExtent(px, g.extent_bin_m, g.extent_min_share);
     const auto [y0, y1] = RobustExtent(py, g.extent_bin_m, g.extent_min_share);
     DetectedBox box;
@@ -211,10 +225,12 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     box.height = y1 - y0;
     box.center = centroid + 0.5 * (x0 + x1) * x_axis + 0.5 * (y0 + y1) * y_axis;
     box.center -= plane->Distance(box.center) * plane->normal;
-    if (std::min(box.width, box.height) < g.min_size_m || std::max(box.width, box.height) > g.max_size_m) {
+    if (std::min(box.width, box.height) < g.min_size_m ||
+        std::max(box.width, box.height) > g.max_size_m) {
       rej.reason = "face size " + std::to_string(box.width).substr(0, 5) + " x " +
                    std::to_string(box.height).substr(0, 5) + " m outside [" +
-                   std::to_string(g.min_size_m).substr(0, 4) + ", " + std::to_string(g.max_size_m).substr(0, 4) + "]";
+                   std::to_string(g.min_size_m).substr(0, 4) + ", " +
+                   std::to_string(g.max_size_m).substr(0, 4) + "]";
       det.rejected.push_back(rej);
       continue;
     }
@@ -229,7 +245,8 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     box.num_points = static_cast<int>(idx.size());
     box.plane_rmse_m = rmse;
     box.fill = seg.fill;
-    box.confidence = std::clamp(seg.fill, 0.0, 1.0) * std::clamp(1.0 - rmse / g.max_plane_rmse_m, 0.0, 1.0);
+    box.confidence =
+        std::clamp(seg.fill, 0.0, 1.0) * std::clamp(1.0 - rmse / g.max_plane_rmse_m, 0.0, 1.0);
     box.image_label = seg.label;
     box.rect_px = seg.rotated;
     det.boxes.push_back(box);

@@ -47,20 +47,20 @@ std::string Text(double v) {
   return o.str();
 }
 
-#define D(NAME, MEMBER)                                                               \
-  Field {                                                                             \
-    NAME, "double", [](const DetectParams& p) { return Text(p.MEMBER); },             \
+#define D(NAME, MEMBER)                                                                      \
+  Field {                                                                                    \
+    NAME, "double", [](const DetectParams& p) { return Text(p.MEMBER); },                    \
         [](DetectParams& p, const std::string& t) { return ParseDouble(NAME, t, p.MEMBER); } \
   }
-#define I(NAME, MEMBER)                                                               \
-  Field {                                                                             \
-    NAME, "int", [](const DetectParams& p) { return std::to_string(p.MEMBER); },      \
+#define I(NAME, MEMBER)                                                                   \
+  Field {                                                                                 \
+    NAME, "int", [](const DetectParams& p) { return std::to_string(p.MEMBER); },          \
         [](DetectParams& p, const std::string& t) { return ParseInt(NAME, t, p.MEMBER); } \
   }
-#define B(NAME, MEMBER)                                                               \
-  Field {                                                                             \
+#define B(NAME, MEMBER)                                                                           \
+  Field {                                                                                         \
     NAME, "bool", [](const DetectParams& p) { return std::string(p.MEMBER ? "true" : "false"); }, \
-        [](DetectParams& p, const std::string& t) { return ParseBool(NAME, t, p.MEMBER); } \
+        [](DetectParams& p, const std::string& t) { return ParseBool(NAME, t, p.MEMBER); }        \
   }
 
 const std::vector<Field>& Fields() {
@@ -72,11 +72,13 @@ const std::vector<Field>& Fields() {
       I("normals.threads", normals.threads),
       Field{"pile.method", "enum",
             [](const DetectParams& p) {
-              return std::string(p.pile.method == PileFrameParams::Method::kAuto ? "auto" : "three_points");
+              return std::string(p.pile.method == PileFrameParams::Method::kAuto ? "auto"
+                                                                                 : "three_points");
             },
             [](DetectParams& p, const std::string& t) -> Status {
               if (t == "auto") return p.pile.method = PileFrameParams::Method::kAuto, Status{};
-              if (t == "three_points") return p.pile.method = PileFrameParams::Method::kThreePoints, Status{};
+              if (t == "three_points")
+                return p.pile.method = PileFrameParams::Method::kThreePoints, Status{};
               return InvalidArgument("pile.method = '" + t + "' is not one of auto|three_points");
             },
             "auto|three_points"},
@@ -104,11 +106,14 @@ const std::vector<Field>& Fields() {
       D("watershed.marker_distance_m", watershed.marker_distance_m),
       Field{"post.method", "enum",
             [](const DetectParams& p) {
-              return std::string(p.post.method == PostProcessParams::Method::kEvidence ? "evidence" : "thesis");
+              return std::string(p.post.method == PostProcessParams::Method::kEvidence ? "evidence"
+                                                                                       : "thesis");
             },
             [](DetectParams& p, const std::string& t) -> Status {
-              if (t == "evidence") return p.post.method = PostProcessParams::Method::kEvidence, Status{};
-              if (t == "thesis") return p.post.method = PostProcessParams::Method::kThesis, Status{};
+              if (t == "evidence")
+                return p.post.method = PostProcessParams::Method::kEvidence, Status{};
+              if (t == "thesis")
+                return p.post.method = PostProcessParams::Method::kThesis, Status{};
               return InvalidArgument("post.method = '" + t + "' is not one of evidence|thesis");
             },
             "evidence|thesis"},

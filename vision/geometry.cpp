@@ -1,8 +1,7 @@
 #include "vision/geometry.hpp"
 
-#include <cmath>
-
 #include <Eigen/Eigenvalues>
+#include <cmath>
 
 namespace stevedore {
 

@@ -1,11 +1,10 @@
 #pragma once
 // Small typed geometry shared by the vision layer.
 
-#include <optional>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <optional>
+#include <vector>
 
 namespace stevedore {
 

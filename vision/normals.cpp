@@ -1,12 +1,11 @@
 #include "vision/normals.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
-
-#include <Eigen/Eigenvalues>
 
 #include "vision/parallel.hpp"
 
@@ -113,14 +112,17 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
       if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) break;
       const size_t j = static_cast<size_t>(rr) * cols + cc;
       if (!valid[j]) continue;
-      const float d = (pts[j].getVector3fMap() - pts[static_cast<size_t>(r) * cols + c].getVector3fMap()).norm();
+      const float d =
+          (pts[j].getVector3fMap() - pts[static_cast<size_t>(r) * cols + c].getVector3fMap())
+              .norm();
       if (d * d < r2) return d / static_cast<float>(k);
     }
     return 0.0f;
   };
   auto half_width = [&](float s) {
     if (s <= 0) return 1;
-    return std::clamp(static_cast<int>(std::lround(params.radius_m / s)), 1, params.max_stencil_half);
+    return std::clamp(static_cast<int>(std::lround(params.radius_m / s)), 1,
+                      params.max_stencil_half);
   };
 
   std::vector<size_t> counts(static_cast<size_t>(rows), 0);
@@ -133,8 +135,8 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
         const float sc = std::max(spacing(r, c, 0, 1), spacing(r, c, 0, -1));
         const float sr = std::max(spacing(r, c, 1, 0), spacing(r, c, -1, 0));
         const int hc = half_width(sc), hr = half_width(sr);
-        const int step_c = std::max(1, (hc + half_samples - 1) / half_samples);
-        const int step_r = std::max(1, (hr + half_samples - 1) / half_samples);
+        const int step_c = std::max(1, hc / half_samples);  // outermost sample within hc
+        const int step_r = std::max(1, hr / half_samples);
         Moments m;
         for (int dr = -half_samples * step_r; dr <= half_samples * step_r; dr += step_r) {
           const int rr = r + dr;
@@ -190,8 +192,8 @@ Expected<Normals> EstimateNormalsUnorganised(const Scan& scan, const NormalParam
   entries.reserve(n);
   for (size_t i = 0; i < n; ++i)
     if (scan.IsValid(i))
-      entries.push_back({key_of(coord(pts[i].x), coord(pts[i].y), coord(pts[i].z)),
-                         static_cast<uint32_t>(i)});
+      entries.push_back(
+          {key_of(coord(pts[i].x), coord(pts[i].y), coord(pts[i].z)), static_cast<uint32_t>(i)});
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
     return a.key != b.key ? a.key < b.key : a.index < b.index;
   });

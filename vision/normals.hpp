@@ -10,10 +10,9 @@
 // Output contract: for a point with fewer than `min_neighbours` accepted neighbours, or an
 // invalid point, normal = (NaN, NaN, NaN) and curvature = NaN.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "vision/scan.hpp"
 #include "vision/status.hpp"
@@ -21,11 +20,11 @@
 namespace stevedore {
 
 struct NormalParams {
-  double radius_m = 0.02;       ///< neighbourhood radius [m] (thesis 4.1.3: 2 cm); (0, 0.5]
-  int max_stencil_half = 8;     ///< organised: largest stencil half-width [cells]; >= 1
-  int samples_per_axis = 5;     ///< organised: stencil samples along each grid axis; >= 3, odd
-  int min_neighbours = 5;       ///< fewer accepted neighbours (incl. the point) -> NaN; >= 3
-  int threads = 0;              ///< 0 = all cores; results do not depend on it
+  double radius_m = 0.02;    ///< neighbourhood radius [m] (thesis 4.1.3: 2 cm); (0, 0.5]
+  int max_stencil_half = 8;  ///< organised: largest stencil half-width [cells]; >= 1
+  int samples_per_axis = 5;  ///< organised: stencil samples along each grid axis; >= 3, odd
+  int min_neighbours = 5;    ///< fewer accepted neighbours (incl. the point) -> NaN; >= 3
+  int threads = 0;           ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
 

@@ -18,8 +18,8 @@ inline int ResolveThreads(int requested) {
 /// Calls fn(begin, end) on `threads` threads over contiguous blocks of [0, n).
 template <typename Fn>
 void ParallelBlocks(size_t n, int threads, Fn&& fn) {
-  threads = static_cast<int>(std::min<size_t>(static_cast<size_t>(ResolveThreads(threads)),
-                                              std::max<size_t>(1, n)));
+  threads = static_cast<int>(
+      std::min<size_t>(static_cast<size_t>(ResolveThreads(threads)), std::max<size_t>(1, n)));
   if (threads <= 1) {
     fn(size_t{0}, n);
     return;

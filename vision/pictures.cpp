@@ -1,7 +1,6 @@
 #include "vision/pictures.hpp"
 
 #include <algorithm>
-
 #include <opencv2/imgproc.hpp>
 
 namespace stevedore {

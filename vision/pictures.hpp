@@ -2,11 +2,10 @@
 // Pictures of a detection for people: every stage of the segmentation as an image, and the
 // labels as colours on the points. Pure: returns images; the caller writes them.
 
+#include <opencv2/core.hpp>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "vision/detect.hpp"
 #include "vision/scan.hpp"

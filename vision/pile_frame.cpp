@@ -27,7 +27,8 @@ Status PileFrameParams::Validate() const {
 
 namespace {
 
-Eigen::Isometry3d FrameFrom(const Eigen::Vector3d& origin, const Eigen::Vector3d& x,
+Eigen::Isometry3d FrameFrom(const Eigen::Vector3d& origin,
+                            const Eigen::Vector3d& x,
                             const Eigen::Vector3d& z) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   const Eigen::Vector3d zz = z.normalized();
@@ -41,7 +42,8 @@ Eigen::Isometry3d FrameFrom(const Eigen::Vector3d& origin, const Eigen::Vector3d
 
 }  // namespace
 
-Expected<PileFrame> FindPileFrame(const Scan& scan, const Normals& normals,
+Expected<PileFrame> FindPileFrame(const Scan& scan,
+                                  const Normals& normals,
                                   const PileFrameParams& params) {
   if (Status s = params.Validate(); !s.ok()) return s;
   if (normals.normal.size() != scan.size())
@@ -100,7 +102,8 @@ Expected<PileFrame> FindPileFrame(const Scan& scan, const Normals& normals,
     const double d = -n.dot(a);
     size_t count = 0;
     for (uint32_t i : sample)
-      if (std::abs(n.dot(point(i)) + d) < params.inlier_distance_m && normal(i).dot(n) > 0.9) ++count;
+      if (std::abs(n.dot(point(i)) + d) < params.inlier_distance_m && normal(i).dot(n) > 0.9)
+        ++count;
     if (count > best_count) best_count = count, best = {n, d};
   }
   if (best_count < 50) return FailedPrecondition("no pile face: no plane holds 50 facing points");
@@ -115,7 +118,8 @@ Expected<PileFrame> FindPileFrame(const Scan& scan, const Normals& normals,
     }
     auto plane = FitPlane(inliers);
     if (!plane) return FailedPrecondition("no pile face: the face inliers are degenerate");
-    if (plane->normal.dot(-inliers.front()) < 0) plane->normal = -plane->normal, plane->d = -plane->d;
+    if (plane->normal.dot(-inliers.front()) < 0)
+      plane->normal = -plane->normal, plane->d = -plane->d;
     best = *plane;
     out.inliers = inliers.size();
     if (pass == 1) {
@@ -138,17 +142,19 @@ Expected<PileFrame> FindPileFrame(const Scan& scan, const Normals& normals,
   constexpr int kBins = 180;  // 0.5 deg bins over the folded 90 deg
   std::vector<double> hist(kBins, 0.0);
   std::vector<double> angles;
-  const size_t stride = std::max<size_t>(1, scan.size() / (4 * static_cast<size_t>(params.max_samples)));
+  const size_t stride =
+      std::max<size_t>(1, scan.size() / (4 * static_cast<size_t>(params.max_samples)));
   for (size_t i = 0; i < scan.size(); i += stride) {
     const Eigen::Vector3f& nf = normals.normal[i];
     if (!std::isfinite(nf.x())) continue;
     const Eigen::Vector3d n = nf.cast<double>();
     if (std::abs(n.dot(f)) > params.perpendicular_max_cos) continue;
     const Eigen::Vector3d m = n - n.dot(f) * f;
-    double a = std::atan2(m.dot(e2), m.dot(e1));           // (-pi, pi]
-    a = std::fmod(a + 4 * M_PI, M_PI / 2);                  // folded [0, pi/2)
+    double a = std::atan2(m.dot(e2), m.dot(e1));  // (-pi, pi]
+    a = std::fmod(a + 4 * M_PI, M_PI / 2);        // folded [0, pi/2)
     angles.push_back(a);
-    hist[static_cast<size_t>(std::min<int>(kBins - 1, static_cast<int>(a / (M_PI / 2) * kBins)))] += 1;
+    hist[static_cast<size_t>(std::min<int>(kBins - 1, static_cast<int>(a / (M_PI / 2) * kBins)))] +=
+        1;
   }
   out.axis_votes = static_cast<int>(angles.size());
   Eigen::Vector3d up;

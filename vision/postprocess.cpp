@@ -5,9 +5,8 @@
 #include <cmath>
 #include <map>
 #include <numeric>
-#include <set>
-
 #include <opencv2/imgproc.hpp>
+#include <set>
 
 namespace stevedore {
 
@@ -24,7 +23,8 @@ Status PostProcessParams::Validate() const {
   if (Status s = unit(overlap_iou, "overlap_iou"); !s.ok()) return s;
   if (!(min_side_m >= 0)) return OutOfRange("postprocess.min_side_m must be >= 0");
   if (!(small_sigma_k >= 0)) return OutOfRange("postprocess.small_sigma_k must be >= 0");
-  if (!(merge_distance_fraction >= 0)) return OutOfRange("postprocess.merge_distance_fraction must be >= 0");
+  if (!(merge_distance_fraction >= 0))
+    return OutOfRange("postprocess.merge_distance_fraction must be >= 0");
   if (!(keep_fraction >= 0)) return OutOfRange("postprocess.keep_fraction must be >= 0");
   return {};
 }
@@ -45,9 +45,11 @@ std::map<std::pair<int, int>, int> Adjacency(const cv::Mat1i& labels) {
       const int a = row[c];
       if (a <= 0) continue;
       if (c + 1 < labels.cols && row[c + 1] > 0 && row[c + 1] != a)
-        counts[static_cast<size_t>(std::min(a, row[c + 1])) * n + static_cast<size_t>(std::max(a, row[c + 1]))]++;
+        counts[static_cast<size_t>(std::min(a, row[c + 1])) * n +
+               static_cast<size_t>(std::max(a, row[c + 1]))]++;
       if (below && below[c] > 0 && below[c] != a)
-        counts[static_cast<size_t>(std::min(a, below[c])) * n + static_cast<size_t>(std::max(a, below[c]))]++;
+        counts[static_cast<size_t>(std::min(a, below[c])) * n +
+               static_cast<size_t>(std::max(a, below[c]))]++;
     }
   }
   std::map<std::pair<int, int>, int> adj;
@@ -59,7 +61,8 @@ std::map<std::pair<int, int>, int> Adjacency(const cv::Mat1i& labels) {
 
 int Find(std::vector<int>& parent, int x) {
   while (parent[static_cast<size_t>(x)] != x)
-    x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+    x = parent[static_cast<size_t>(x)] =
+        parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
   return x;
 }
 
@@ -86,7 +89,8 @@ cv::Mat1i Relabel(const cv::Mat1i& labels, std::vector<int>& parent, const std::
 /// Share of foreground pixels on the cut between regions a and b: the line perpendicular to
 /// the direction between their centroids, through the middle of the gap between their extents
 /// along that direction, clipped to the union's extent across.
-double CutLineForeground(const std::vector<cv::Point2f>& pa, const std::vector<cv::Point2f>& pb,
+double CutLineForeground(const std::vector<cv::Point2f>& pa,
+                         const std::vector<cv::Point2f>& pb,
                          const cv::Mat1b& binary) {
   if (pa.empty() || pb.empty()) return 0;
   auto mean = [](const std::vector<cv::Point2f>& p) {
@@ -100,16 +104,24 @@ double CutLineForeground(const std::vector<cv::Point2f>& pa, const std::vector<c
   if (len < 1e-3f) return 0;
   d *= 1.0f / len;
   // Snap to the image axes when close: cartons are mostly axis aligned in the pile frame.
-  if (std::abs(d.x) > 0.95f) d = {d.x > 0 ? 1.0f : -1.0f, 0};
-  else if (std::abs(d.y) > 0.95f) d = {0, d.y > 0 ? 1.0f : -1.0f};
+  if (std::abs(d.x) > 0.95f)
+    d = {d.x > 0 ? 1.0f : -1.0f, 0};
+  else if (std::abs(d.y) > 0.95f)
+    d = {0, d.y > 0 ? 1.0f : -1.0f};
   const cv::Point2f perp(-d.y, d.x);
   float a_max = -1e9f, b_min = 1e9f, lo = 1e9f, hi = -1e9f;
-  for (const auto& q : pa) a_max = std::max(a_max, (q - ca).dot(d)), lo = std::min(lo, (q - ca).dot(perp)), hi = std::max(hi, (q - ca).dot(perp));
-  for (const auto& q : pb) b_min = std::min(b_min, (q - ca).dot(d)), lo = std::min(lo, (q - ca).dot(perp)), hi = std::max(hi, (q - ca).dot(perp));
+  for (const auto& q : pa)
+    a_max = std::max(a_max, (q - ca).dot(d)), lo = std::min(lo, (q - ca).dot(perp)),
+    hi = std::max(hi, (q - ca).dot(perp));
+  for (const auto& q : pb)
+    b_min = std::min(b_min, (q - ca).dot(d)), lo = std::min(lo, (q - ca).dot(perp)),
+    hi = std::max(hi, (q - ca).dot(perp));
   // Only the overlap of the two regions across the cut counts.
   float a_lo = 1e9f, a_hi = -1e9f, b_lo = 1e9f, b_hi = -1e9f;
-  for (const auto& q : pa) a_lo = std::min(a_lo, (q - ca).dot(perp)), a_hi = std::max(a_hi, (q - ca).dot(perp));
-  for (const auto& q : pb) b_lo = std::min(b_lo, (q - ca).dot(perp)), b_hi = std::max(b_hi, (q - ca).dot(perp));
+  for (const auto& q : pa)
+    a_lo = std::min(a_lo, (q - ca).dot(perp)), a_hi = std::max(a_hi, (q - ca).dot(perp));
+  for (const auto& q : pb)
+    b_lo = std::min(b_lo, (q - ca).dot(perp)), b_hi = std::max(b_hi, (q - ca).dot(perp));
   lo = std::max(a_lo, b_lo), hi = std::min(a_hi, b_hi);
   if (hi - lo < 2) return 0;
   const float mid = 0.5f * (a_max + b_min);
@@ -144,7 +156,8 @@ double UnionFill(const std::vector<cv::Point2f>& pa, const std::vector<cv::Point
   return area > 0 ? std::min(1.0, px.size() / area) : 0.0;
 }
 
-PostProcessResult Evidence(const WatershedResult& ws, const ZNormalImage& image,
+PostProcessResult Evidence(const WatershedResult& ws,
+                           const ZNormalImage& image,
                            const PostProcessParams& params) {
   PostProcessResult out;
   cv::Mat1i labels = ws.labels.clone();
@@ -166,7 +179,8 @@ PostProcessResult Evidence(const WatershedResult& ws, const ZNormalImage& image,
     for (int r = 0; r < current.rows; ++r)
       for (int c = 0; c < current.cols; ++c)
         if (current(r, c) > 0)
-          pix[static_cast<size_t>(current(r, c))].emplace_back(static_cast<float>(c), static_cast<float>(r));
+          pix[static_cast<size_t>(current(r, c))].emplace_back(static_cast<float>(c),
+                                                               static_cast<float>(r));
     std::vector<std::pair<int, std::pair<int, int>>> pairs;
     for (const auto& [p, n] : adj) pairs.push_back({n, p});
     std::sort(pairs.rbegin(), pairs.rend());
@@ -233,19 +247,23 @@ PostProcessResult Thesis(const WatershedResult& ws, const PostProcessParams& par
   int ideal_n = 0;
   std::vector<size_t> small;
   for (size_t i = 0; i < segs.size(); ++i) {
-    if (segs[i].bbox.area() < small_limit) small.push_back(i);
-    else ideal_mean += segs[i].bbox.area(), ++ideal_n;
+    if (segs[i].bbox.area() < small_limit)
+      small.push_back(i);
+    else
+      ideal_mean += segs[i].bbox.area(), ++ideal_n;
   }
   ideal_mean = ideal_n ? ideal_mean / ideal_n : mean;
   // Small ones sorted by x; merge each with the nearest small candidate closer than a fraction
   // of its mean distance to all candidates.
-  std::sort(small.begin(), small.end(), [&](size_t a, size_t b) { return segs[a].bbox.x < segs[b].bbox.x; });
+  std::sort(small.begin(), small.end(),
+            [&](size_t a, size_t b) { return segs[a].bbox.x < segs[b].bbox.x; });
   int max_label = 0;
   for (const auto& s : segs) max_label = std::max(max_label, s.label);
   std::vector<int> parent(static_cast<size_t>(max_label) + 1);
   std::iota(parent.begin(), parent.end(), 0);
   auto centre = [&](size_t i) {
-    return cv::Point2d(segs[i].bbox.x + segs[i].bbox.width / 2.0, segs[i].bbox.y + segs[i].bbox.height / 2.0);
+    return cv::Point2d(segs[i].bbox.x + segs[i].bbox.width / 2.0,
+                       segs[i].bbox.y + segs[i].bbox.height / 2.0);
   };
   std::set<size_t> merged_small;
   for (size_t a = 0; a < small.size(); ++a) {
@@ -307,7 +325,8 @@ PostProcessResult Thesis(const WatershedResult& ws, const PostProcessParams& par
 
 }  // namespace
 
-PostProcessResult PostProcess(const WatershedResult& watershed, const ZNormalImage& image,
+PostProcessResult PostProcess(const WatershedResult& watershed,
+                              const ZNormalImage& image,
                               const PostProcessParams& params) {
   const auto t0 = std::chrono::steady_clock::now();
   PostProcessResult out = params.method == PostProcessParams::Method::kThesis

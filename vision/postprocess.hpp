@@ -9,9 +9,8 @@
 // edge in the thresholded z-normal image and their union is a rectangle; drop regions that
 // are too small, too thin or not rectangular. No area statistics, so mixed sizes are safe.
 
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "vision/projection.hpp"
 #include "vision/status.hpp"
@@ -28,17 +27,17 @@ struct PostProcessParams {
   double min_side_m = 0.08;             ///< regions narrower than this are dropped [m]
   double min_fill = 0.70;               ///< regions filling less of their rectangle are dropped
   // kThesis
-  double small_sigma_k = 1.0;           ///< too small: area < mean - k sigma
-  double merge_distance_fraction = 0.5; ///< merge if centre distance < this x mean distance
-  double keep_fraction = 0.5;           ///< keep unmerged small ones above this x ideal area
-  double overlap_iou = 0.0;             ///< prune rectangle pairs whose IoU exceeds this
+  double small_sigma_k = 1.0;            ///< too small: area < mean - k sigma
+  double merge_distance_fraction = 0.5;  ///< merge if centre distance < this x mean distance
+  double keep_fraction = 0.5;            ///< keep unmerged small ones above this x ideal area
+  double overlap_iou = 0.0;              ///< prune rectangle pairs whose IoU exceeds this
   Status Validate() const;
 };
 
 struct PostProcessResult {
-  cv::Mat1i labels;                     ///< final regions 1..N (0 = none)
+  cv::Mat1i labels;  ///< final regions 1..N (0 = none)
   std::vector<ImageSegment> segments;
-  std::vector<cv::Rect> thesis_rects;   ///< kThesis: the pruned rectangles, by segment
+  std::vector<cv::Rect> thesis_rects;  ///< kThesis: the pruned rectangles, by segment
   int merged = 0, dropped = 0;
   double elapsed_ms = 0;
 };

@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-
 #include <opencv2/imgproc.hpp>
 
 #include "vision/parallel.hpp"
@@ -77,10 +76,13 @@ double MeasureSpacing(const DensityGrid& face) {
 
 }  // namespace
 
-Expected<ZNormalImage> ProjectZNormals(const Scan& scan, const Normals& normals,
-                                       const PileFrame& frame, const ProjectionParams& params) {
+Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
+                                       const Normals& normals,
+                                       const PileFrame& frame,
+                                       const ProjectionParams& params) {
   if (Status s = params.Validate(); !s.ok()) return s;
-  if (!frame.status.ok()) return FailedPrecondition("projection needs a pile frame: " + frame.status.message());
+  if (!frame.status.ok())
+    return FailedPrecondition("projection needs a pile frame: " + frame.status.message());
   if (normals.normal.size() != scan.size())
     return InvalidArgument("projection: normals do not belong to this scan");
   const auto t0 = std::chrono::steady_clock::now();
@@ -121,7 +123,8 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan, const Normals& normals,
   img.spacing_m = MeasureSpacing(face);
   double px = params.pixel_size_m;
   if (px == 0) {
-    if (img.spacing_m <= 0) return FailedPrecondition("projection: cannot measure the point spacing");
+    if (img.spacing_m <= 0)
+      return FailedPrecondition("projection: cannot measure the point spacing");
     px = std::clamp(params.pixel_per_spacing * img.spacing_m, 0.0015, 0.010);
   }
   img.pixel_size_m = px;
@@ -234,10 +237,12 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan, const Normals& normals,
   // Pixel -> points index (CSR, points in scan order within a pixel).
   img.pixel_offsets.assign(static_cast<size_t>(rows) * cols + 1, 0);
   for (int32_t p : pix) img.pixel_offsets[static_cast<size_t>(p) + 1]++;
-  for (size_t p = 1; p < img.pixel_offsets.size(); ++p) img.pixel_offsets[p] += img.pixel_offsets[p - 1];
+  for (size_t p = 1; p < img.pixel_offsets.size(); ++p)
+    img.pixel_offsets[p] += img.pixel_offsets[p - 1];
   img.pixel_points.resize(kept.size());
   std::vector<uint32_t> fill(img.pixel_offsets.begin(), img.pixel_offsets.end() - 1);
-  for (size_t k = 0; k < kept.size(); ++k) img.pixel_points[fill[static_cast<size_t>(pix[k])]++] = kept[k];
+  for (size_t k = 0; k < kept.size(); ++k)
+    img.pixel_points[fill[static_cast<size_t>(pix[k])]++] = kept[k];
   img.projected = kept.size();
   img.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

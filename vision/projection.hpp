@@ -7,11 +7,10 @@
 // v in (v_max - (row + 1) * px, v_max - row * px]: row 0 is the top, columns run to the right
 // as the sensor sees the pile. Empty pixels: znormal 0, depth NaN, no points.
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "vision/normals.hpp"
 #include "vision/pile_frame.hpp"
@@ -21,47 +20,47 @@
 namespace stevedore {
 
 struct ProjectionParams {
-  double pixel_size_m = 0.0;   ///< image pixel edge [m]; 0 = pixel_per_spacing x the measured
-                               ///< point spacing on the face, clamped to [1.5, 10] mm
+  double pixel_size_m = 0.0;       ///< image pixel edge [m]; 0 = pixel_per_spacing x the measured
+                                   ///< point spacing on the face, clamped to [1.5, 10] mm
   double pixel_per_spacing = 0.5;  ///< see pixel_size_m; (0, 4]
-  int footprint_px = 5;        ///< laser footprint, square side [px] (thesis 4.1.5: k = 5); odd
+  int footprint_px = 5;            ///< laser footprint, square side [px] (thesis 4.1.5: k = 5); odd
   bool adaptive_footprint = false;  ///< footprint from the local point spacing instead of k
                                     ///< (the thesis's "deformable projection", 7.3)
-  double front_m = 0.30;       ///< project points up to this far in front of the face [m]
-  double behind_m = 1.00;      ///< and up to this far behind it [m]
-  double occlusion_m = 0.03;   ///< a point this far behind the front-most surface of its pixel
-                               ///< does not paint it (the wall seen through a gap) [m]
-  double depth_edge_m = 0.02;  ///< front-depth step between neighbouring pixels that makes a
-                               ///< boundary (z-normal 0) [m]
-  double edge_curvature = 0.005; ///< edge points: surface variation (normals.curvature) above
-                                 ///< this. The grooves between touching cartons bend the
-                                 ///< surface but barely tilt a 2 cm plane fit; measured on the
-                                 ///< simulator: faces p90 0.0035, within 12 mm of an edge
-                                 ///< p50 0.005-0.02. 1 = off (the thesis: z-normal only)
-  double edge_znormal = 0.90;    ///< edge points also: z-normal below this (thesis 4.1.4: 0.90)
-  int edge_window_px = 5;        ///< edge vote window [px]; odd
-  double edge_share = 0.30;      ///< a pixel is an edge (z-normal 0) when at least this share
-                                 ///< (and 2) of the front points in its window are edge points;
-                                 ///< unlike the max z-normal, a vote cannot be painted over by
-                                 ///< the footprints of the faces either side; 1 = off
-  int max_image_side = 6000;   ///< larger images are refused [px]
+  double front_m = 0.30;            ///< project points up to this far in front of the face [m]
+  double behind_m = 1.00;           ///< and up to this far behind it [m]
+  double occlusion_m = 0.03;        ///< a point this far behind the front-most surface of its pixel
+                                    ///< does not paint it (the wall seen through a gap) [m]
+  double depth_edge_m = 0.02;       ///< front-depth step between neighbouring pixels that makes a
+                                    ///< boundary (z-normal 0) [m]
+  double edge_curvature = 0.005;    ///< edge points: surface variation (normals.curvature) above
+                                    ///< this. The grooves between touching cartons bend the
+                                    ///< surface but barely tilt a 2 cm plane fit; measured on the
+                                    ///< simulator: faces p90 0.0035, within 12 mm of an edge
+                                    ///< p50 0.005-0.02. 1 = off (the thesis: z-normal only)
+  double edge_znormal = 0.90;       ///< edge points also: z-normal below this (thesis 4.1.4: 0.90)
+  int edge_window_px = 5;           ///< edge vote window [px]; odd
+  double edge_share = 0.30;         ///< a pixel is an edge (z-normal 0) when at least this share
+                                    ///< (and 2) of the front points in its window are edge points;
+                                    ///< unlike the max z-normal, a vote cannot be painted over by
+                                    ///< the footprints of the faces either side; 1 = off
+  int max_image_side = 6000;        ///< larger images are refused [px]
   Status Validate() const;
 };
 
 struct ZNormalImage {
-  cv::Mat1f znormal;           ///< max z-normal over the footprints, [0, 1]; 0 = empty/edge
-  cv::Mat1f depth;             ///< front-most height above the face plane [m]; NaN = empty
-  cv::Mat1b boundary;          ///< 255 on depth edges
-  cv::Mat1b edges;             ///< 255 where the edge vote says so
+  cv::Mat1f znormal;   ///< max z-normal over the footprints, [0, 1]; 0 = empty/edge
+  cv::Mat1f depth;     ///< front-most height above the face plane [m]; NaN = empty
+  cv::Mat1b boundary;  ///< 255 on depth edges
+  cv::Mat1b edges;     ///< 255 where the edge vote says so
   double pixel_size_m = 0;
-  double spacing_m = 0;        ///< measured point spacing on the face [m]
-  double u_min = 0, v_max = 0; ///< pile-frame coordinates of the image's top-left corner [m]
+  double spacing_m = 0;         ///< measured point spacing on the face [m]
+  double u_min = 0, v_max = 0;  ///< pile-frame coordinates of the image's top-left corner [m]
   Eigen::Isometry3d T_sensor_pile = Eigen::Isometry3d::Identity();
-  std::vector<int32_t> point_pixel;  ///< per scan point: row * cols + col, -1 = not projected
-  std::vector<uint8_t> point_front;  ///< per scan point: 1 = not occluded at its pixel
+  std::vector<int32_t> point_pixel;     ///< per scan point: row * cols + col, -1 = not projected
+  std::vector<uint8_t> point_front;     ///< per scan point: 1 = not occluded at its pixel
   std::vector<uint32_t> pixel_offsets;  ///< CSR: points of pixel p are
   std::vector<uint32_t> pixel_points;   ///< pixel_points[pixel_offsets[p] .. pixel_offsets[p+1])
-  size_t projected = 0;        ///< points that landed in the image
+  size_t projected = 0;                 ///< points that landed in the image
   double elapsed_ms = 0;
 
   /// Pile-frame (u, v) of a pixel centre, and back.

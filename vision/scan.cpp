@@ -6,11 +6,16 @@ namespace stevedore {
 
 const char* ReturnStatusName(ReturnStatus status) {
   switch (status) {
-    case ReturnStatus::kValid: return "valid";
-    case ReturnStatus::kNoEcho: return "no_echo";
-    case ReturnStatus::kOutOfRange: return "out_of_range";
-    case ReturnStatus::kDazzled: return "dazzled";
-    case ReturnStatus::kInvalid: return "invalid";
+    case ReturnStatus::kValid:
+      return "valid";
+    case ReturnStatus::kNoEcho:
+      return "no_echo";
+    case ReturnStatus::kOutOfRange:
+      return "out_of_range";
+    case ReturnStatus::kDazzled:
+      return "dazzled";
+    case ReturnStatus::kInvalid:
+      return "invalid";
   }
   return "unknown";
 }
@@ -83,7 +88,8 @@ Status Scan::Validate() const {
                     std::to_string(points->height) + " rows");
   for (size_t i = 0; i < status.size(); ++i) {
     const auto& p = (*points)[i];
-    if (status[i] != ReturnStatus::kValid && !(std::isnan(p.x) && std::isnan(p.y) && std::isnan(p.z)))
+    if (status[i] != ReturnStatus::kValid &&
+        !(std::isnan(p.x) && std::isnan(p.y) && std::isnan(p.z)))
       return Internal("scan point " + std::to_string(i) + " is " + ReturnStatusName(status[i]) +
                       " but has finite coordinates");
   }

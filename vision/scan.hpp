@@ -16,13 +16,14 @@
 // nothing (intensity 0 is written for them). `status` may be empty: then validity is
 // finiteness of x, y and z (IsValid handles both).
 
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
 
 #include "vision/status.hpp"
 
@@ -43,8 +44,8 @@ struct ProfileInfo {
   int64_t device_time_us = 0;  ///< sensor clock at the profile [us]; 0 if unknown
   int64_t host_time_us = 0;    ///< host clock when the profile arrived [us]; 0 if unknown
   int64_t encoder_ticks = 0;   ///< sweep encoder position [ticks]; 0 if no encoder
-  double sweep_angle_rad = std::numeric_limits<double>::quiet_NaN();  ///< tilt of the scan
-                                                                      ///< plane [rad]; NaN if none
+  double sweep_angle_rad = std::numeric_limits<double>::quiet_NaN();   ///< tilt of the scan
+                                                                       ///< plane [rad]; NaN if none
   double sweep_position_m = std::numeric_limits<double>::quiet_NaN();  ///< linear travel [m];
                                                                        ///< NaN if none
   bool operator==(const ProfileInfo&) const;

@@ -10,8 +10,8 @@ namespace stevedore {
 
 /// n x 3 CV_32F matrix over scan.points (row stride 16 bytes); shares the memory.
 inline cv::Mat AsMat(const Scan& scan) {
-  auto* data = const_cast<float*>(scan.points->points.empty() ? nullptr
-                                                               : scan.points->points[0].data);
+  auto* data =
+      const_cast<float*>(scan.points->points.empty() ? nullptr : scan.points->points[0].data);
   return cv::Mat(static_cast<int>(scan.size()), 3, CV_32F, data, sizeof(pcl::PointXYZ));
 }
 

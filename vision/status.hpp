@@ -14,14 +14,15 @@ enum class StatusCode {
   kOk = 0,
   kInvalidArgument,     ///< the caller's input is malformed (bad file, bad parameter)
   kNotFound,            ///< a named file, method or field does not exist
-  kFailedPrecondition,  ///< input is well formed but unusable here (e.g. no colour for a colour method)
+  kFailedPrecondition,  ///< input is well formed but unusable here (e.g. no colour for a colour
+                        ///< method)
   kOutOfRange,          ///< a value is outside its documented range
   kDataLoss,            ///< truncated or corrupted data
   kResourceExhausted,   ///< a size limit was hit
   kUnavailable,         ///< a device or peer cannot be reached
   kDeadlineExceeded,    ///< a timeout
   kCancelled,
-  kInternal,            ///< a bug: an invariant failed
+  kInternal,  ///< a bug: an invariant failed
 };
 
 const char* StatusCodeName(StatusCode code);
@@ -43,7 +44,9 @@ class [[nodiscard]] Status {
   std::string message_;
 };
 
-inline Status InvalidArgument(std::string m) { return {StatusCode::kInvalidArgument, std::move(m)}; }
+inline Status InvalidArgument(std::string m) {
+  return {StatusCode::kInvalidArgument, std::move(m)};
+}
 inline Status NotFound(std::string m) { return {StatusCode::kNotFound, std::move(m)}; }
 inline Status FailedPrecondition(std::string m) {
   return {StatusCode::kFailedPrecondition, std::move(m)};
@@ -59,7 +62,7 @@ inline Status Internal(std::string m) { return {StatusCode::kInternal, std::move
 template <typename T>
 class [[nodiscard]] Expected {
  public:
-  Expected(T value) : v_(std::move(value)) {}  // NOLINT: implicit by design
+  Expected(T value) : v_(std::move(value)) {}        // NOLINT: implicit by design
   Expected(Status status) : v_(std::move(status)) {  // NOLINT: implicit by design
     assert(!std::get<Status>(v_).ok() && "Expected built from an OK status carries no value");
   }
@@ -69,9 +72,18 @@ class [[nodiscard]] Expected {
     static const Status kOkStatus;
     return ok() ? kOkStatus : std::get<Status>(v_);
   }
-  T& value() & { assert(ok()); return std::get<T>(v_); }
-  const T& value() const& { assert(ok()); return std::get<T>(v_); }
-  T&& value() && { assert(ok()); return std::get<T>(std::move(v_)); }
+  T& value() & {
+    assert(ok());
+    return std::get<T>(v_);
+  }
+  const T& value() const& {
+    assert(ok());
+    return std::get<T>(v_);
+  }
+  T&& value() && {
+    assert(ok());
+    return std::get<T>(std::move(v_));
+  }
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }
   T* operator->() { return &value(); }

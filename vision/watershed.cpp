@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-
 #include <opencv2/imgproc.hpp>
 
 namespace stevedore {
@@ -25,7 +24,8 @@ Status WatershedParams::Validate() const {
   return {};
 }
 
-cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers, const cv::Mat1b& mask,
+cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers,
+                           const cv::Mat1b& mask,
                            const cv::Mat1f& priority) {
   // Hierarchical queue (Meyer's flooding): priorities quantised to 1/8 px levels, highest
   // first, FIFO within a level. O(pixels), deterministic.
@@ -63,7 +63,8 @@ cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers, const cv::Mat1b& mask,
       for (int j = 0; j < 4; ++j) {
         const int rr = r + dr[j], cc = c + dc[j];
         if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
-        if (labels(rr, cc) > 0 && priority(rr, cc) > best_p) best = labels(rr, cc), best_p = priority(rr, cc);
+        if (labels(rr, cc) > 0 && priority(rr, cc) > best_p)
+          best = labels(rr, cc), best_p = priority(rr, cc);
       }
       if (best == 0) continue;
       labels(r, c) = best;
@@ -109,20 +110,42 @@ std::vector<ImageSegment> DescribeSegments(const cv::Mat1i& labels) {
   int max_label = 0;
   for (int r = 0; r < labels.rows; ++r)
     for (int c = 0; c < labels.cols; ++c) max_label = std::max(max_label, labels(r, c));
-  std::vector<std::vector<cv::Point>> pixels(static_cast<size_t>(max_label) + 1);
-  for (int r = 0; r < labels.rows; ++r)
-    for (int c = 0; c < labels.cols; ++c)
-      if (labels(r, c) > 0) pixels[static_cast<size_t>(labels(r, c))].push_back({c, r});
+  // The convex hull of a region is the hull of its leftmost and rightmost pixel in every row:
+  // collect only those (at most two a row) instead of every pixel.
+  const size_t n = static_cast<size_t>(max_label) + 1;
+  std::vector<int> area(n, 0), row_min(n), row_max(n), last_row(n, -1);
+  std::vector<std::vector<cv::Point>> extremes(n);
+  auto flush = [&](size_t l) {
+    if (last_row[l] < 0) return;
+    extremes[l].push_back({row_min[l], last_row[l]});
+    if (row_max[l] != row_min[l]) extremes[l].push_back({row_max[l], last_row[l]});
+  };
+  for (int r = 0; r < labels.rows; ++r) {
+    const int* row = labels[r];
+    for (int c = 0; c < labels.cols; ++c) {
+      const int v = row[c];
+      if (v <= 0) continue;
+      const size_t l = static_cast<size_t>(v);
+      ++area[l];
+      if (last_row[l] != r) {
+        flush(l);
+        last_row[l] = r;
+        row_min[l] = row_max[l] = c;
+      } else {
+        row_max[l] = c;  // columns are visited in increasing order
+      }
+    }
+  }
+  for (size_t l = 1; l < n; ++l) flush(l);
   std::vector<ImageSegment> out;
-  for (int l = 1; l <= max_label; ++l) {
-    const auto& px = pixels[static_cast<size_t>(l)];
-    if (px.empty()) continue;
+  for (size_t l = 1; l < n; ++l) {
+    if (area[l] == 0) continue;
     ImageSegment s;
-    s.label = l;
-    s.area_px = static_cast<int>(px.size());
-    s.bbox = cv::boundingRect(px);
+    s.label = static_cast<int>(l);
+    s.area_px = area[l];
+    s.bbox = cv::boundingRect(extremes[l]);
     std::vector<cv::Point> hull;
-    cv::convexHull(px, hull);
+    cv::convexHull(extremes[l], hull);
     s.rotated = cv::minAreaRect(hull);
     // +1: a rectangle over pixel centres is one pixel short of the pixels' extent.
     const double rect_area = (s.rotated.size.width + 1.0) * (s.rotated.size.height + 1.0);

@@ -3,10 +3,9 @@
 // Euclidean distance transform, markers from the distance peaks, flooding from the markers,
 // contours and rectangles.
 
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "vision/projection.hpp"
 #include "vision/status.hpp"
@@ -14,13 +13,13 @@
 namespace stevedore {
 
 struct WatershedParams {
-  int gaussian_px = 3;          ///< Gaussian window [px] (thesis 4.1.6.1: 3 x 3); odd, 1 = none
-  double threshold = 0.0;       ///< foreground: z-normal above this; 0 = Otsu (thesis 4.1.6.1)
-  double min_threshold = 0.90;  ///< Otsu's threshold is never taken below this (thesis 4.1.4
-                                ///< found 0.90 separates faces from edges)
-  int close_iterations = 1;     ///< 3 x 3 dilations then as many erosions: fills holes
-                                ///< (thesis 4.1.6.2)
-  int open_iterations = 1;      ///< 3 x 3 erosions then dilations: cuts thin bridges
+  int gaussian_px = 3;              ///< Gaussian window [px] (thesis 4.1.6.1: 3 x 3); odd, 1 = none
+  double threshold = 0.0;           ///< foreground: z-normal above this; 0 = Otsu (thesis 4.1.6.1)
+  double min_threshold = 0.90;      ///< Otsu's threshold is never taken below this (thesis 4.1.4
+                                    ///< found 0.90 separates faces from edges)
+  int close_iterations = 1;         ///< 3 x 3 dilations then as many erosions: fills holes
+                                    ///< (thesis 4.1.6.2)
+  int open_iterations = 1;          ///< 3 x 3 erosions then dilations: cuts thin bridges
   double marker_distance_m = 0.02;  ///< markers: connected pixels farther than this from the
                                     ///< background [m]; absolute, so small and large cartons
                                     ///< both get one (a fraction of the global maximum, as
@@ -30,21 +29,21 @@ struct WatershedParams {
 
 /// One watershed region.
 struct ImageSegment {
-  int label = 0;               ///< >= 1
+  int label = 0;  ///< >= 1
   int area_px = 0;
-  cv::Rect bbox;               ///< axis-aligned bounding rectangle [px]
-  cv::RotatedRect rotated;     ///< minimum-area rectangle [px]
-  double fill = 0;             ///< area / rotated rectangle area
+  cv::Rect bbox;            ///< axis-aligned bounding rectangle [px]
+  cv::RotatedRect rotated;  ///< minimum-area rectangle [px]
+  double fill = 0;          ///< area / rotated rectangle area
 };
 
 struct WatershedResult {
   Status status = FailedPrecondition("SegmentWatershed was not called");
-  double threshold_used = 0;   ///< the z-normal threshold applied
-  cv::Mat1b smoothed;          ///< 8-bit z-normal after the Gaussian (z-normal x 255)
-  cv::Mat1b binary;            ///< foreground after morphology
-  cv::Mat1f distance;          ///< distance to the background [px]
-  cv::Mat1i markers;           ///< 0 = none, 1..M
-  cv::Mat1i labels;            ///< 0 = background, 1..N after flooding
+  double threshold_used = 0;  ///< the z-normal threshold applied
+  cv::Mat1b smoothed;         ///< 8-bit z-normal after the Gaussian (z-normal x 255)
+  cv::Mat1b binary;           ///< foreground after morphology
+  cv::Mat1f distance;         ///< distance to the background [px]
+  cv::Mat1i markers;          ///< 0 = none, 1..M
+  cv::Mat1i labels;           ///< 0 = background, 1..N after flooding
   std::vector<ImageSegment> segments;
   double elapsed_ms = 0;
 };
@@ -56,7 +55,8 @@ std::vector<ImageSegment> DescribeSegments(const cv::Mat1i& labels);
 
 /// Flooding from markers over `mask` in order of decreasing `priority` (a marker-controlled
 /// watershed without lines); pixels outside the mask stay 0.
-cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers, const cv::Mat1b& mask,
+cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers,
+                           const cv::Mat1b& mask,
                            const cv::Mat1f& priority);
 
 /// Grows labelled regions into unlabelled `mask` pixels by breadth-first steps (4-connected),

@@ -8,7 +8,9 @@ add_executable(stevedore
   detect_json.cpp
   cmd_simulate.cpp
   cmd_lms4000_decode.cpp
+  cmd_segment.cpp
 )
 target_link_libraries(stevedore PRIVATE stevedore_sim stevedore_vision nlohmann_json::nlohmann_json)
 target_link_libraries(stevedore PRIVATE stevedore_sensors)
 stevedore_set_warnings(stevedore)
+target_link_libraries(stevedore PRIVATE stevedore_segmenters)

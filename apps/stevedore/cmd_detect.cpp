@@ -2,7 +2,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
 #include <opencv2/imgcodecs.hpp>
 
 #include "apps/stevedore/cli.hpp"
@@ -40,7 +39,8 @@ void PrintTable(const Detection& det) {
     std::printf("%3d  %6.3f %6.3f %6.3f      %5.3f  %5.3f       %4.1f  %6d  %.2f\n", b.id,
                 b.center.x(), b.center.y(), b.center.z(), b.width, b.height, b.alpha_deg,
                 b.num_points, b.confidence);
-  std::printf("%zu boxes, %zu rejected candidates; timing [ms]:", det.boxes.size(), det.rejected.size());
+  std::printf("%zu boxes, %zu rejected candidates; timing [ms]:", det.boxes.size(),
+              det.rejected.size());
   for (const auto& [stage, ms] : det.timing_ms) std::printf(" %s %.1f", stage.c_str(), ms);
   std::printf("\n");
 }
@@ -49,12 +49,14 @@ int RunDetect(int argc, char** argv) {
   const std::string cmd = "detect";
   Args args(argc, argv, {"help"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "json", "debug-dir", "params", "threads", "set"}); !s.ok())
+  if (Status s = args.CheckKnown({"help", "json", "debug-dir", "params", "threads", "set"});
+      !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
-    std::printf("usage: stevedore detect SCAN [--json OUT|-] [--debug-dir DIR] [--params default|thesis]\n"
-                "       [--set STAGE.FIELD=VALUE ...]\n"
-                "                        [--threads N]\n");
+    std::printf(
+        "usage: stevedore detect SCAN [--json OUT|-] [--debug-dir DIR] [--params default|thesis]\n"
+        "       [--set STAGE.FIELD=VALUE ...]\n"
+        "                        [--threads N]\n");
     return kExitOk;
   }
   if (args.positionals().size() != 1) return FailUsage(cmd, "expects exactly one scan file");

@@ -26,14 +26,17 @@ int RunEval(int argc, char** argv) {
   const std::string cmd = "eval";
   Args args(argc, argv, {"help"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set"}); !s.ok())
+  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set"});
+      !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
-    std::printf("usage: stevedore eval [--scene NAME|all] [--seed N] [--seeds K] [--params default|thesis]\n"
-                "       [--set STAGE.FIELD=VALUE ...]\n"
-                "                      [--profiles N]\n"
-                "Simulates each scene, detects, and scores against the ground truth: precision,\n"
-                "recall and F1 at IoU 0.8 and 0.5, over/under-segmentation, geometry errors.\n");
+    std::printf(
+        "usage: stevedore eval [--scene NAME|all] [--seed N] [--seeds K] [--params "
+        "default|thesis]\n"
+        "       [--set STAGE.FIELD=VALUE ...]\n"
+        "                      [--profiles N]\n"
+        "Simulates each scene, detects, and scores against the ground truth: precision,\n"
+        "recall and F1 at IoU 0.8 and 0.5, over/under-segmentation, geometry errors.\n");
     return kExitOk;
   }
   auto params = ParamsByName(args.GetOr("params", "default"));
@@ -55,7 +58,9 @@ int RunEval(int argc, char** argv) {
     if (!p) return Fail(cmd, p.status());
     presets.push_back(*p);
   }
-  std::printf("| scene | seed | required | found | P@0.8 | R@0.8 | F1@0.8 | F1@0.5 | over | under | centre mm | normal deg | size mm | detect ms |\n");
+  std::printf(
+      "| scene | seed | required | found | P@0.8 | R@0.8 | F1@0.8 | F1@0.5 | over | under | centre "
+      "mm | normal deg | size mm | detect ms |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   double f1_sum = 0, f1_min = 1;
   int rows = 0;
@@ -68,14 +73,17 @@ int RunEval(int argc, char** argv) {
       if (!sim_result) return Fail(cmd, sim_result.status());
       const Detection det = DetectBoxes(sim_result->scan, *params);
       const auto refs = sim::ReferencesFromTruth(sim_result->truth);
-      const Eigen::Isometry3d T = det.status.ok() ? det.frame.T_sensor_pile : Eigen::Isometry3d::Identity();
+      const Eigen::Isometry3d T =
+          det.status.ok() ? det.frame.T_sensor_pile : Eigen::Isometry3d::Identity();
       const BoxEvalResult e = EvaluateBoxes(Faces(det), refs, T);
-      std::printf("| %s | %llu | %d | %d | %.3f | %.3f | %.3f | %.3f | %d | %d | %.1f | %.2f | %.1f | %.0f |\n",
-                  preset.name.c_str(), static_cast<unsigned long long>(seed), e.required,
-                  e.detections, e.strict.precision, e.strict.recall, e.strict.f1, e.loose.f1,
-                  e.over_segmented, e.under_segmented, e.median_center_error_m * 1000,
-                  e.median_normal_error_deg, e.median_size_error_m * 1000,
-                  det.timing_ms.count("total") ? det.timing_ms.at("total") : 0.0);
+      std::printf(
+          "| %s | %llu | %d | %d | %.3f | %.3f | %.3f | %.3f | %d | %d | %.1f | %.2f | %.1f | %.0f "
+          "|\n",
+          preset.name.c_str(), static_cast<unsigned long long>(seed), e.required, e.detections,
+          e.strict.precision, e.strict.recall, e.strict.f1, e.loose.f1, e.over_segmented,
+          e.under_segmented, e.median_center_error_m * 1000, e.median_normal_error_deg,
+          e.median_size_error_m * 1000,
+          det.timing_ms.count("total") ? det.timing_ms.at("total") : 0.0);
       std::fflush(stdout);
       f1_sum += e.strict.f1;
       f1_min = std::min(f1_min, e.strict.f1);

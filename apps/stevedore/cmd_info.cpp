@@ -45,8 +45,8 @@ int RunInfo(int argc, char** argv) {
   std::printf("  attributes%s%s%s%s\n", scan->HasIntensity() ? " intensity" : "",
               scan->HasRgb() ? " rgb" : "", scan->HasLabel() ? " label" : "",
               scan->profiles.empty() ? "" : " profiles");
-  std::printf("  bounds     x [%.3f, %.3f]  y [%.3f, %.3f]  z [%.3f, %.3f] m\n", lo[0], hi[0], lo[1],
-              hi[1], lo[2], hi[2]);
+  std::printf("  bounds     x [%.3f, %.3f]  y [%.3f, %.3f]  z [%.3f, %.3f] m\n", lo[0], hi[0],
+              lo[1], hi[1], lo[2], hi[2]);
   std::printf("  loaded in  %.1f ms\n", ms);
   return kExitOk;
 }

@@ -13,7 +13,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: stevedore simulate [--scene NAME] [--seed N] [--out DIR] [--profiles N] [--colour]\n"
-    "                          [--threads N]\n"
+    "                          [--threads N] [--sensor-distance M] [--sensor-y M] [--sensor-z M]\n"
     "       stevedore simulate --list\n"
     "Simulates one LMS4000 sweep of a container scene and prints its summary; with --out writes\n"
     "scan.ply, scan_unorganised.ply, ground_truth.json, labels_*.bin and pictures to DIR.\n"
@@ -26,7 +26,7 @@ int RunSimulate(int argc, char** argv) {
   Args args(argc, argv, {"list", "colour", "help"});
   if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"list", "colour", "help", "scene", "seed", "out", "profiles",
-                                  "threads"});
+                                  "threads", "sensor-distance", "sensor-y", "sensor-z"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
@@ -38,12 +38,16 @@ int RunSimulate(int argc, char** argv) {
   if (args.Has("list")) {
     for (const auto& p : sim::ScenePresets()) {
       const sim::Scene scene = sim::BuildScene(p, 1);
-      int cartons = 0, sacks = 0;
-      for (const auto& o : scene.objects)
-        (o.kind == sim::SceneObject::Kind::kBox ? cartons : sacks)++;
-      std::printf("%-18s %3d cartons%s  %s%s\n", p.name.c_str(), cartons,
+      int front = 0, behind = 0, sacks = 0;
+      for (const auto& o : scene.objects) {
+        if (o.kind == sim::SceneObject::Kind::kSack)
+          ++sacks;
+        else
+          (o.layer == 0 ? front : behind)++;
+      }
+      std::printf("%-18s %3d front + %3d behind%s  %s%s\n", p.name.c_str(), front, behind,
                   sacks ? (", " + std::to_string(sacks) + " sacks").c_str() : "",
-                  p.description.c_str(), &p == &sim::DefaultPreset() ? "" : "");
+                  p.description.c_str(), &p == &sim::DefaultPreset() ? " [default]" : "");
     }
     return kExitOk;
   }
@@ -61,6 +65,17 @@ int RunSimulate(int argc, char** argv) {
   params.threads = static_cast<int>(*threads);
   params.colour = args.Has("colour");
 
+  // Sensor placement overrides (metres in the container frame, see docs/frames.md).
+  for (const auto& [flag, field] :
+       {std::pair<const char*, double*>{"sensor-distance", &preset->sensor.distance},
+        {"sensor-y", &preset->sensor.y},
+        {"sensor-z", &preset->sensor.z}}) {
+    auto v = args.GetDouble(flag, *field);
+    if (!v) return Fail(cmd, v.status());
+    *field = *v;
+  }
+  if (!(preset->sensor.distance > 0.3 && preset->sensor.distance < 10))
+    return FailUsage(cmd, "--sensor-distance must be in (0.3, 10) m");
   const sim::Scene scene = sim::BuildScene(*preset, static_cast<uint64_t>(*seed));
   auto result = sim::Simulate(scene, params, static_cast<uint64_t>(*seed));
   if (!result) return Fail(cmd, result.status());
@@ -69,9 +84,10 @@ int RunSimulate(int argc, char** argv) {
   std::printf("%s", sim::Summary(*result).c_str());
   if (auto out = args.Get("out")) {
     if (Status s = sim::WriteSimulation(*result, *out); !s.ok()) return Fail(cmd, s);
-    std::printf("  written   %s/{scan.ply, scan_unorganised.ply, ground_truth.json, "
-                "labels_instance.bin, labels_plane.bin, range.png, intensity.png, truth.png}\n",
-                out->c_str());
+    std::printf(
+        "  written   %s/{scan.ply, scan_unorganised.ply, ground_truth.json, "
+        "labels_instance.bin, labels_plane.bin, range.png, intensity.png, truth.png}\n",
+        out->c_str());
   }
   return kExitOk;
 }

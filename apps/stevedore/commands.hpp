@@ -10,5 +10,6 @@ int RunSimulate(int argc, char** argv);
 int RunDetect(int argc, char** argv);
 int RunEval(int argc, char** argv);
 int RunLms4000Decode(int argc, char** argv);
+int RunSegment(int argc, char** argv);
 
 }  // namespace stevedore::cli

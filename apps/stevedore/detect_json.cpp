@@ -1,7 +1,6 @@
 #include "apps/stevedore/detect_json.hpp"
 
 #include <cmath>
-
 #include <nlohmann/json.hpp>
 
 namespace stevedore::cli {
@@ -35,7 +34,8 @@ std::string DetectionToJson(const Detection& det, const std::string& input, size
   j["boxes"] = boxes;
   nlohmann::json rejected = nlohmann::json::array();
   for (const RejectedCandidate& r : det.rejected)
-    rejected.push_back({{"center", Vec(r.center)}, {"num_points", r.num_points}, {"reason", r.reason}});
+    rejected.push_back(
+        {{"center", Vec(r.center)}, {"num_points", r.num_points}, {"reason", r.reason}});
   j["rejected"] = rejected;
   nlohmann::json timing;
   for (const auto& [stage, ms] : det.timing_ms) timing[stage] = Round(ms, 0.01);

@@ -7,6 +7,8 @@
 
 namespace stevedore::cli {
 
-std::string DetectionToJson(const Detection& detection, const std::string& input, size_t num_points);
+std::string DetectionToJson(const Detection& detection,
+                            const std::string& input,
+                            size_t num_points);
 
 }  // namespace stevedore::cli

@@ -1,4 +1,6 @@
 // stevedore: the command-line tool. A thin dispatcher; each subcommand lives in cmd_*.cpp.
+#include <malloc.h>
+
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -19,6 +21,7 @@ constexpr Command kCommands[] = {
      "simulate an LMS4000 container scan with ground truth (--list for the scenes)"},
     {"detect", stevedore::cli::RunDetect, "find the visible cartons of a PLY/PCD scan"},
     {"eval", stevedore::cli::RunEval, "score detection on simulated scenes against ground truth"},
+    {"segment", stevedore::cli::RunSegment, "run a plane segmenter on a scan (--list for methods)"},
     {"info", stevedore::cli::RunInfo, "load a PLY/PCD scan and print what it holds"},
     {"lms4000-decode", stevedore::cli::RunLms4000Decode, "decode LMDscandata of a capture"},
 };
@@ -32,6 +35,11 @@ void PrintUsage(std::FILE* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Keep freed memory in the heap: a scan's images and buffers are tens of MB, and returning
+  // them to the OS after every scan makes the next one pay a page fault per 4 KB (measured on
+  // the 2-core cell VM: the projection stage 256 ms -> 80 ms on repeated scans).
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
     PrintUsage(argc < 2 ? stderr : stdout);
     return argc < 2 ? stevedore::cli::kExitUsage : stevedore::cli::kExitOk;

@@ -53,9 +53,9 @@ TEST(Cli, NoCommandIsUsageError) {
 TEST(Cli, SimulateListsPresets) {
   const CliRun r = Stevedore("simulate --list");
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  for (const char* name : {"standard", "uniform_large", "uniform_medium", "uniform_small",
-                           "mixed_sizes", "touching", "rotated", "sparse_far_corner",
-                           "unloaded_rows", "misaligned_column", "sacks"})
+  for (const char* name :
+       {"standard", "uniform_large", "uniform_medium", "uniform_small", "mixed_sizes", "touching",
+        "rotated", "sparse_far_corner", "unloaded_rows", "misaligned_column", "sacks"})
     EXPECT_NE(r.out.find(name), std::string::npos) << name;
 }
 
@@ -63,18 +63,19 @@ TEST(Cli, SimulateSameSeedGivesIdenticalFiles) {
   namespace fs = std::filesystem;
   const fs::path base = fs::temp_directory_path() / "stevedore_cli_sim";
   fs::remove_all(base);
-  const CliRun a = Stevedore("simulate --scene rotated --seed 42 --profiles 200 --out " +
-                          (base / "a").string());
+  const CliRun a =
+      Stevedore("simulate --scene rotated --seed 42 --profiles 200 --out " + (base / "a").string());
   ASSERT_EQ(a.exit_code, 0) << a.out;
-  const CliRun b = Stevedore("simulate --scene rotated --seed 42 --profiles 200 --threads 1 --out " +
-                          (base / "b").string());
+  const CliRun b =
+      Stevedore("simulate --scene rotated --seed 42 --profiles 200 --threads 1 --out " +
+                (base / "b").string());
   ASSERT_EQ(b.exit_code, 0) << b.out;
-  const CliRun c = Stevedore("simulate --scene rotated --seed 43 --profiles 200 --out " +
-                          (base / "c").string());
+  const CliRun c =
+      Stevedore("simulate --scene rotated --seed 43 --profiles 200 --out " + (base / "c").string());
   ASSERT_EQ(c.exit_code, 0) << c.out;
-  for (const char* f : {"scan.ply", "scan_unorganised.ply", "ground_truth.json",
-                        "labels_instance.bin", "labels_plane.bin", "range.png", "intensity.png",
-                        "truth.png"}) {
+  for (const char* f :
+       {"scan.ply", "scan_unorganised.ply", "ground_truth.json", "labels_instance.bin",
+        "labels_plane.bin", "range.png", "intensity.png", "truth.png"}) {
     const std::string fa = Slurp(base / "a" / f);
     EXPECT_FALSE(fa.empty()) << f;
     EXPECT_EQ(fa, Slurp(base / "b" / f)) << f << " differs between two runs with one seed";
@@ -105,12 +106,15 @@ TEST(Cli, BadScanFilesGiveOneLineAndExit2) {
        "ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\n"
        "property float y\nproperty float z\nend_header\n\x01\x02\x03"},
       {"noxyz.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float a\nend_header\n1\n"},
-      {"empty.pcd", "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\n"
-                    "HEIGHT 1\nPOINTS 0\nDATA ascii\n"},
-      {"nan.pcd", "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"
-                  "HEIGHT 1\nPOINTS 1\nDATA ascii\nnan nan nan\n"},
-      {"absurd.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
-                     "property float x\nproperty float y\nproperty float z\nend_header\n"},
+      {"empty.pcd",
+       "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\n"
+       "HEIGHT 1\nPOINTS 0\nDATA ascii\n"},
+      {"nan.pcd",
+       "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"
+       "HEIGHT 1\nPOINTS 1\nDATA ascii\nnan nan nan\n"},
+      {"absurd.ply",
+       "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
+       "property float x\nproperty float y\nproperty float z\nend_header\n"},
   };
   for (const auto& [name, text] : cases) {
     std::ofstream(dir / name, std::ios::binary) << text;

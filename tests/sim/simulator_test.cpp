@@ -52,16 +52,20 @@ TEST(SimParams, ValidationNamesTheField) {
 }
 
 TEST(Presets, AllBuildWithPlausibleCounts) {
-  std::map<std::string, std::pair<int, int>> expected = {
-      {"uniform_large", {20, 28}}, {"uniform_medium", {36, 44}}, {"uniform_small", {56, 72}},
-      {"standard", {30, 60}},      {"sacks", {30, 70}}};
+  std::map<std::string, std::pair<int, int>> expected = {{"uniform_large", {20, 28}},
+                                                         {"uniform_medium", {36, 44}},
+                                                         {"uniform_small", {56, 72}},
+                                                         {"standard", {30, 60}},
+                                                         {"sacks", {30, 70}}};
   EXPECT_EQ(DefaultPreset().name, "standard");
   for (const auto& p : ScenePresets()) {
     const Scene s = BuildScene(p, 7);
     int front = 0, sacks = 0;
     for (const auto& o : s.objects) {
-      if (o.kind == SceneObject::Kind::kSack) ++sacks;
-      else if (o.layer == 0) ++front;
+      if (o.kind == SceneObject::Kind::kSack)
+        ++sacks;
+      else if (o.layer == 0)
+        ++front;
     }
     if (auto it = expected.find(p.name); it != expected.end()) {
       EXPECT_GE(front, it->second.first) << p.name;
@@ -97,7 +101,7 @@ TEST(Simulate, FullScanHasTheLms4000ShapeAndPointCount) {
   EXPECT_EQ(r.scan.cols(), 841);
   EXPECT_EQ(r.scan.profiles.size(), 1200u);
   const size_t valid = r.scan.CountValid();
-  EXPECT_GE(valid, 750'000u);   // product card: 0.75-1.1 M points a sweep
+  EXPECT_GE(valid, 750'000u);  // product card: 0.75-1.1 M points a sweep
   EXPECT_LE(valid, 1'100'000u);
   // Every valid point is within the LMS4000's range and quantised to 0.1 mm along its beam.
   for (size_t i = 0; i < r.scan.size(); i += 97) {
@@ -122,7 +126,8 @@ TEST(Simulate, FrontFacePointsLieOnTheirFaceWithinNoise) {
   const double sigma = LidarParams{}.range_noise_m;
   std::map<uint32_t, int> front_plane_of;  // instance label -> front plane id
   for (const auto& p : r.truth.planes)
-    if (p.kind == "box_face" && p.face == "front") front_plane_of[static_cast<uint32_t>(p.box_id)] = p.id;
+    if (p.kind == "box_face" && p.face == "front")
+      front_plane_of[static_cast<uint32_t>(p.box_id)] = p.id;
   double sum2 = 0;
   size_t n = 0, in_band = 0, outliers = 0;
   for (size_t i = 0; i < r.scan.size(); ++i) {
@@ -196,8 +201,10 @@ TEST(Simulate, LabelsAndTapeChangeOnlyIntensity) {
     if (r->truth.instance_label[i] != 1) continue;
     const auto& p = (*r->scan.points)[i];
     if (std::abs(p.y) > 0.25 || std::abs(p.y) < 0.05 || std::abs(p.z) > 0.15) continue;
-    if (p.y > 0) label_sum += r->scan.intensity[i], label_x += p.x, ++nl;
-    else plain_sum += r->scan.intensity[i], plain_x += p.x, ++np;
+    if (p.y > 0)
+      label_sum += r->scan.intensity[i], label_x += p.x, ++nl;
+    else
+      plain_sum += r->scan.intensity[i], plain_x += p.x, ++np;
   }
   ASSERT_GT(nl, 100);
   ASSERT_GT(np, 100);
@@ -272,9 +279,9 @@ TEST(WriteSimulation, WritesEverythingAndTheScanReadsBack) {
   const auto dir = std::filesystem::temp_directory_path() / "stevedore_sim_write_test";
   std::filesystem::remove_all(dir);
   ASSERT_TRUE(WriteSimulation(r, dir.string()).ok());
-  for (const char* f : {"scan.ply", "scan_unorganised.ply", "ground_truth.json",
-                        "labels_instance.bin", "labels_plane.bin", "range.png", "intensity.png",
-                        "truth.png"})
+  for (const char* f :
+       {"scan.ply", "scan_unorganised.ply", "ground_truth.json", "labels_instance.bin",
+        "labels_plane.bin", "range.png", "intensity.png", "truth.png"})
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
   auto organised = ReadScan((dir / "scan.ply").string());
   ASSERT_TRUE(organised.ok()) << organised.status().ToString();

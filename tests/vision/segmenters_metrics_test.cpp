@@ -127,6 +127,23 @@ TEST(SegmentationMetrics, PointsWithoutTruthAreIgnored) {
   EXPECT_DOUBLE_EQ(m.pointwise_accuracy, 1.0);
 }
 
+TEST(SegmentationMetrics, SmallTrueSegmentsCanBeLeftOut) {
+  const auto truth = Truth({100, 100, 5});
+  std::vector<uint32_t> pred = truth;
+  for (size_t i = 200; i < 205; ++i) pred[i] = 0;  // the 5-point sliver is not found
+  SegmentationMetricsParams p;
+  EXPECT_EQ(EvaluateSegmentation(pred, truth, p).hoover.missed, 1);
+  p.min_truth_points = 10;
+  const auto m = EvaluateSegmentation(pred, truth, p);
+  ASSERT_TRUE(m.status.ok());
+  EXPECT_EQ(m.truth_segments, 2);
+  EXPECT_EQ(m.evaluated_points, 200u);
+  EXPECT_EQ(m.hoover.missed, 0);
+  EXPECT_DOUBLE_EQ(m.table2.r, 1.0);
+  p.min_truth_points = -1;
+  EXPECT_EQ(p.Validate().code(), StatusCode::kOutOfRange);
+}
+
 TEST(SegmentationMetrics, BadInput) {
   EXPECT_EQ(EvaluateSegmentation({1, 2}, {1}).status.code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(EvaluateSegmentation({1, 2}, {0, 0}).status.code(), StatusCode::kFailedPrecondition);

@@ -32,18 +32,20 @@ inline std::vector<SyntheticRect> DefaultRects() {
   const Eigen::Vector3d x = Eigen::Vector3d::UnitX(), y = Eigen::Vector3d::UnitY(),
                         z = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d yawed = Eigen::AngleAxisd(0.35, z) * (-x);  // a box turned 20 deg
+  // The camera looks down on the scene; the floor ends at the box fronts so that it is one
+  // connected surface in the scan (behind the boxes rays fall through to nothing).
   return {
-      {{2.2, 0, 0.1}, -x, y, 1.4, 0.9, {200, 200, 200}},         // 1 back wall
-      {{1.35, 0, -0.6}, z, y, 0.85, 1.4, {90, 90, 90}},           // 2 floor (u = y, v = x)
-      {{1.5, 0.35, -0.4}, -x, y, 0.25, 0.2, {181, 140, 96}},      // 3 box A front
-      {{1.7, 0.35, -0.2}, z, y, 0.25, 0.2, {160, 120, 80}},       // 4 box A top
-      {{1.6, -0.45, -0.3}, yawed, yawed.cross(z).normalized(), 0.22, 0.3, {60, 90, 160}},  // 5
+      {{2.2, 0, -0.2}, -x, y, 1.4, 0.8, {200, 200, 200}},          // 1 back wall
+      {{1.1, 0, -1.0}, z, y, 1.4, 0.4, {90, 90, 90}},              // 2 floor (v along x)
+      {{1.5, 0.35, -0.9}, -x, y, 0.25, 0.1, {181, 140, 96}},       // 3 box A front
+      {{1.8, 0.35, -0.8}, z, y, 0.25, 0.3, {160, 120, 80}},        // 4 box A top
+      {{1.6, -0.45, -0.75}, yawed, yawed.cross(z).normalized(), 0.22, 0.25, {60, 90, 160}},  // 5
   };
 }
 
 /// rows x cols rays over azimuth [-az, az] and elevation [el_lo, el_hi].
-inline SyntheticScene MakeSyntheticScene(int rows = 200,
-                                         int cols = 260,
+inline SyntheticScene MakeSyntheticScene(int rows = 240,
+                                         int cols = 300,
                                          double noise_m = 0.0005,
                                          uint32_t seed = 7) {
   SyntheticScene s;
@@ -53,7 +55,7 @@ inline SyntheticScene MakeSyntheticScene(int rows = 200,
   s.truth.assign(s.scan.size(), 0);
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, noise_m);
-  const double az = 0.55, el_lo = -0.55, el_hi = 0.30;
+  const double az = 0.50, el_lo = -0.75, el_hi = 0.0;
   for (int r = 0; r < rows; ++r) {
     for (int c = 0; c < cols; ++c) {
       const double a = az - 2 * az * c / (cols - 1);

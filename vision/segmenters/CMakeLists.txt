@@ -10,8 +10,13 @@ add_library(stevedore_segmenters STATIC
   region_growing.cpp
   graph_segmentation.cpp
   segment_growing.cpp
+  conditional_euclidean.cpp
+  difference_of_normals.cpp
+  supervoxel.cpp
+  color_region_growing.cpp
+  grg.cpp
 )
 target_include_directories(stevedore_segmenters PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stevedore_segmenters PUBLIC stevedore_vision PRIVATE stevedore_pcl pcl_kdtree
-  pcl_search)
+  pcl_search pcl_octree pcl_segmentation)
 stevedore_set_warnings(stevedore_segmenters)

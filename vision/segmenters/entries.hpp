@@ -7,6 +7,11 @@ namespace stevedore::segmenters {
 
 Entry RansacEntry();
 Entry RegionGrowingEntry();
+Entry ConditionalEuclideanEntry();
+Entry DifferenceOfNormalsEntry();
+Entry SupervoxelEntry();
+Entry ColorRegionGrowingEntry();
+Entry GrgEntry();
 Entry GraphSegmentationEntry();
 Entry SegmentGrowingEntry();
 

@@ -10,6 +10,9 @@ Status SegmentationMetricsParams::Validate() const {
   if (!(overlap_threshold > 0.5 && overlap_threshold <= 1.0))
     return OutOfRange("metrics.overlap_threshold = " + std::to_string(overlap_threshold) +
                       ", must be in (0.5, 1]");
+  if (min_truth_points < 0)
+    return OutOfRange("metrics.min_truth_points = " + std::to_string(min_truth_points) +
+                      ", must be >= 0");
   return {};
 }
 
@@ -42,18 +45,25 @@ struct Overlap {
 }  // namespace
 
 SegmentationMetrics EvaluateSegmentation(const std::vector<uint32_t>& predicted,
-                                         const std::vector<uint32_t>& truth,
+                                         const std::vector<uint32_t>& truth_in,
                                          const SegmentationMetricsParams& params) {
   SegmentationMetrics m;
   if (Status s = params.Validate(); !s.ok()) {
     m.status = s;
     return m;
   }
-  if (predicted.size() != truth.size()) {
+  if (predicted.size() != truth_in.size()) {
     m.status = InvalidArgument("metrics: " + std::to_string(predicted.size()) +
-                               " predicted labels for " + std::to_string(truth.size()) +
+                               " predicted labels for " + std::to_string(truth_in.size()) +
                                " truth labels");
     return m;
+  }
+  std::vector<uint32_t> truth = truth_in;
+  if (params.min_truth_points > 0) {
+    std::unordered_map<uint32_t, size_t> size;
+    for (uint32_t l : truth) ++size[l];
+    for (uint32_t& l : truth)
+      if (size[l] < static_cast<size_t>(params.min_truth_points)) l = 0;
   }
   int G = 0, P = 0;
   const std::vector<int> g_of = Compact(truth, truth, G);

@@ -32,6 +32,9 @@ struct SegmentationMetricsParams {
   double overlap_threshold = 0.8;  ///< Hoover's T; (0.5, 1]. 000 uses T but its value is lost
                                    ///< in our copy; Hoover et al. tabulate 0.51-0.95, 0.8 is
                                    ///< their usual choice
+  int min_truth_points = 0;        ///< true segments with fewer points are not evaluated (their
+                                   ///< points count as having no truth), e.g. the slivers of
+                                   ///< carton sides a simulator labels; 0 = evaluate all; >= 0
   Status Validate() const;
 };
 

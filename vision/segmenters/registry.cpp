@@ -13,6 +13,11 @@ const std::vector<segmenters::Entry>& Entries() {
     std::vector<segmenters::Entry> e = {
         segmenters::RansacEntry(),
         segmenters::RegionGrowingEntry(),
+        segmenters::ConditionalEuclideanEntry(),
+        segmenters::DifferenceOfNormalsEntry(),
+        segmenters::SupervoxelEntry(),
+        segmenters::ColorRegionGrowingEntry(),
+        segmenters::GrgEntry(),
         segmenters::GraphSegmentationEntry(),
         segmenters::SegmentGrowingEntry(),
     };

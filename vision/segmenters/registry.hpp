@@ -32,6 +32,7 @@ struct SegmenterInfo {
   std::string source;   ///< the paper / reference it follows
   bool needs_colour = false;    ///< FAILED_PRECONDITION on scans without rgb
   bool uses_organised = false;  ///< exploits the grid of an organised scan
+  bool needs_organised = false; ///< FAILED_PRECONDITION on unorganised scans
   std::string input_note;       ///< what happens on unorganised input, or other limits
   std::vector<ParamInfo> params;
 };

@@ -1,0 +1,148 @@
+// The whole detection pipeline on simulated scans: boxes found, order and organisation of the
+// input do not matter, bad input gives a clear status.
+#include "vision/detect.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "sim/ground_truth.hpp"
+#include "sim/scene.hpp"
+#include "sim/simulator.hpp"
+#include "vision/box_eval.hpp"
+#include "vision/detect_params.hpp"
+
+namespace stevedore {
+namespace {
+
+sim::SimResult Simulated(const std::string& name, uint64_t seed) {
+  auto preset = sim::FindPreset(name);
+  EXPECT_TRUE(preset.ok());
+  auto r = sim::Simulate(sim::BuildScene(*preset, seed), sim::ParamsForPreset(*preset), seed);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  return std::move(r).value();
+}
+
+std::vector<FaceRectangle> Faces(const Detection& d) {
+  std::vector<FaceRectangle> out;
+  for (const auto& b : d.boxes) out.push_back({b.center, b.normal, b.x_axis, b.y_axis, b.width, b.height});
+  return out;
+}
+
+Scan ShuffledUnorganised(const Scan& scan, uint32_t seed) {
+  std::vector<size_t> idx;
+  for (size_t i = 0; i < scan.size(); ++i)
+    if (scan.IsValid(i)) idx.push_back(i);
+  std::shuffle(idx.begin(), idx.end(), std::mt19937(seed));
+  Scan out = Scan::Unorganised(idx.size());
+  out.intensity.resize(idx.size());
+  for (size_t k = 0; k < idx.size(); ++k) {
+    (*out.points)[k] = (*scan.points)[idx[k]];
+    out.intensity[k] = scan.intensity[idx[k]];
+  }
+  return out;
+}
+
+TEST(DetectParams, DefaultsAndThesisValidateAndNamesRoundTrip) {
+  EXPECT_TRUE(DetectParams{}.Validate().ok());
+  EXPECT_TRUE(ThesisParams().Validate().ok());
+  DetectParams p;
+  for (const ParamInfo& info : ListDetectParams(p))
+    EXPECT_TRUE(SetDetectParam(p, info.name, info.value).ok()) << info.name;
+  EXPECT_TRUE(p.Validate().ok());
+  EXPECT_EQ(SetDetectParam(p, "projection.nope", "1").code(), StatusCode::kNotFound);
+  const Status bad = ApplyDetectOverrides(p, {"projection.footprint_px=0"});
+  EXPECT_NE(bad.message().find("projection.footprint_px = 0"), std::string::npos) << bad.message();
+  EXPECT_FALSE(ApplyDetectOverrides(p, {"watershed.threshold=abc"}).ok());
+  EXPECT_FALSE(ApplyDetectOverrides(p, {"no_equals_sign"}).ok());
+}
+
+TEST(DetectBoxes, FindsTheDefaultScenesBoxes) {
+  const sim::SimResult sim = Simulated("standard", 21);
+  const Detection det = DetectBoxes(sim.scan);
+  ASSERT_TRUE(det.status.ok()) << det.status.ToString();
+  const BoxEvalResult e = EvaluateBoxes(Faces(det), sim::ReferencesFromTruth(sim.truth),
+                                        det.frame.T_sensor_pile);
+  EXPECT_GE(e.strict.f1, 0.9) << "P " << e.strict.precision << " R " << e.strict.recall;
+  EXPECT_LT(e.median_center_error_m, 0.01);
+  for (const char* stage : {"normals", "pile_frame", "projection", "watershed", "postprocess",
+                            "geometry", "total"})
+    EXPECT_TRUE(det.timing_ms.count(stage)) << stage;
+  for (const DetectedBox& b : det.boxes) {
+    EXPECT_NEAR(b.normal.norm(), 1.0, 1e-9);
+    EXPECT_NEAR(b.x_axis.dot(b.normal), 0.0, 1e-9);
+    EXPECT_NEAR(b.x_axis.cross(b.y_axis).dot(b.normal), 1.0, 1e-9);
+    EXPECT_LT(b.normal.dot(b.center), 0.0) << "normal towards the sensor";
+    EXPECT_GE(b.confidence, 0.0);
+    EXPECT_LE(b.confidence, 1.0);
+  }
+  // Every point label names a box.
+  for (uint32_t l : det.point_labels) ASSERT_LE(l, det.boxes.size());
+}
+
+TEST(DetectBoxes, UnorganisedShuffledInputGivesTheSameBoxes) {
+  const sim::SimResult sim = Simulated("standard", 22);
+  const Detection organised = DetectBoxes(sim.scan);
+  const Detection shuffled = DetectBoxes(ShuffledUnorganised(sim.scan, 5));
+  ASSERT_TRUE(organised.status.ok() && shuffled.status.ok());
+  EXPECT_NEAR(static_cast<double>(shuffled.boxes.size()), static_cast<double>(organised.boxes.size()), 1.0);
+  int matched = 0;
+  for (const DetectedBox& a : organised.boxes) {
+    for (const DetectedBox& b : shuffled.boxes) {
+      if ((a.center - b.center).norm() > 0.03) continue;
+      ++matched;
+      EXPECT_LT((a.center - b.center).norm(), 0.01);
+      EXPECT_NEAR(a.width, b.width, 0.015);
+      EXPECT_NEAR(a.height, b.height, 0.015);
+      EXPECT_LT(std::acos(std::min(1.0, a.normal.dot(b.normal))) * 180 / M_PI, 1.0);
+    }
+  }
+  // Within tolerance: at least 95% of the boxes agree to a centimetre.
+  EXPECT_GE(matched, static_cast<int>(0.95 * static_cast<double>(organised.boxes.size())));
+}
+
+TEST(DetectBoxes, SacksAreNotReportedAsBoxes) {
+  const sim::SimResult sim = Simulated("sacks", 23);
+  const Detection det = DetectBoxes(sim.scan);
+  ASSERT_TRUE(det.status.ok());
+  for (const auto& truth : sim.truth.boxes) {
+    if (truth.kind != "sack" || truth.visible_fraction < 0.3) continue;
+    FaceRectangle sack{truth.visible.center, truth.visible.normal, truth.visible.x_axis,
+                       truth.visible.y_axis, truth.visible.width, truth.visible.height};
+    for (const FaceRectangle& f : Faces(det))
+      EXPECT_LT(FaceIoU(f, sack, det.frame.T_sensor_pile), 0.3) << "a sack was reported";
+  }
+}
+
+TEST(DetectBoxes, BadInputGivesAClearStatus) {
+  // Empty scan.
+  Detection empty = DetectBoxes(Scan::Unorganised(0));
+  EXPECT_EQ(empty.status.code(), StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(empty.boxes.empty());
+  // All invalid.
+  EXPECT_EQ(DetectBoxes(Scan::Organised(50, 50)).status.code(), StatusCode::kFailedPrecondition);
+  // All points behind the sensor (nothing faces it).
+  Scan behind = Scan::Unorganised(0);
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j) behind.points->push_back(pcl::PointXYZ(-2.0f, i * 0.005f, j * 0.005f));
+  behind.points->width = static_cast<uint32_t>(behind.points->size());
+  Detection d = DetectBoxes(behind);
+  EXPECT_EQ(d.status.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(d.status.message().find("behind the sensor"), std::string::npos);
+  EXPECT_TRUE(d.boxes.empty());
+  // A scan with no pile: only a floor seen at a grazing angle.
+  Scan floor = Scan::Unorganised(0);
+  for (int i = 0; i < 300; ++i)
+    for (int j = 0; j < 300; ++j) floor.points->push_back(pcl::PointXYZ(1.0f + i * 0.005f, -0.75f + j * 0.005f, -1.5f));
+  floor.points->width = static_cast<uint32_t>(floor.points->size());
+  Detection f = DetectBoxes(floor);
+  EXPECT_TRUE(f.boxes.empty()) << "a floor is not a wall of cartons";
+  // Bad parameters: rejected before any work.
+  DetectParams p;
+  p.watershed.gaussian_px = 2;
+  EXPECT_EQ(DetectBoxes(Simulated("standard", 1).scan, p).status.code(), StatusCode::kOutOfRange);
+}
+
+}  // namespace
+}  // namespace stevedore

@@ -1,0 +1,173 @@
+#include "vision/watershed.hpp"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "vision/postprocess.hpp"
+
+namespace stevedore {
+namespace {
+
+/// A z-normal image with faces (value 1) on background 0, pixel 2 mm.
+ZNormalImage Image(int rows, int cols, const std::vector<cv::Rect>& faces) {
+  ZNormalImage img;
+  img.znormal = cv::Mat1f(rows, cols, 0.0f);
+  for (const cv::Rect& r : faces) img.znormal(r).setTo(1.0f);
+  img.boundary = cv::Mat1b(rows, cols, uint8_t{0});
+  img.edges = cv::Mat1b(rows, cols, uint8_t{0});
+  img.depth = cv::Mat1f(rows, cols, 0.0f);
+  img.pixel_size_m = 0.002;
+  return img;
+}
+
+const ImageSegment* Covering(const std::vector<ImageSegment>& segs, cv::Point p) {
+  for (const auto& s : segs)
+    if (s.bbox.contains(p)) return &s;
+  return nullptr;
+}
+
+TEST(WatershedParams, DefaultsValidate) {
+  EXPECT_TRUE(WatershedParams{}.Validate().ok());
+  WatershedParams p;
+  p.gaussian_px = 4;
+  EXPECT_NE(p.Validate().message().find("watershed.gaussian_px = 4"), std::string::npos);
+  EXPECT_FALSE(SegmentWatershed(Image(10, 10, {}), p).status.ok());
+  EXPECT_TRUE(PostProcessParams{}.Validate().ok());
+}
+
+TEST(Watershed, SeparatedFacesGiveOneSegmentEach) {
+  // Three faces 2 px apart (a thin edge line), of different sizes.
+  const std::vector<cv::Rect> faces = {{10, 10, 150, 100}, {162, 10, 60, 100}, {10, 112, 212, 80}};
+  const WatershedResult ws = SegmentWatershed(Image(220, 240, faces));
+  ASSERT_TRUE(ws.status.ok()) << ws.status.ToString();
+  ASSERT_EQ(ws.segments.size(), 3u);
+  for (const cv::Rect& f : faces) {
+    const ImageSegment* s = Covering(ws.segments, {f.x + f.width / 2, f.y + f.height / 2});
+    ASSERT_NE(s, nullptr);
+    // The morphology and the 3 x 3 blur may move edges by a pixel or two.
+    EXPECT_NEAR(s->bbox.x, f.x, 2);
+    EXPECT_NEAR(s->bbox.y, f.y, 2);
+    EXPECT_NEAR(s->bbox.width, f.width, 3);
+    EXPECT_NEAR(s->bbox.height, f.height, 3);
+    EXPECT_GT(s->fill, 0.95);
+  }
+}
+
+TEST(Watershed, ThinBridgeDoesNotMergeTwoFaces) {
+  ZNormalImage img = Image(120, 220, {{10, 10, 95, 100}, {115, 10, 95, 100}});
+  img.znormal(cv::Rect(105, 55, 10, 6)).setTo(1.0f);  // a 6 px bridge between them
+  const WatershedResult ws = SegmentWatershed(img);
+  ASSERT_TRUE(ws.status.ok());
+  EXPECT_EQ(ws.segments.size(), 2u);
+}
+
+TEST(Watershed, SmallFaceNextToLargeOneGetsItsOwnMarker) {
+  // A global fraction of the largest distance (as in the thesis) would lose the small face.
+  const WatershedResult ws = SegmentWatershed(Image(300, 420, {{5, 5, 290, 290}, {300, 120, 40, 40}}));
+  ASSERT_TRUE(ws.status.ok());
+  EXPECT_EQ(ws.segments.size(), 2u);
+}
+
+TEST(Watershed, OtsuThresholdNeverBelowTheMinimum) {
+  ZNormalImage img = Image(100, 100, {{10, 10, 80, 80}});
+  img.znormal(cv::Rect(10, 10, 80, 40)).setTo(0.5f);  // half the face only 0.5
+  const WatershedResult ws = SegmentWatershed(img);
+  ASSERT_TRUE(ws.status.ok());
+  EXPECT_GE(ws.threshold_used, WatershedParams{}.min_threshold);
+}
+
+TEST(FloodFromMarkers, FloodsTheMaskFromEachMarker) {
+  cv::Mat1b mask(5, 9, uint8_t{255});
+  mask.col(4).setTo(0);
+  cv::Mat1i markers(5, 9, 0);
+  markers(2, 1) = 1;
+  markers(2, 7) = 2;
+  cv::Mat1f priority(5, 9, 1.0f);
+  const cv::Mat1i labels = FloodFromMarkers(markers, mask, priority);
+  for (int r = 0; r < 5; ++r) {
+    for (int c = 0; c < 4; ++c) EXPECT_EQ(labels(r, c), 1);
+    EXPECT_EQ(labels(r, 4), 0);
+    for (int c = 5; c < 9; ++c) EXPECT_EQ(labels(r, c), 2);
+  }
+}
+
+TEST(GrowRegions, MeetHalfwayAndStopAtTheMask) {
+  cv::Mat1i labels(1, 11, 0);
+  labels(0, 0) = 1;
+  labels(0, 10) = 2;
+  cv::Mat1b mask(1, 11, uint8_t{255});
+  const cv::Mat1i grown = GrowRegions(labels, mask, 3);
+  EXPECT_EQ(grown(0, 3), 1);
+  EXPECT_EQ(grown(0, 4), 0);
+  EXPECT_EQ(grown(0, 7), 2);
+  const cv::Mat1i all = GrowRegions(labels, mask, 100);
+  EXPECT_EQ(all(0, 4), 1);
+  EXPECT_EQ(all(0, 6), 2);
+}
+
+TEST(PostProcess, EvidenceMergesAFaceSplitWithoutAnEdgeAndKeepsRealEdges) {
+  // Watershed output faked: face A split into regions 1 and 2 with no edge in the binary
+  // image; region 3 next to region 2 behind a real edge (background line).
+  WatershedResult ws;
+  ws.labels = cv::Mat1i(120, 300, 0);
+  ws.binary = cv::Mat1b(120, 300, uint8_t{0});
+  ws.labels(cv::Rect(10, 10, 60, 100)).setTo(1);
+  ws.labels(cv::Rect(70, 10, 60, 100)).setTo(2);
+  ws.labels(cv::Rect(134, 10, 100, 100)).setTo(3);
+  ws.binary(cv::Rect(10, 10, 120, 100)).setTo(255);
+  ws.binary(cv::Rect(134, 10, 100, 100)).setTo(255);
+  ws.labels(cv::Rect(130, 10, 4, 100)).setTo(2);  // flooded across the edge line
+  ws.segments = DescribeSegments(ws.labels);
+  ZNormalImage img = Image(120, 300, {});
+  const PostProcessResult pp = PostProcess(ws, img);
+  EXPECT_EQ(pp.merged, 1);
+  ASSERT_EQ(pp.segments.size(), 2u);
+}
+
+TEST(PostProcess, DropsThinAndNonRectangularRegions) {
+  WatershedResult ws;
+  ws.labels = cv::Mat1i(200, 200, 0);
+  ws.binary = cv::Mat1b(200, 200, uint8_t{255});
+  ws.labels(cv::Rect(10, 10, 100, 100)).setTo(1);  // a face
+  ws.labels(cv::Rect(120, 10, 10, 150)).setTo(2);  // 2 cm wide strip (a gap): too thin
+  // An L shape: fills half its rectangle.
+  ws.labels(cv::Rect(10, 120, 100, 20)).setTo(3);
+  ws.labels(cv::Rect(10, 120, 20, 70)).setTo(3);
+  ws.segments = DescribeSegments(ws.labels);
+  const PostProcessResult pp = PostProcess(ws, Image(200, 200, {}));
+  EXPECT_EQ(pp.dropped, 2);
+  ASSERT_EQ(pp.segments.size(), 1u);
+  EXPECT_EQ(pp.segments[0].area_px, 100 * 100);
+}
+
+TEST(PostProcess, ThesisMergesSmallFragmentsAndPrunesOverlapsHalfHalf) {
+  WatershedResult ws;
+  ws.labels = cv::Mat1i(300, 400, 0);
+  ws.binary = cv::Mat1b(300, 400, uint8_t{255});
+  int l = 1;
+  for (int k = 0; k < 4; ++k) ws.labels(cv::Rect(10 + k * 90, 10, 80, 80)).setTo(l++);
+  for (int k = 0; k < 4; ++k) ws.labels(cv::Rect(10 + k * 90, 190, 80, 80)).setTo(l++);
+  ws.labels(cv::Rect(10, 100, 38, 80)).setTo(l++);  // two halves of one face
+  ws.labels(cv::Rect(50, 100, 38, 80)).setTo(l++);
+  ws.labels(cv::Rect(370, 285, 8, 8)).setTo(l++);   // a lone crumb: discarded
+  ws.segments = DescribeSegments(ws.labels);
+  PostProcessParams p;
+  p.method = PostProcessParams::Method::kThesis;
+  const PostProcessResult pp = PostProcess(ws, Image(300, 400, {}), p);
+  // Areas: 8 x 6400, 2 x 3040, 64: mean - sigma = 3140, so the halves and the crumb are small;
+  // the halves are 40 px apart (< half their mean distance to the other small ones): merged.
+  EXPECT_EQ(pp.merged, 1);
+  EXPECT_EQ(pp.dropped, 1);
+  EXPECT_EQ(pp.segments.size(), 9u);
+  // Overlap pruning never grows a rectangle and leaves no overlap.
+  ASSERT_EQ(pp.thesis_rects.size(), pp.segments.size());
+  for (size_t i = 0; i < pp.thesis_rects.size(); ++i) {
+    EXPECT_LE(pp.thesis_rects[i].area(), pp.segments[i].bbox.area());
+    for (size_t j = i + 1; j < pp.thesis_rects.size(); ++j)
+      EXPECT_EQ((pp.thesis_rects[i] & pp.thesis_rects[j]).area(), 0);
+  }
+}
+
+}  // namespace
+}  // namespace stevedore

@@ -1,0 +1,220 @@
+#include "vision/segmenters/color_region_growing.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <deque>
+
+#include <Eigen/Eigenvalues>
+
+#include "vision/parallel.hpp"
+#include "vision/segmenters/common.hpp"
+#include "vision/segmenters/entries.hpp"
+
+namespace stevedore {
+
+namespace {
+
+using segmenters::AtLeast;
+using segmenters::Closed;
+using segmenters::OpenClosed;
+
+const segmenters::FieldTable<ColorRegionGrowingParams>& Fields() {
+  static const segmenters::FieldTable<ColorRegionGrowingParams> table = {
+      {"alpha", &ColorRegionGrowingParams::alpha, Closed(0, 1),
+       "hybrid seed weight (000 sec. 4.1: 0.7)"},
+      {"neighbours", &ColorRegionGrowingParams::neighbours, Closed(3, 1000),
+       "k nearest within radius_m (000: values lost; ours 30)"},
+      {"radius_m", &ColorRegionGrowingParams::radius_m, OpenClosed(0, 0.5),
+       "neighbourhood radius r [m] (value lost; ours 0.02)"},
+      {"colour_strict", &ColorRegionGrowingParams::colour_strict, Closed(0, 2),
+       "epsilon_1: moment distance alone enough to join (ours); 0 = off"},
+      {"angle_strict_deg", &ColorRegionGrowingParams::angle_strict_deg, Closed(0, 90),
+       "theta_1: normal angle alone enough [deg] (ours); 0 = off"},
+      {"angle_loose_deg", &ColorRegionGrowingParams::angle_loose_deg, Closed(0, 90),
+       "theta_2, joint with colour_loose [deg] (ours)"},
+      {"colour_loose", &ColorRegionGrowingParams::colour_loose, Closed(0, 2),
+       "epsilon_2, joint with angle_loose (ours)"},
+      {"min_segment_size", &ColorRegionGrowingParams::min_segment_size, AtLeast(1),
+       "smaller segments dropped [points] (ours)"},
+      {"threads", &ColorRegionGrowingParams::threads, AtLeast(0), "0 = all cores"},
+  };
+  return table;
+}
+
+/// RGB -> HSV, each in [0, 1] (H = hue / 360 deg).
+std::array<float, 3> Hsv(const Rgb& c) {
+  const float r = c.r / 255.0f, g = c.g / 255.0f, b = c.b / 255.0f;
+  const float mx = std::max({r, g, b}), mn = std::min({r, g, b}), d = mx - mn;
+  float h = 0;
+  if (d > 0) {
+    if (mx == r)
+      h = std::fmod((g - b) / d, 6.0f);
+    else if (mx == g)
+      h = (b - r) / d + 2.0f;
+    else
+      h = (r - g) / d + 4.0f;
+    h /= 6.0f;
+    if (h < 0) h += 1.0f;
+  }
+  return {h, mx > 0 ? d / mx : 0.0f, mx};
+}
+
+struct PointFeatures {
+  Eigen::Vector3f normal = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+  float curvature = std::numeric_limits<float>::quiet_NaN();
+  std::array<float, 9> moments{};  ///< mean H S V, std H S V, cbrt(third moment) H S V
+  float unstable = std::numeric_limits<float>::infinity();
+};
+
+}  // namespace
+
+Status ColorRegionGrowingParams::Validate() const {
+  return segmenters::ValidateFields(Fields(), *this, "color_region_growing");
+}
+
+PlaneSegmentation SegmentColorRegionGrowing(const Scan& scan,
+                                            const ColorRegionGrowingParams& params) {
+  PlaneSegmentation r;
+  r.method = "color_region_growing";
+  if (Status s = params.Validate(); !s.ok()) {
+    r.status = s;
+    return r;
+  }
+  segmenters::StageClock clock;
+  if (Status s = segmenters::Begin(scan, r.method, true, r); !s.ok()) return r;
+  if (r.valid_points == 0) {
+    segmenters::Finish(scan, 1, r);
+    clock.Total(r);
+    return r;
+  }
+  const std::vector<uint8_t> valid = segmenters::ValidMask(scan);
+  const segmenters::Neighbours nb = segmenters::KNearest(
+      scan, valid, params.neighbours - 1, params.radius_m, params.threads);
+  clock.Mark(r, "neighbours");
+
+  // 000 eq. (1)-(6) per point, over the point and its neighbours.
+  const auto& pts = scan.points->points;
+  std::vector<std::array<float, 3>> hsv(scan.size());
+  for (size_t i = 0; i < scan.size(); ++i)
+    if (valid[i]) hsv[i] = Hsv(scan.rgb[i]);
+  std::vector<PointFeatures> f(scan.size());
+  const float alpha = static_cast<float>(params.alpha);
+  ParallelBlocks(scan.size(), params.threads, [&](size_t b, size_t e) {
+    for (size_t i = b; i < e; ++i) {
+      if (!valid[i]) continue;
+      const size_t m = nb.offset[i + 1] - nb.offset[i] + 1;
+      const Eigen::Vector3d p = pts[i].getVector3fMap().cast<double>();
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      std::array<double, 3> mu{};
+      auto each = [&](auto&& fn) {
+        fn(i);
+        for (const uint32_t* j = nb.begin(i); j != nb.end(i); ++j) fn(*j);
+      };
+      each([&](size_t j) {
+        mean += pts[j].getVector3fMap().cast<double>() - p;
+        for (int c = 0; c < 3; ++c) mu[c] += hsv[j][c];
+      });
+      mean /= static_cast<double>(m);
+      for (double& v : mu) v /= static_cast<double>(m);
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      std::array<double, 3> m2{}, m3{};
+      each([&](size_t j) {
+        const Eigen::Vector3d d = pts[j].getVector3fMap().cast<double>() - p - mean;
+        cov += d * d.transpose();
+        for (int c = 0; c < 3; ++c) {
+          const double dc = hsv[j][c] - mu[c];
+          m2[c] += dc * dc;
+          m3[c] += dc * dc * dc;
+        }
+      });
+      PointFeatures& out = f[i];
+      for (int c = 0; c < 3; ++c) {
+        out.moments[c] = static_cast<float>(mu[c]);
+        out.moments[3 + c] = static_cast<float>(std::sqrt(m2[c] / static_cast<double>(m)));
+        out.moments[6 + c] = static_cast<float>(std::cbrt(m3[c] / static_cast<double>(m)));
+      }
+      if (m < 3) continue;
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(cov / static_cast<double>(m));
+      const Eigen::Vector3d ev = es.eigenvalues();
+      if (!(ev.sum() > 0) || !(ev(1) > 0)) continue;
+      Eigen::Vector3f n = es.eigenvectors().col(0).cast<float>().normalized();
+      if (n.dot(ViewpointOf(scan, i) - pts[i].getVector3fMap()) < 0) n = -n;
+      out.normal = n;
+      out.curvature = static_cast<float>(std::max(0.0, ev(0)) / ev.sum());
+      const float sigma = (out.moments[3] + out.moments[4] + out.moments[5]) / 3.0f;
+      out.unstable = alpha * sigma + (1.0f - alpha) * out.curvature;  // eq. (6)
+    }
+  });
+  clock.Mark(r, "features");
+
+  auto colour_distance = [&](size_t a, size_t b) {
+    float s = 0;
+    for (int k = 0; k < 9; ++k) {
+      const float d = f[a].moments[k] - f[b].moments[k];
+      s += d * d;
+    }
+    return std::sqrt(s);
+  };
+  const float c1 = static_cast<float>(params.colour_strict);
+  const float c2 = static_cast<float>(params.colour_loose);
+  const float cos1 = params.angle_strict_deg > 0
+                         ? static_cast<float>(std::cos(params.angle_strict_deg * M_PI / 180))
+                         : 2.0f;
+  const float cos2 = params.angle_loose_deg > 0
+                         ? static_cast<float>(std::cos(params.angle_loose_deg * M_PI / 180))
+                         : 2.0f;
+  // eq. (7): connected and (colour strict or angle strict or (angle loose and colour loose)).
+  auto similar = [&](size_t p, size_t q) {
+    const float dc = colour_distance(p, q);
+    if (c1 > 0 && dc < c1) return true;
+    const float cosang = std::abs(f[p].normal.dot(f[q].normal));  // NaN: false below
+    if (cosang > cos1) return true;
+    return cosang > cos2 && dc < c2;
+  };
+  std::vector<std::pair<float, uint32_t>> order;
+  for (size_t i = 0; i < scan.size(); ++i)
+    if (valid[i] && std::isfinite(f[i].unstable)) order.emplace_back(f[i].unstable, i);
+  std::sort(order.begin(), order.end());
+  uint32_t label = 0;
+  std::deque<uint32_t> front;
+  for (const auto& [u, start] : order) {
+    if (r.labels[start] != 0) continue;
+    r.labels[start] = ++label;
+    front.assign(1, start);
+    while (!front.empty()) {
+      const uint32_t cur = front.front();
+      front.pop_front();
+      for (const uint32_t* it = nb.begin(cur); it != nb.end(cur); ++it) {
+        const uint32_t q = *it;
+        if (r.labels[q] != 0 || !similar(cur, q)) continue;
+        r.labels[q] = label;
+        front.push_back(q);
+      }
+    }
+  }
+  clock.Mark(r, "grow");
+  segmenters::Finish(scan, static_cast<size_t>(params.min_segment_size), r);
+  clock.Mark(r, "segment_stats");
+  clock.Total(r);
+  return r;
+}
+
+namespace segmenters {
+
+Entry ColorRegionGrowingEntry() {
+  SegmenterInfo info;
+  info.name = "color_region_growing";
+  info.number = 6;
+  info.summary = "region growing with HSV colour moments + curvature seeds and hybrid criteria";
+  info.source = "000 sec. 3.1-3.2 (colour-enhanced hybrid segmentation); written after the paper";
+  info.needs_colour = true;
+  info.input_note = "needs rgb; any scan (k nearest within radius_m)";
+  return MakeEntry(info, Fields(), [](const Scan& s, const ColorRegionGrowingParams& p) {
+    return SegmentColorRegionGrowing(s, p);
+  });
+}
+
+}  // namespace segmenters
+}  // namespace stevedore

@@ -1,0 +1,110 @@
+#include "vision/segmenters/conditional_euclidean.hpp"
+
+#include <cmath>
+
+#include "vision/segmenters/common.hpp"
+#include "vision/segmenters/entries.hpp"
+
+namespace stevedore {
+
+namespace {
+
+using segmenters::AtLeast;
+using segmenters::OpenClosed;
+
+const segmenters::FieldTable<ConditionalEuclideanParams>& Fields() {
+  static const segmenters::FieldTable<ConditionalEuclideanParams> table = {
+      {"radius_m", &ConditionalEuclideanParams::radius_m, OpenClosed(0, 1),
+       "cluster tolerance [m] (001 sec. 3.1: 0.015)"},
+      {"min_cluster_size", &ConditionalEuclideanParams::min_cluster_size, AtLeast(1),
+       "smaller clusters dropped [points] (001: 3000)"},
+      {"max_cluster_size", &ConditionalEuclideanParams::max_cluster_size, AtLeast(1),
+       "larger clusters dropped [points] (001: 1e6)"},
+      {"normal_radius_m", &ConditionalEuclideanParams::normal_radius_m, OpenClosed(0, 0.5),
+       "normal support radius [m] (thesis 4.1.3: 0.02)"},
+      {"threads", &ConditionalEuclideanParams::threads, AtLeast(0), "0 = all cores"},
+  };
+  return table;
+}
+
+/// 001 eq. (3): the axis of the largest |component|; -1 without a normal.
+int DominantAxis(const Eigen::Vector3f& n) {
+  if (!std::isfinite(n.x())) return -1;
+  const Eigen::Vector3f a = n.cwiseAbs();
+  return a.x() >= a.y() ? (a.x() >= a.z() ? 0 : 2) : (a.y() >= a.z() ? 1 : 2);
+}
+
+}  // namespace
+
+Status ConditionalEuclideanParams::Validate() const {
+  if (Status s = segmenters::ValidateFields(Fields(), *this, "conditional_euclidean"); !s.ok())
+    return s;
+  if (max_cluster_size < min_cluster_size)
+    return OutOfRange("conditional_euclidean.max_cluster_size = " +
+                      std::to_string(max_cluster_size) + ", must be >= min_cluster_size (" +
+                      std::to_string(min_cluster_size) + ")");
+  return {};
+}
+
+PlaneSegmentation SegmentConditionalEuclidean(const Scan& scan,
+                                              const ConditionalEuclideanParams& params) {
+  PlaneSegmentation r;
+  r.method = "conditional_euclidean";
+  if (Status s = params.Validate(); !s.ok()) {
+    r.status = s;
+    return r;
+  }
+  segmenters::StageClock clock;
+  if (Status s = segmenters::Begin(scan, r.method, false, r); !s.ok()) return r;
+  if (r.valid_points == 0) {
+    segmenters::Finish(scan, 1, r);
+    clock.Total(r);
+    return r;
+  }
+  auto normals = segmenters::SegmenterNormals(scan, params.normal_radius_m, params.threads);
+  if (!normals) {
+    r.status = normals.status();
+    return r;
+  }
+  clock.Mark(r, "normals");
+  std::vector<int8_t> axis(scan.size(), -1);
+  std::vector<uint8_t> usable = segmenters::ValidMask(scan);
+  for (size_t i = 0; i < scan.size(); ++i) {
+    if (usable[i]) axis[i] = static_cast<int8_t>(DominantAxis(normals->normal[i]));
+    if (axis[i] < 0) usable[i] = 0;
+  }
+  const segmenters::Neighbours nb =
+      segmenters::WithinRadius(scan, usable, params.radius_m, 0, params.threads);
+  clock.Mark(r, "neighbours");
+  segmenters::UnionFind uf(scan.size());
+  for (size_t i = 0; i < scan.size(); ++i)
+    for (const uint32_t* j = nb.begin(i); j != nb.end(i); ++j)
+      if (*j > i && axis[*j] == axis[i]) uf.Union(static_cast<uint32_t>(i), *j);
+  for (size_t i = 0; i < scan.size(); ++i) {
+    if (!usable[i]) continue;
+    const uint32_t root = uf.Find(static_cast<uint32_t>(i));
+    if (uf.Size(root) <= static_cast<uint32_t>(params.max_cluster_size)) r.labels[i] = root + 1;
+  }
+  clock.Mark(r, "cluster");
+  segmenters::Finish(scan, static_cast<size_t>(params.min_cluster_size), r);
+  clock.Mark(r, "segment_stats");
+  clock.Total(r);
+  return r;
+}
+
+namespace segmenters {
+
+Entry ConditionalEuclideanEntry() {
+  SegmenterInfo info;
+  info.name = "conditional_euclidean";
+  info.number = 3;
+  info.summary = "conditional Euclidean clustering with 001's dominant-normal-axis condition";
+  info.source = "001 sec. 2.3, eq. (3); reference pcl::ConditionalEuclideanClustering";
+  info.input_note = "any scan; planes not parallel to a sensor axis split where the axis flips";
+  return MakeEntry(info, Fields(), [](const Scan& s, const ConditionalEuclideanParams& p) {
+    return SegmentConditionalEuclidean(s, p);
+  });
+}
+
+}  // namespace segmenters
+}  // namespace stevedore

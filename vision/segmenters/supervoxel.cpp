@@ -1,0 +1,143 @@
+// The only TU that includes PCL's supervoxel templates (precompiled in pcl_segmentation).
+#include "vision/segmenters/supervoxel.hpp"
+
+#include <cmath>
+#include <map>
+
+#include <pcl/segmentation/supervoxel_clustering.h>
+
+#include "vision/segmenters/common.hpp"
+#include "vision/segmenters/entries.hpp"
+
+namespace stevedore {
+
+namespace {
+
+using segmenters::AtLeast;
+using segmenters::OpenClosed;
+
+const segmenters::FieldTable<SupervoxelParams>& Fields() {
+  static const segmenters::FieldTable<SupervoxelParams> table = {
+      {"voxel_resolution_m", &SupervoxelParams::voxel_resolution_m, OpenClosed(0, 1),
+       "R_voxel [m] (001 sec. 3.1: 0.01)"},
+      {"seed_resolution_m", &SupervoxelParams::seed_resolution_m, OpenClosed(0, 100),
+       "R_seed [m] (001: 5.0)"},
+      {"colour_importance", &SupervoxelParams::colour_importance, AtLeast(0), "w_c (001: 0)"},
+      {"spatial_importance", &SupervoxelParams::spatial_importance, AtLeast(0), "w_s (001: 0)"},
+      {"normal_importance", &SupervoxelParams::normal_importance, AtLeast(0), "w_n (001: 1)"},
+      {"merge", &SupervoxelParams::merge, {}, "merge supervoxels into planes (ours)"},
+      {"merge_angle_deg", &SupervoxelParams::merge_angle_deg, OpenClosed(0, 90),
+       "max normal angle to merge [deg] (ours)"},
+      {"merge_distance_m", &SupervoxelParams::merge_distance_m, OpenClosed(0, 1),
+       "max centroid-plane distance to merge [m] (ours)"},
+      {"min_segment_size", &SupervoxelParams::min_segment_size, AtLeast(1),
+       "smaller segments dropped [points] (ours)"},
+  };
+  return table;
+}
+
+}  // namespace
+
+Status SupervoxelParams::Validate() const {
+  if (Status s = segmenters::ValidateFields(Fields(), *this, "supervoxel"); !s.ok()) return s;
+  if (!(seed_resolution_m > voxel_resolution_m))
+    return OutOfRange("supervoxel.seed_resolution_m = " +
+                      segmenters::FormatNumber(seed_resolution_m) +
+                      ", must be > voxel_resolution_m (" +
+                      segmenters::FormatNumber(voxel_resolution_m) + ")");
+  return {};
+}
+
+PlaneSegmentation SegmentSupervoxel(const Scan& scan, const SupervoxelParams& params) {
+  PlaneSegmentation r;
+  r.method = "supervoxel";
+  if (Status s = params.Validate(); !s.ok()) {
+    r.status = s;
+    return r;
+  }
+  segmenters::StageClock clock;
+  if (Status s = segmenters::Begin(scan, r.method, false, r); !s.ok()) return r;
+  if (r.valid_points == 0) {
+    segmenters::Finish(scan, 1, r);
+    clock.Total(r);
+    return r;
+  }
+  // PCL's octree must not see NaN: give it the valid points only.
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  std::vector<uint32_t> to_scan;
+  to_scan.reserve(r.valid_points);
+  for (size_t i = 0; i < scan.size(); ++i)
+    if (scan.IsValid(i)) to_scan.push_back(static_cast<uint32_t>(i));
+  cloud->resize(to_scan.size());
+  for (size_t k = 0; k < to_scan.size(); ++k) (*cloud)[k] = (*scan.points)[to_scan[k]];
+  cloud->is_dense = true;
+  clock.Mark(r, "prepare");
+
+  pcl::SupervoxelClustering<pcl::PointXYZ> svc(static_cast<float>(params.voxel_resolution_m),
+                                               static_cast<float>(params.seed_resolution_m));
+  // A lidar has no depth-dependent quantisation: no single-camera (log z) transform.
+  svc.setUseSingleCameraTransform(false);
+  svc.setColorImportance(static_cast<float>(params.colour_importance));
+  svc.setSpatialImportance(static_cast<float>(params.spatial_importance));
+  svc.setNormalImportance(static_cast<float>(params.normal_importance));
+  svc.setInputCloud(cloud);
+  std::map<uint32_t, pcl::Supervoxel<pcl::PointXYZ>::Ptr> clusters;
+  svc.extract(clusters);
+  const auto labelled = svc.getLabeledCloud();
+  clock.Mark(r, "supervoxels");
+
+  std::map<uint32_t, uint32_t> index;  // supervoxel label -> dense id
+  for (const auto& [label, sv] : clusters) index.emplace(label, static_cast<uint32_t>(index.size()));
+  segmenters::UnionFind uf(index.size());
+  if (params.merge) {
+    std::multimap<uint32_t, uint32_t> adjacency;
+    svc.getSupervoxelAdjacency(adjacency);
+    const float cos_max = static_cast<float>(std::cos(params.merge_angle_deg * M_PI / 180.0));
+    const float dmax = static_cast<float>(params.merge_distance_m);
+    for (const auto& [a, b] : adjacency) {
+      if (a >= b) continue;  // each pair is listed both ways
+      const auto ia = clusters.find(a), ib = clusters.find(b);
+      if (ia == clusters.end() || ib == clusters.end()) continue;
+      const auto& na = ia->second->normal_;
+      const auto& nb = ib->second->normal_;
+      const Eigen::Vector3f n1(na.normal_x, na.normal_y, na.normal_z);
+      const Eigen::Vector3f n2(nb.normal_x, nb.normal_y, nb.normal_z);
+      if (!std::isfinite(n1.x()) || !std::isfinite(n2.x())) continue;
+      if (std::abs(n1.normalized().dot(n2.normalized())) < cos_max) continue;
+      const Eigen::Vector3f c1 = ia->second->centroid_.getVector3fMap();
+      const Eigen::Vector3f c2 = ib->second->centroid_.getVector3fMap();
+      if (std::abs(n1.normalized().dot(c2 - c1)) > dmax ||
+          std::abs(n2.normalized().dot(c1 - c2)) > dmax)
+        continue;
+      uf.Union(index.at(a), index.at(b));
+    }
+  }
+  for (size_t k = 0; k < to_scan.size() && k < labelled->size(); ++k) {
+    const uint32_t l = (*labelled)[k].label;
+    const auto it = index.find(l);
+    if (l == 0 || it == index.end()) continue;
+    r.labels[to_scan[k]] = uf.Find(it->second) + 1;
+  }
+  clock.Mark(r, "merge");
+  segmenters::Finish(scan, static_cast<size_t>(params.min_segment_size), r);
+  clock.Mark(r, "segment_stats");
+  clock.Total(r);
+  return r;
+}
+
+namespace segmenters {
+
+Entry SupervoxelEntry() {
+  SegmenterInfo info;
+  info.name = "supervoxel";
+  info.number = 5;
+  info.summary = "PCL supervoxels (001's settings), then adjacent supervoxels merged into planes";
+  info.source = "001 sec. 2.5 (Papon et al. 2013); calls pcl::SupervoxelClustering";
+  info.input_note = "any scan; with 001's R_seed = 5 m supervoxels are huge (001: unsuited)";
+  return MakeEntry(info, Fields(), [](const Scan& s, const SupervoxelParams& p) {
+    return SegmentSupervoxel(s, p);
+  });
+}
+
+}  // namespace segmenters
+}  // namespace stevedore
