@@ -9,3 +9,8 @@ add_executable(bench_detect detect_bench.cpp)
 target_link_libraries(bench_detect PRIVATE stevedore_vision stevedore_sim pcl_features pcl_search
   benchmark::benchmark)
 stevedore_set_warnings(bench_detect)
+# The plane segmenters end to end, and methods 1-5 against PCL's own implementations.
+add_executable(bench_segmenters segmenters_bench.cpp)
+target_link_libraries(bench_segmenters PRIVATE stevedore_segmenters stevedore_sim stevedore_pcl
+  pcl_features pcl_filters pcl_segmentation pcl_sample_consensus pcl_search pcl_kdtree pcl_octree)
+stevedore_set_warnings(bench_segmenters)

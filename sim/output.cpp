@@ -49,13 +49,15 @@ Status WritePictures(const SimResult& result, const std::string& dir) {
   cv::Mat range(rows, cols, CV_32F, cv::Scalar(0));
   cv::Mat intensity(rows, cols, CV_8U, cv::Scalar(0));
   cv::Mat truth(rows, cols, CV_8UC3, cv::Scalar(0, 0, 0));
+  // Range of every valid cell, and its span for the colour map.
+  cv::Mat1f dist(rows, cols, 0.0f);
   float lo = 1e9f, hi = 0;
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) {
       const size_t i = static_cast<size_t>(r) * cols + c;
       if (!scan.IsValid(i)) continue;
-      const auto& p = (*scan.points)[i];
-      const float d = std::sqrt(p.x * p.x + p.y * p.y + p.z * p.z);
+      const float d = (*scan.points)[i].getVector3fMap().norm();
+      dist(r, c) = d;
       lo = std::min(lo, d), hi = std::max(hi, d);
     }
   // RSSI scaled linearly so that the 99th percentile is white.
@@ -75,8 +77,7 @@ Status WritePictures(const SimResult& result, const std::string& dir) {
     for (int c = 0; c < cols; ++c) {
       const size_t i = static_cast<size_t>(r) * cols + c;
       if (!scan.IsValid(i)) continue;
-      const auto& p = (*scan.points)[i];
-      const float d = std::sqrt(p.x * p.x + p.y * p.y + p.z * p.z);
+      const float d = dist(r, c);
       range.at<float>(r, flip - c) = 1.0f + 254.0f * (hi - d) / std::max(1e-6f, hi - lo);
       const float rssi = scan.HasIntensity() ? scan.intensity[i] : 0.0f;
       intensity.at<uint8_t>(r, flip - c) =

@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${STEVEDORE_BUILD_DIR:-build}
-cmake --build "$build" --target bench_scan_io bench_detect >/dev/null
+cmake --build "$build" >/dev/null
 for b in "$build"/bench/bench_*; do
   [ -x "$b" ] || continue
   echo "== $(basename "$b")"
