@@ -38,6 +38,7 @@ DetectParams ThesisParams() {
   p.projection.edge_curvature = 1.0;  // z-normal only, no edge vote
   p.projection.edge_znormal = 0.0;
   p.projection.edge_share = 1.0;
+  p.projection.edge_min_length_m = 0.0;
   p.watershed.threshold = 0.0;  // Otsu
   p.watershed.min_threshold = 0.0;
   p.watershed.open_iterations = 0;

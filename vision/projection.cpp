@@ -29,6 +29,7 @@ Status ProjectionParams::Validate() const {
   if (edge_window_px < 1 || edge_window_px % 2 == 0)
     return OutOfRange("projection.edge_window_px = " + std::to_string(edge_window_px) +
                       ", must be odd and >= 1");
+  if (!(edge_min_length_m >= 0)) return OutOfRange("projection.edge_min_length_m must be >= 0");
   if (!(edge_share > 0 && edge_share <= 1))
     return OutOfRange("projection.edge_share must be in (0, 1]");
   if (!(edge_curvature > 0 && edge_curvature <= 1))
@@ -212,6 +213,17 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     for (int r = 0; r < rows; ++r)
       for (int c = 0; c < cols; ++c)
         if (e(r, c) >= 2.0f && e(r, c) >= share * a(r, c)) img.edges(r, c) = 255;
+    if (params.edge_min_length_m > 0) {
+      // Grooves and edges are lines; noise gives blobs. Keep edge pixels that belong to a
+      // horizontal or vertical run at least edge_min_length_m long.
+      const int len = std::max(3, static_cast<int>(std::lround(params.edge_min_length_m / px)) | 1);
+      cv::Mat1b horizontal, vertical;
+      cv::morphologyEx(img.edges, horizontal, cv::MORPH_OPEN,
+                       cv::getStructuringElement(cv::MORPH_RECT, cv::Size(len, 1)));
+      cv::morphologyEx(img.edges, vertical, cv::MORPH_OPEN,
+                       cv::getStructuringElement(cv::MORPH_RECT, cv::Size(1, len)));
+      img.edges = horizontal | vertical;
+    }
     z.setTo(0.0f, img.edges);
   }
 

@@ -43,6 +43,10 @@ struct ProjectionParams {
                                     ///< (and 2) of the front points in its window are edge points;
                                     ///< unlike the max z-normal, a vote cannot be painted over by
                                     ///< the footprints of the faces either side; 1 = off
+  double edge_min_length_m = 0.02; ///< keep only edge pixels on horizontal or vertical runs
+                                   ///< at least this long [m] (grooves are lines, curvature
+                                   ///< noise makes blobs); 0 = keep all. Measured, 33 scans:
+                                   ///< min F1@0.8 0.842 -> 0.918 at 0.02, 0.04 is worse
   int max_image_side = 6000;        ///< larger images are refused [px]
   Status Validate() const;
 };
