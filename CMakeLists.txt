@@ -32,6 +32,8 @@ target_link_libraries(stevedore_pcl INTERFACE pcl_common Eigen3::Eigen)
 
 add_subdirectory(vision)
 add_subdirectory(vision/segmenters)
+find_package(Ceres 2.1 REQUIRED)
+add_subdirectory(vision/pose)
 add_subdirectory(sim)
 add_subdirectory(sensors)
 add_subdirectory(apps)

@@ -4,10 +4,22 @@
 // own implementation on the same points: median time over repetitions, the time ratio, and the
 // metrics of both. Prints Markdown (the tables of docs/segmenters.md).
 //
-//   bench_segmenters [--reps N] [--profiles N] [--seed N] [--methods a,b,...] [--data sim,table,mosd]
+//   bench_segmenters [--reps N] [--profiles N] [--seed N] [--methods a,b,...] [--data
+//   sim,table,mosd]
 //
 // Run from the project root (the real files are found through ../shared/data/real, or
 // $STEVEDORE_SHARED_DIR/data/real).
+#include <pcl/features/don.h>
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/filters/conditional_removal.h>
+#include <pcl/filters/extract_indices.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/conditional_euclidean_clustering.h>
+#include <pcl/segmentation/extract_clusters.h>
+#include <pcl/segmentation/region_growing.h>
+#include <pcl/segmentation/sac_segmentation.h>
+#include <pcl/segmentation/supervoxel_clustering.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -19,17 +31,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <pcl/features/don.h>
-#include <pcl/features/normal_3d_omp.h>
-#include <pcl/filters/conditional_removal.h>
-#include <pcl/filters/extract_indices.h>
-#include <pcl/search/kdtree.h>
-#include <pcl/segmentation/conditional_euclidean_clustering.h>
-#include <pcl/segmentation/extract_clusters.h>
-#include <pcl/segmentation/region_growing.h>
-#include <pcl/segmentation/sac_segmentation.h>
-#include <pcl/segmentation/supervoxel_clustering.h>
 
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
@@ -57,7 +58,9 @@ struct Dataset {
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  return v.empty()      ? 0
+         : v.size() % 2 ? v[v.size() / 2]
+                        : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
 std::string RealFile(const std::string& name) {
@@ -74,7 +77,8 @@ struct Dense {
 Dense MakeDense(const Scan& scan) {
   Dense d;
   for (size_t i = 0; i < scan.size(); ++i)
-    if (scan.IsValid(i)) d.to_scan.push_back(static_cast<uint32_t>(i)), d.cloud->push_back((*scan.points)[i]);
+    if (scan.IsValid(i))
+      d.to_scan.push_back(static_cast<uint32_t>(i)), d.cloud->push_back((*scan.points)[i]);
   d.cloud->is_dense = true;
   return d;
 }
@@ -83,7 +87,8 @@ std::vector<uint32_t> ToScanLabels(const Dense& d,
                                    const std::vector<pcl::PointIndices>& clusters) {
   std::vector<uint32_t> labels(n, 0);
   for (size_t k = 0; k < clusters.size(); ++k)
-    for (auto i : clusters[k].indices) labels[d.to_scan[static_cast<size_t>(i)]] = static_cast<uint32_t>(k + 1);
+    for (auto i : clusters[k].indices)
+      labels[d.to_scan[static_cast<size_t>(i)]] = static_cast<uint32_t>(k + 1);
   return labels;
 }
 
@@ -278,7 +283,8 @@ std::set<std::string> SplitList(const std::string& s) {
   std::set<std::string> out;
   std::stringstream ss(s);
   std::string item;
-  while (std::getline(ss, item, ',')) if (!item.empty()) out.insert(item);
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.insert(item);
   return out;
 }
 
@@ -297,11 +303,16 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--reps") reps = std::max(1, std::atoi(next().c_str()));
-    else if (a == "--profiles") profiles = std::max(10, std::atoi(next().c_str()));
-    else if (a == "--seed") seed = std::strtoull(next().c_str(), nullptr, 10);
-    else if (a == "--methods") methods = SplitList(next());
-    else if (a == "--data") data = SplitList(next());
+    if (a == "--reps")
+      reps = std::max(1, std::atoi(next().c_str()));
+    else if (a == "--profiles")
+      profiles = std::max(10, std::atoi(next().c_str()));
+    else if (a == "--seed")
+      seed = std::strtoull(next().c_str(), nullptr, 10);
+    else if (a == "--methods")
+      methods = SplitList(next());
+    else if (a == "--data")
+      data = SplitList(next());
     else {
       std::fprintf(stderr,
                    "usage: bench_segmenters [--reps N] [--profiles N] [--seed N] "
@@ -324,7 +335,8 @@ int main(int argc, char** argv) {
     Dataset d;
     d.name = "sim";
     d.description = "simulator, preset '" + preset.name + "', seed " + std::to_string(seed) + ", " +
-                    std::to_string(profiles) + " profiles x 841 beams, colour; truth = plane "
+                    std::to_string(profiles) +
+                    " profiles x 841 beams, colour; truth = plane "
                     "labels, planes under 100 points not evaluated";
     d.scan = std::move(r->scan);
     d.truth = std::move(r->truth.plane_label);
@@ -339,8 +351,9 @@ int main(int argc, char** argv) {
     }
     Dataset d;
     d.name = "table";
-    d.description = "real LMS400 table scene (PCL data, 1 cm voxel grid), unorganised, no "
-                    "colour, no truth";
+    d.description =
+        "real LMS400 table scene (PCL data, 1 cm voxel grid), unorganised, no "
+        "colour, no truth";
     d.scan = std::move(*s);
     sets.push_back(std::move(d));
   }
@@ -352,23 +365,26 @@ int main(int argc, char** argv) {
     }
     Dataset d;
     d.name = "mosd";
-    d.description = "real mOSD learn21 (Kinect 640x480, organised, colour); truth = its object "
-                    "labels (a box is one label but 2-3 planes)";
+    d.description =
+        "real mOSD learn21 (Kinect 640x480, organised, colour); truth = its object "
+        "labels (a box is one label but 2-3 planes)";
     d.truth = s->label;
     d.scan = std::move(*s);
     sets.push_back(std::move(d));
   }
 
   std::printf("# Plane segmenters: measured\n\n");
-  std::printf("Command: `bench_segmenters --reps %d --profiles %d --seed %llu` (times are medians "
-              "of %d runs, %d threads).\n\n",
-              reps, profiles, static_cast<unsigned long long>(seed), reps, ResolveThreads(0));
+  std::printf(
+      "Command: `bench_segmenters --reps %d --profiles %d --seed %llu` (times are medians "
+      "of %d runs, %d threads).\n\n",
+      reps, profiles, static_cast<unsigned long long>(seed), reps, ResolveThreads(0));
   for (const auto& d : sets)
     std::printf("- **%s**: %s; %zu points, %zu valid\n", d.name.c_str(), d.description.c_str(),
                 d.scan.size(), d.scan.CountValid());
   std::printf("\n## All methods, default parameters\n\n");
-  std::printf("| method | data | segments | labelled %% | acc 001 %% | Hoover C/O/U/M/N | noisy %% | "
-              "R 003 %% | median ms |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| method | data | segments | labelled %% | acc 001 %% | Hoover C/O/U/M/N | noisy %% | "
+      "R 003 %% | median ms |\n|---|---|---|---|---|---|---|---|---|\n");
   struct Ours {
     std::vector<uint32_t> labels;
     double ms = 0;
@@ -401,21 +417,24 @@ int main(int argc, char** argv) {
         noisy = Pct(e.noisy_ratio);
         rr = Pct(e.table2.r);
       }
-      std::printf("| %s | %s | %zu | %s | %s | %s | %s | %s | %.0f |\n", m.name.c_str(),
-                  d.name.c_str(), r.segments.size(),
-                  Pct(static_cast<double>(r.labelled_points) / std::max<size_t>(1, r.valid_points)).c_str(),
-                  acc.c_str(), hoover.c_str(), noisy.c_str(), rr.c_str(), Median(times));
+      std::printf(
+          "| %s | %s | %zu | %s | %s | %s | %s | %s | %.0f |\n", m.name.c_str(), d.name.c_str(),
+          r.segments.size(),
+          Pct(static_cast<double>(r.labelled_points) / std::max<size_t>(1, r.valid_points)).c_str(),
+          acc.c_str(), hoover.c_str(), noisy.c_str(), rr.c_str(), Median(times));
       std::fflush(stdout);
     }
   }
 
   std::printf("\n## Methods 1-5: ours vs PCL on the same points\n\n");
-  std::printf("PCL gets the valid points as a dense cloud (built outside the timing) and the "
-              "same parameters; PCL normals: NormalEstimationOMP with the same radius and "
-              "thread count. `agree` = 001 accuracy of ours with PCL's labels as the truth.\n\n");
-  std::printf("| method | data | PCL reference | ours ms | PCL ms | PCL/ours | ours acc %% | "
-              "PCL acc %% | ours segs | PCL segs | agree %% |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "PCL gets the valid points as a dense cloud (built outside the timing) and the "
+      "same parameters; PCL normals: NormalEstimationOMP with the same radius and "
+      "thread count. `agree` = 001 accuracy of ours with PCL's labels as the truth.\n\n");
+  std::printf(
+      "| method | data | PCL reference | ours ms | PCL ms | PCL/ours | ours acc %% | "
+      "PCL acc %% | ours segs | PCL segs | agree %% |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& [name, ref] : PclReferences()) {
     if (!methods.empty() && !methods.count(name)) continue;
     for (const auto& d : sets) {
@@ -435,13 +454,14 @@ int main(int argc, char** argv) {
       our_segs.erase(0);
       std::string ours_acc = "-", pcl_acc = "-";
       if (!d.truth.empty()) {
-        ours_acc = Pct(EvaluateSegmentation(it->second.labels, d.truth, d.metrics).pointwise_accuracy);
+        ours_acc =
+            Pct(EvaluateSegmentation(it->second.labels, d.truth, d.metrics).pointwise_accuracy);
         pcl_acc = Pct(EvaluateSegmentation(labels, d.truth, d.metrics).pointwise_accuracy);
       }
       const auto agree = EvaluateSegmentation(it->second.labels, labels);
       const double pcl_ms = Median(times);
-      std::printf("| %s | %s | %s | %.0f | %.0f | %.2f | %s | %s | %zu | %zu | %s |\n", name.c_str(),
-                  d.name.c_str(), ref.first.c_str(), it->second.ms, pcl_ms,
+      std::printf("| %s | %s | %s | %.0f | %.0f | %.2f | %s | %s | %zu | %zu | %s |\n",
+                  name.c_str(), d.name.c_str(), ref.first.c_str(), it->second.ms, pcl_ms,
                   pcl_ms / std::max(1e-9, it->second.ms), ours_acc.c_str(), pcl_acc.c_str(),
                   our_segs.size(), segs.size(),
                   agree.status.ok() ? Pct(agree.pointwise_accuracy).c_str() : "-");

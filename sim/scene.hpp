@@ -61,7 +61,7 @@ struct BoxType {
 
 /// How a wall of cartons is generated. All random draws come from the scene seed.
 struct WallParams {
-  std::vector<BoxType> catalogue = {{0.48, 0.31, 0.40}};  ///< carton types
+  std::vector<BoxType> catalogue = std::vector<BoxType>(1, BoxType{0.48, 0.31, 0.40});  ///< types
   enum class Mix { kUniform, kPerColumn, kPerBox };
   Mix mix = Mix::kUniform;                ///< which type each column / box gets
   double front_x = 1.0;                   ///< X of the front faces of the front layer [m]

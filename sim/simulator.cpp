@@ -192,7 +192,7 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
   {
     std::mt19937_64 rng(Mix(seed, 0xFFFFFFFFull));
     std::uniform_real_distribution<double> u01(0.0, 1.0);
-    auto mix = [&](size_t a, size_t b, int row_of_far, int col_of_far) {
+    auto mix = [&](size_t a, size_t b) {
       if (scan.status[a] != ReturnStatus::kValid || scan.status[b] != ReturnStatus::kValid) return;
       if (cells[a].veil || cells[b].veil) return;
       const double ra = cells[a].true_range, rb = cells[b].true_range;
@@ -200,7 +200,6 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
       const double draw = u01(rng), w = 0.15 + 0.7 * u01(rng);
       if (draw >= lidar.veil_probability) return;
       const size_t far = ra > rb ? a : b, near = ra > rb ? b : a;
-      (void)row_of_far, (void)col_of_far;
       const int fr = static_cast<int>(far / cols), fc = static_cast<int>(far % cols);
       const ProfileGeometry g = Profile(params.sweep, fr);
       const Eigen::Vector3d d_S = g.R_S_profile * BeamDirection(lidar, fc);
@@ -220,12 +219,12 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
     for (int k = 0; k < rows; ++k)
       for (int c = 0; c + 1 < cols; ++c) {
         const size_t a = static_cast<size_t>(k) * cols + c;
-        mix(a, a + 1, k, c);
+        mix(a, a + 1);
       }
     for (int k = 0; k + 1 < rows; ++k)
       for (int c = 0; c < cols; ++c) {
         const size_t a = static_cast<size_t>(k) * cols + c;
-        mix(a, a + cols, k, c);
+        mix(a, a + cols);
       }
   }
   result.cast_ms = MsSince(t_cast);

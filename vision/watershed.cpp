@@ -207,11 +207,10 @@ WatershedResult SegmentWatershed(const ZNormalImage& image, const WatershedParam
   const float marker_px = static_cast<float>(params.marker_distance_m / image.pixel_size_m);
   cv::Mat1b peaks = out.distance > marker_px;
   cv::Mat1i markers;
-  const int n = cv::connectedComponents(peaks, markers, 4, CV_32S);
+  cv::connectedComponents(peaks, markers, 4, CV_32S);
   out.markers = markers;
   out.labels = FloodFromMarkers(markers, out.binary, out.distance);
   out.segments = DescribeSegments(out.labels);
-  (void)n;
   out.status = {};
   out.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

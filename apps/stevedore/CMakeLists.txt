@@ -8,9 +8,10 @@ add_executable(stevedore
   detect_json.cpp
   cmd_simulate.cpp
   cmd_lms4000_decode.cpp
+  cmd_lms4000_emulator.cpp
   cmd_segment.cpp
 )
 target_link_libraries(stevedore PRIVATE stevedore_sim stevedore_vision nlohmann_json::nlohmann_json)
-target_link_libraries(stevedore PRIVATE stevedore_sensors)
+target_link_libraries(stevedore PRIVATE stevedore_sensors stevedore_sensors_emulator)
 stevedore_set_warnings(stevedore)
 target_link_libraries(stevedore PRIVATE stevedore_segmenters)

@@ -1,15 +1,14 @@
 // stevedore segment: run one plane segmenter on a scan, optionally score it against per-point
 // ground-truth labels and write labels.bin, segments.json, a coloured PLY and a picture.
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <string>
-
-#include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <string>
 
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
@@ -52,7 +51,8 @@ void PrintList() {
 
 Expected<std::vector<uint32_t>> ReadTruth(const std::string& path, const Scan& scan) {
   std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   if (ext == ".pcd" || ext == ".ply") {
     auto truth_scan = ReadScan(path);
     if (!truth_scan) return truth_scan.status();
@@ -96,14 +96,15 @@ std::string ToJson(const PlaneSegmentation& r,
   for (const PlaneSegment& s : r.segments) {
     nlohmann::json hull = nlohmann::json::array();
     for (const auto& h : s.hull) hull.push_back(Vec(h));
-    segs.push_back({{"label", s.label},
-                    {"normal", Vec(s.plane.normal)},
-                    {"d", s.plane.d},
-                    {"inliers", s.inliers},
-                    {"rmse_m", std::isfinite(s.rmse_m) ? nlohmann::json(s.rmse_m) : nlohmann::json()},
-                    {"class", SurfaceClassName(s.surface)},
-                    {"centroid", Vec(s.centroid)},
-                    {"hull", hull}});
+    segs.push_back(
+        {{"label", s.label},
+         {"normal", Vec(s.plane.normal)},
+         {"d", s.plane.d},
+         {"inliers", s.inliers},
+         {"rmse_m", std::isfinite(s.rmse_m) ? nlohmann::json(s.rmse_m) : nlohmann::json()},
+         {"class", SurfaceClassName(s.surface)},
+         {"centroid", Vec(s.centroid)},
+         {"hull", hull}});
   }
   j["segments"] = segs;
   nlohmann::json timing = nlohmann::json::object();
@@ -200,7 +201,8 @@ int RunSegment(int argc, char** argv) {
   const std::string cmd = "segment";
   Args args(argc, argv, {"help", "list"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "list", "method", "param", "gt", "out", "overlap", "min-truth"});
+  if (Status s =
+          args.CheckKnown({"help", "list", "method", "param", "gt", "out", "overlap", "min-truth"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {

@@ -10,6 +10,7 @@ int RunSimulate(int argc, char** argv);
 int RunDetect(int argc, char** argv);
 int RunEval(int argc, char** argv);
 int RunLms4000Decode(int argc, char** argv);
+int RunLms4000Emulator(int argc, char** argv);
 int RunSegment(int argc, char** argv);
 
 }  // namespace stevedore::cli

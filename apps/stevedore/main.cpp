@@ -24,6 +24,7 @@ constexpr Command kCommands[] = {
     {"segment", stevedore::cli::RunSegment, "run a plane segmenter on a scan (--list for methods)"},
     {"info", stevedore::cli::RunInfo, "load a PLY/PCD scan and print what it holds"},
     {"lms4000-decode", stevedore::cli::RunLms4000Decode, "decode LMDscandata of a capture"},
+    {"lms4000-emulator", stevedore::cli::RunLms4000Emulator, "serve a simulated LMS4000 on TCP"},
 };
 
 void PrintUsage(std::FILE* out) {

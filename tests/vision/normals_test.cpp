@@ -115,7 +115,9 @@ TEST(Normals, UnorganisedAgreesWithOrganisedAndWithPcl) {
       // Same neighbourhood, same plane fit: equal up to float rounding.
       EXPECT_LT(AngleDeg(flat->normal[i], ref), 0.05);
       // The organised stencil samples the neighbourhood (see above).
-      if (r >= 7 && r < 33 && c >= 7 && c < 33) EXPECT_LT(AngleDeg(organised->normal[i], ref), 8.0);
+      if (r >= 7 && r < 33 && c >= 7 && c < 33) {
+        EXPECT_LT(AngleDeg(organised->normal[i], ref), 8.0);
+      }
     }
 }
 
@@ -146,8 +148,12 @@ TEST(Normals, RoundedEdgeFlatPartsStayAccurateAndTheEdgeBends) {
   for (int c = 0; c < cols; ++c) {
     const size_t i = static_cast<size_t>(row) * cols + c;
     const float s = s_of[static_cast<size_t>(c)];
-    if (s < -0.03f) EXPECT_LT(AngleDeg(n->normal[i], {-1, 0, 0}), 1.0) << "front, s = " << s;
-    if (s > 0.045f) EXPECT_LT(AngleDeg(n->normal[i], {0, 1, 0}), 1.0) << "side, s = " << s;
+    if (s < -0.03f) {
+      EXPECT_LT(AngleDeg(n->normal[i], {-1, 0, 0}), 1.0) << "front, s = " << s;
+    }
+    if (s > 0.045f) {
+      EXPECT_LT(AngleDeg(n->normal[i], {0, 1, 0}), 1.0) << "side, s = " << s;
+    }
   }
   const size_t apex = static_cast<size_t>(row) * cols + cols / 2 + 3;  // middle of the arc
   EXPECT_GT(AngleDeg(n->normal[apex], {-1, 0, 0}), 20.0);

@@ -22,9 +22,9 @@ namespace {
 /// What each method must achieve on the synthetic scene. A method in the registry without an
 /// entry here fails the suite, so new methods cannot skip these tests.
 struct Expectation {
-  std::set<uint32_t> planes;   ///< synthetic plane ids it must recover (all 5 unless noted)
-  ParamOverrides overrides;    ///< for the small synthetic scene
-  bool unorganised = true;     ///< also run on the unorganised copy
+  std::set<uint32_t> planes;      ///< synthetic plane ids it must recover (all 5 unless noted)
+  ParamOverrides overrides;       ///< for the small synthetic scene
+  bool unorganised = true;        ///< also run on the unorganised copy
   double sim_min_accuracy = 0.3;  ///< floor of the 001 point-wise accuracy on the simulator
   double min_coverage = 0.85;     ///< share of each plane's points its segment must hold
   ParamOverrides mosd_overrides;  ///< for the (subsampled) mOSD scan

@@ -1,8 +1,8 @@
-#include "vision/segmenters/metrics.hpp"
-
 #include <gtest/gtest.h>
 
 #include <vector>
+
+#include "vision/segmenters/metrics.hpp"
 
 namespace stevedore {
 namespace {
@@ -10,7 +10,8 @@ namespace {
 /// `sizes[k]` points of truth label k + 1, in order.
 std::vector<uint32_t> Truth(const std::vector<int>& sizes) {
   std::vector<uint32_t> t;
-  for (size_t k = 0; k < sizes.size(); ++k) t.insert(t.end(), sizes[k], static_cast<uint32_t>(k + 1));
+  for (size_t k = 0; k < sizes.size(); ++k)
+    t.insert(t.end(), sizes[k], static_cast<uint32_t>(k + 1));
   return t;
 }
 

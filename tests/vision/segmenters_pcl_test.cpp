@@ -3,10 +3,6 @@
 // table scene as pcl::RegionGrowing, pcl::ConditionalEuclideanClustering and PCL's DoN +
 // ConditionalRemoval + EuclideanClusterExtraction do; our RANSAC must find PCL's first plane.
 #include <gtest/gtest.h>
-
-#include <cmath>
-#include <set>
-
 #include <pcl/features/don.h>
 #include <pcl/filters/conditional_removal.h>
 #include <pcl/search/kdtree.h>
@@ -14,6 +10,9 @@
 #include <pcl/segmentation/extract_clusters.h>
 #include <pcl/segmentation/region_growing.h>
 #include <pcl/segmentation/sac_segmentation.h>
+
+#include <cmath>
+#include <set>
 
 #include "tests/test_paths.hpp"
 #include "vision/io/scan_io.hpp"
@@ -104,7 +103,7 @@ TEST_F(AgainstPcl, RegionGrowingGivenTheSameNormals) {
   rg.setCurvatureThreshold(static_cast<float>(p.curvature_threshold));
   std::vector<pcl::PointIndices> clusters;
   rg.extract(clusters);
-  ExpectSamePartition(ours.labels, Labels(c, clusters), 0.995);
+  ExpectSamePartition(ours.labels, Labels(c, clusters), 0.999);
 }
 
 bool SameDominantAxis(const pcl::PointNormal& a, const pcl::PointNormal& b, float) {

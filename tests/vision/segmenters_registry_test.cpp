@@ -1,5 +1,3 @@
-#include "vision/segmenters/registry.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +8,7 @@
 #include "vision/segmenters/graph_segmentation.hpp"
 #include "vision/segmenters/ransac.hpp"
 #include "vision/segmenters/region_growing.hpp"
+#include "vision/segmenters/registry.hpp"
 #include "vision/segmenters/segment_growing.hpp"
 
 namespace stevedore {

@@ -4,13 +4,12 @@
 // faces), each rectangle with its own colour. Organised (rows x cols rays), seeded Gaussian
 // range noise, per-point plane labels (0 = no hit).
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <random>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "vision/scan.hpp"
 
@@ -35,10 +34,10 @@ inline std::vector<SyntheticRect> DefaultRects() {
   // The camera looks down on the scene; the floor ends at the box fronts so that it is one
   // connected surface in the scan (behind the boxes rays fall through to nothing).
   return {
-      {{2.2, 0, -0.2}, -x, y, 1.4, 0.8, {200, 200, 200}},          // 1 back wall
-      {{1.1, 0, -1.0}, z, y, 1.4, 0.4, {90, 90, 90}},              // 2 floor (v along x)
-      {{1.5, 0.35, -0.9}, -x, y, 0.25, 0.1, {181, 140, 96}},       // 3 box A front
-      {{1.8, 0.35, -0.8}, z, y, 0.25, 0.3, {160, 120, 80}},        // 4 box A top
+      {{2.2, 0, -0.2}, -x, y, 1.4, 0.8, {200, 200, 200}},     // 1 back wall
+      {{1.1, 0, -1.0}, z, y, 1.4, 0.4, {90, 90, 90}},         // 2 floor (v along x)
+      {{1.5, 0.35, -0.9}, -x, y, 0.25, 0.1, {181, 140, 96}},  // 3 box A front
+      {{1.8, 0.35, -0.8}, z, y, 0.25, 0.3, {160, 120, 80}},   // 4 box A top
       {{1.6, -0.45, -0.75}, yawed, yawed.cross(z).normalized(), 0.22, 0.25, {60, 90, 160}},  // 5
   };
 }

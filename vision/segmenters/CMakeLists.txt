@@ -1,6 +1,6 @@
 # The plane segmenters (issue 5): one registry, one result type, metrics against ground truth.
-# PCL component libraries are linked one by one (never ${PCL_LIBRARIES}); the k-d tree is used
-# in neighbours.cpp only.
+# PCL component libraries are linked one by one (never ${PCL_LIBRARIES}): only supervoxel.cpp
+# calls PCL (pcl::SupervoxelClustering); neighbourhoods use our own k-d tree (neighbours.cpp).
 add_library(stevedore_segmenters STATIC
   common.cpp
   neighbours.cpp
@@ -17,6 +17,6 @@ add_library(stevedore_segmenters STATIC
   grg.cpp
 )
 target_include_directories(stevedore_segmenters PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(stevedore_segmenters PUBLIC stevedore_vision PRIVATE stevedore_pcl pcl_kdtree
-  pcl_search pcl_octree pcl_segmentation)
+target_link_libraries(stevedore_segmenters PUBLIC stevedore_vision PRIVATE stevedore_pcl pcl_octree
+  pcl_segmentation)
 stevedore_set_warnings(stevedore_segmenters)

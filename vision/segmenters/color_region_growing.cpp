@@ -1,11 +1,10 @@
 #include "vision/segmenters/color_region_growing.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <deque>
-
-#include <Eigen/Eigenvalues>
 
 #include "vision/parallel.hpp"
 #include "vision/segmenters/common.hpp"
@@ -89,8 +88,8 @@ PlaneSegmentation SegmentColorRegionGrowing(const Scan& scan,
     return r;
   }
   const std::vector<uint8_t> valid = segmenters::ValidMask(scan);
-  const segmenters::Neighbours nb = segmenters::KNearest(
-      scan, valid, params.neighbours - 1, params.radius_m, params.threads);
+  const segmenters::Neighbours nb =
+      segmenters::KNearest(scan, valid, params.neighbours - 1, params.radius_m, params.threads);
   clock.Mark(r, "neighbours");
 
   // 000 eq. (1)-(6) per point, over the point and its neighbours.

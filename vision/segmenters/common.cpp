@@ -1,9 +1,8 @@
 #include "vision/segmenters/common.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Eigenvalues>
 
 namespace stevedore {
 
@@ -45,8 +44,9 @@ Status Begin(const Scan& scan, const std::string& method, bool needs_colour, Pla
     return r.status = ResourceExhausted(r.method + ": more than 2^32 - 2 points");
   if (needs_colour && !scan.empty() && !scan.HasRgb())
     return r.status = FailedPrecondition(
-               r.method + " needs colour (rgb per point) and this scan has none; use a geometric "
-                        "method (e.g. region_growing) or a coloured scan");
+               r.method +
+               " needs colour (rgb per point) and this scan has none; use a geometric "
+               "method (e.g. region_growing) or a coloured scan");
   r.labels.assign(scan.size(), 0);
   r.valid_points = scan.CountValid();
   return {};

@@ -1,15 +1,14 @@
 #pragma once
 // Internal helpers shared by the segmenters: result bookkeeping, segment statistics, a
 // union-find, and point neighbourhoods (k nearest / within a radius / the scan grid) as CSR
-// adjacency over point indices. The PCL k-d tree lives in neighbours.cpp only.
+// adjacency over point indices (our k-d tree, neighbours.cpp).
 
+#include <Eigen/Core>
 #include <chrono>
 #include <cstdint>
 #include <numeric>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "vision/normals.hpp"
 #include "vision/scan.hpp"
@@ -100,13 +99,10 @@ struct Neighbours {
   const uint32_t* end(size_t i) const { return index.data() + offset[i + 1]; }
 };
 
-/// The k nearest valid points of every valid point (k-d tree), optionally only those closer
-/// than max_distance (<= 0: no limit). Sorted nearest first.
-Neighbours KNearest(const Scan& scan,
-                    const std::vector<uint8_t>& valid,
-                    int k,
-                    double max_distance,
-                    int threads);
+/// The k nearest valid points of every valid point (exact, k-d tree), optionally only those
+/// closer than max_distance (<= 0: no limit). Sorted nearest first, ties by scan index.
+Neighbours KNearest(
+    const Scan& scan, const std::vector<uint8_t>& valid, int k, double max_distance, int threads);
 
 /// All valid points within `radius` of every valid point (k-d tree), sorted nearest first;
 /// at most `max_neighbours` (<= 0: no limit).

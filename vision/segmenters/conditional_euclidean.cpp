@@ -40,9 +40,9 @@ Status ConditionalEuclideanParams::Validate() const {
   if (Status s = segmenters::ValidateFields(Fields(), *this, "conditional_euclidean"); !s.ok())
     return s;
   if (max_cluster_size < min_cluster_size)
-    return OutOfRange("conditional_euclidean.max_cluster_size = " +
-                      std::to_string(max_cluster_size) + ", must be >= min_cluster_size (" +
-                      std::to_string(min_cluster_size) + ")");
+    return OutOfRange(
+        "conditional_euclidean.max_cluster_size = " + std::to_string(max_cluster_size) +
+        ", must be >= min_cluster_size (" + std::to_string(min_cluster_size) + ")");
   return {};
 }
 

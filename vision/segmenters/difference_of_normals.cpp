@@ -51,16 +51,16 @@ Status DifferenceOfNormalsParams::Validate() const {
   if (Status s = segmenters::ValidateFields(Fields(), *this, "difference_of_normals"); !s.ok())
     return s;
   if (!(small_radius_m < large_radius_m))
-    return OutOfRange("difference_of_normals.small_radius_m = " +
-                      segmenters::FormatNumber(small_radius_m) + ", must be < large_radius_m (" +
-                      segmenters::FormatNumber(large_radius_m) + ")");
+    return OutOfRange(
+        "difference_of_normals.small_radius_m = " + segmenters::FormatNumber(small_radius_m) +
+        ", must be < large_radius_m (" + segmenters::FormatNumber(large_radius_m) + ")");
   if (samples_per_axis % 2 == 0)
     return OutOfRange("difference_of_normals.samples_per_axis = " +
                       std::to_string(samples_per_axis) + ", must be odd");
   if (max_cluster_size < min_cluster_size)
-    return OutOfRange("difference_of_normals.max_cluster_size = " +
-                      std::to_string(max_cluster_size) + ", must be >= min_cluster_size (" +
-                      std::to_string(min_cluster_size) + ")");
+    return OutOfRange(
+        "difference_of_normals.max_cluster_size = " + std::to_string(max_cluster_size) +
+        ", must be >= min_cluster_size (" + std::to_string(min_cluster_size) + ")");
   return {};
 }
 
@@ -125,8 +125,9 @@ Entry DifferenceOfNormalsEntry() {
   info.name = "difference_of_normals";
   info.number = 4;
   info.summary = "remove points whose small- and large-scale normals differ, cluster the rest";
-  info.source = "001 sec. 2.4, eq. (4) (Ioannou et al. 2012); reference "
-                "pcl::DifferenceOfNormalsEstimation + ConditionalRemoval + EuclideanClusterExtraction";
+  info.source =
+      "001 sec. 2.4, eq. (4) (Ioannou et al. 2012); reference "
+      "pcl::DifferenceOfNormalsEstimation + ConditionalRemoval + EuclideanClusterExtraction";
   info.input_note = "any scan; large-scale normals are sampled on the grid for organised scans";
   return MakeEntry(info, Fields(), [](const Scan& s, const DifferenceOfNormalsParams& p) {
     return SegmentDifferenceOfNormals(s, p);

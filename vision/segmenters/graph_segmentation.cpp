@@ -1,9 +1,8 @@
 #include "vision/segmenters/graph_segmentation.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Eigenvalues>
 
 #include "vision/segmenters/common.hpp"
 #include "vision/segmenters/entries.hpp"
@@ -88,9 +87,8 @@ PlaneSegmentation SegmentGraph(const Scan& scan, const GraphSegmentationParams& 
   }
   const std::vector<uint8_t> valid = segmenters::ValidMask(scan);
   const segmenters::Neighbours mesh =
-      scan.IsOrganised()
-          ? segmenters::GridNeighbours(scan, valid, false, params.edge_cut_m)
-          : segmenters::KNearest(scan, valid, 8, params.edge_cut_m, params.threads);
+      scan.IsOrganised() ? segmenters::GridNeighbours(scan, valid, false, params.edge_cut_m)
+                         : segmenters::KNearest(scan, valid, 8, params.edge_cut_m, params.threads);
   clock.Mark(r, "mesh");
   std::vector<Eigen::Vector3f> normals;
   if (params.normal_radius_m > 0) {
@@ -137,8 +135,8 @@ PlaneSegmentation SegmentGraph(const Scan& scan, const GraphSegmentationParams& 
       const uint32_t w2 = rgb2(a, b);
       const uint32_t slot = fill[w2]++;
       const float dot = normals[a].dot(normals[b]);
-      const float w_norm = std::isfinite(dot) ? std::acos(std::clamp(dot, -1.0f, 1.0f))
-                                              : static_cast<float>(M_PI);
+      const float w_norm =
+          std::isfinite(dot) ? std::acos(std::clamp(dot, -1.0f, 1.0f)) : static_cast<float>(M_PI);
       edges[slot] = {a, b, w_norm};
       w_rgb[slot] = std::sqrt(static_cast<float>(w2));
     }

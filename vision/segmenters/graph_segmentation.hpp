@@ -32,7 +32,7 @@ struct GraphSegmentationParams {
                                   ///< 0 = the paper's PlanePCA over the 8 mesh neighbours
                                   ///< (noisy at full LMS4000 density; 004 downsampled first);
                                   ///< [0, 0.5]
-  int threads = 0;           ///< 0 = all cores; results do not depend on it
+  int threads = 0;                ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
 

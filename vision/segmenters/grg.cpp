@@ -1,11 +1,10 @@
 #include "vision/segmenters/grg.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <queue>
-
-#include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
+#include <queue>
 
 #include "vision/normals.hpp"
 #include "vision/parallel.hpp"
@@ -33,7 +32,9 @@ const segmenters::FieldTable<GrgParams>& Fields() {
        "growth: angle to the average normal [rad] (Table I: 0.61)"},
       {"beta_th_rad", &GrgParams::beta_th_rad, OpenClosed(0, M_PI / 2),
        "refinement: smooth border pair angle [rad] (Table I: 0.87)"},
-      {"p_th", &GrgParams::p_th, {0, 1, false, true},
+      {"p_th",
+       &GrgParams::p_th,
+       {0, 1, false, true},
        "refinement: merge above this smooth share (Table I: 0.8)"},
       {"min_segment_size", &GrgParams::min_segment_size, AtLeast(1),
        "smaller segments dropped [points] (ours)"},
@@ -252,7 +253,7 @@ PlaneSegmentation SegmentGrg(const Scan& scan, const GrgParams& params) {
         const uint32_t q = static_cast<uint32_t>(qr * cols + qc);
         if (!valid[q] || label[q] != 0 || !std::isfinite(normal[q].x())) continue;
         if (!((grid.P(q) - grid.P(p)).norm() < dth)) continue;  // c1, eq. (2)
-        const float cosang = sum.normalized().dot(normal[q]);  // eq. (3)-(4)
+        const float cosang = sum.normalized().dot(normal[q]);   // eq. (3)-(4)
         if (!(cosang > cos_alpha)) continue;
         label[q] = next;
         sum += normal[q];
@@ -338,7 +339,8 @@ PlaneSegmentation SegmentGrg(const Scan& scan, const GrgParams& params) {
         for (uint32_t i : idx) {
           float pc1 = 0, pc2 = 0;
           if (!std::isfinite(normal[i].x()) ||
-              !grid.Curvatures(i, mask, normal, [&](size_t j) { return label[j] == l; }, pc1, pc2))
+              !grid.Curvatures(
+                  i, mask, normal, [&](size_t j) { return label[j] == l; }, pc1, pc2))
             continue;
           if (pc1 < params.flat_curvature)
             ++votes[0];
@@ -366,9 +368,9 @@ PlaneSegmentation SegmentGrg(const Scan& scan, const GrgParams& params) {
       std::vector<std::vector<cv::Point>> contours;
       cv::findContours(roi, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
       if (contours.empty()) continue;
-      const auto& longest = *std::max_element(
-          contours.begin(), contours.end(),
-          [](const auto& x, const auto& y) { return x.size() < y.size(); });
+      const auto& longest =
+          *std::max_element(contours.begin(), contours.end(),
+                            [](const auto& x, const auto& y) { return x.size() < y.size(); });
       std::vector<Eigen::Vector3d> hull;
       Eigen::Vector3d last = Eigen::Vector3d::Zero();
       double travelled = 0;
@@ -402,9 +404,8 @@ Entry GrgEntry() {
   info.uses_organised = true;
   info.needs_organised = true;
   info.input_note = "organised scans only: FAILED_PRECONDITION on unorganised input";
-  return MakeEntry(info, Fields(), [](const Scan& s, const GrgParams& p) {
-    return SegmentGrg(s, p);
-  });
+  return MakeEntry(info, Fields(),
+                   [](const Scan& s, const GrgParams& p) { return SegmentGrg(s, p); });
 }
 
 }  // namespace segmenters

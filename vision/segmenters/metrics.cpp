@@ -53,9 +53,9 @@ SegmentationMetrics EvaluateSegmentation(const std::vector<uint32_t>& predicted,
     return m;
   }
   if (predicted.size() != truth_in.size()) {
-    m.status = InvalidArgument("metrics: " + std::to_string(predicted.size()) +
-                               " predicted labels for " + std::to_string(truth_in.size()) +
-                               " truth labels");
+    m.status =
+        InvalidArgument("metrics: " + std::to_string(predicted.size()) + " predicted labels for " +
+                        std::to_string(truth_in.size()) + " truth labels");
     return m;
   }
   std::vector<uint32_t> truth = truth_in;
@@ -93,8 +93,8 @@ SegmentationMetrics EvaluateSegmentation(const std::vector<uint32_t>& predicted,
   for (size_t k = 0; k < keys.size();) {
     size_t e = k;
     while (e < keys.size() && keys[e] == keys[k]) ++e;
-    overlaps.push_back({static_cast<int>(keys[k] >> 32), static_cast<int>(keys[k] & 0xFFFFFFFF),
-                        e - k});
+    overlaps.push_back(
+        {static_cast<int>(keys[k] >> 32), static_cast<int>(keys[k] & 0xFFFFFFFF), e - k});
     k = e;
   }
   const double T = params.overlap_threshold;

@@ -39,34 +39,34 @@ struct SegmentationMetricsParams {
 };
 
 struct HooverCounts {
-  int correct = 0;        ///< true regions found one-to-one
-  int over = 0;           ///< true regions split into several predicted regions
-  int over_pieces = 0;    ///< predicted regions taking part in those splits
-  int under = 0;          ///< predicted regions that merge several true regions
-  int under_truth = 0;    ///< true regions inside those merges
-  int missed = 0;         ///< true regions in no relation
-  int noise = 0;          ///< predicted regions in no relation
+  int correct = 0;      ///< true regions found one-to-one
+  int over = 0;         ///< true regions split into several predicted regions
+  int over_pieces = 0;  ///< predicted regions taking part in those splits
+  int under = 0;        ///< predicted regions that merge several true regions
+  int under_truth = 0;  ///< true regions inside those merges
+  int missed = 0;       ///< true regions in no relation
+  int noise = 0;        ///< predicted regions in no relation
 };
 
 struct ArbeiterCounts {  ///< 003 Table II
   int surfaces = 0;      ///< true surfaces ("No. of segments")
   int correct = 0;
-  int over = 0;          ///< over-segmented surfaces
-  int under = 0;         ///< sum over merges of (surfaces merged - 1)
-  int missed = 0;        ///< not in 003 (see above); false
-  double r = 0;          ///< correct / surfaces [0, 1]
+  int over = 0;    ///< over-segmented surfaces
+  int under = 0;   ///< sum over merges of (surfaces merged - 1)
+  int missed = 0;  ///< not in 003 (see above); false
+  double r = 0;    ///< correct / surfaces [0, 1]
 };
 
 struct SegmentationMetrics {
   Status status = FailedPrecondition("EvaluateSegmentation was not called");
-  size_t evaluated_points = 0;   ///< points with truth > 0
-  size_t unlabelled_points = 0;  ///< evaluated points predicted 0
-  int truth_segments = 0;        ///< distinct truth labels > 0
-  int predicted_segments = 0;    ///< distinct predicted labels > 0 on evaluated points
-  double pointwise_accuracy = 0; ///< 001 sec. 3.1 [0, 1]
-  int paired = 0;                ///< pairs used for it
+  size_t evaluated_points = 0;    ///< points with truth > 0
+  size_t unlabelled_points = 0;   ///< evaluated points predicted 0
+  int truth_segments = 0;         ///< distinct truth labels > 0
+  int predicted_segments = 0;     ///< distinct predicted labels > 0 on evaluated points
+  double pointwise_accuracy = 0;  ///< 001 sec. 3.1 [0, 1]
+  int paired = 0;                 ///< pairs used for it
   HooverCounts hoover;
-  double noisy_ratio = 0;        ///< 000 sec. 4.3: unlabelled / evaluated [0, 1]
+  double noisy_ratio = 0;  ///< 000 sec. 4.3: unlabelled / evaluated [0, 1]
   ArbeiterCounts table2;
 };
 

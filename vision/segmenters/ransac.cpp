@@ -22,11 +22,15 @@ const segmenters::FieldTable<RansacParams>& Fields() {
        "inlier distance to the plane [m] (001 sec. 3.1: 0.03)"},
       {"max_iterations", &RansacParams::max_iterations, Closed(1, 1e7),
        "hypotheses per plane at most"},
-      {"probability", &RansacParams::probability, {0, 1, true, true},
+      {"probability",
+       &RansacParams::probability,
+       {0, 1, true, true},
        "adaptive stop: chance of an all-inlier sample (PCL default 0.99)"},
       {"min_inliers", &RansacParams::min_inliers, AtLeast(3),
        "a best plane with fewer inliers ends the search [points]"},
-      {"min_remaining_fraction", &RansacParams::min_remaining_fraction, {0, 1, false, true},
+      {"min_remaining_fraction",
+       &RansacParams::min_remaining_fraction,
+       {0, 1, false, true},
        "stop when fewer than this share of valid points remains (ours; PCL tutorial 0.3)"},
       {"max_planes", &RansacParams::max_planes, Closed(1, 100000), "at most this many planes"},
       {"score_sample", &RansacParams::score_sample, AtLeast(0),
@@ -47,7 +51,8 @@ struct Soa {
 size_t CountInliers(const Soa& s, const Eigen::Vector4f& m, float thr) {
   size_t n = 0;
   const float a = m[0], b = m[1], c = m[2], d = m[3];
-  for (size_t i = 0; i < s.size(); ++i) n += std::abs(a * s.x[i] + b * s.y[i] + c * s.z[i] + d) < thr;
+  for (size_t i = 0; i < s.size(); ++i)
+    n += std::abs(a * s.x[i] + b * s.y[i] + c * s.z[i] + d) < thr;
   return n;
 }
 
@@ -67,7 +72,9 @@ bool PlaneThrough(const Eigen::Vector3f& p0,
 
 }  // namespace
 
-Status RansacParams::Validate() const { return segmenters::ValidateFields(Fields(), *this, "ransac"); }
+Status RansacParams::Validate() const {
+  return segmenters::ValidateFields(Fields(), *this, "ransac");
+}
 
 PlaneSegmentation SegmentRansac(const Scan& scan, const RansacParams& params) {
   PlaneSegmentation r;
@@ -125,7 +132,9 @@ PlaneSegmentation SegmentRansac(const Scan& scan, const RansacParams& params) {
         best = model;
         const double w = static_cast<double>(count) / static_cast<double>(m);
         const double p_good = w * w * w;
-        needed = p_good >= 1.0 ? 0 : p_good <= 0 ? params.max_iterations : log_fail / std::log1p(-p_good);
+        needed = p_good >= 1.0 ? 0
+                 : p_good <= 0 ? params.max_iterations
+                               : log_fail / std::log1p(-p_good);
       }
     }
     const auto t1 = std::chrono::steady_clock::now();
@@ -152,8 +161,8 @@ PlaneSegmentation SegmentRansac(const Scan& scan, const RansacParams& params) {
         inliers = select(refined);
       }
     }
-    select_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1)
-                     .count();
+    select_ms +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
     if (inliers.size() < static_cast<size_t>(params.min_inliers)) break;
     ++label;
     for (uint32_t i : inliers) r.labels[i] = label;
@@ -181,9 +190,8 @@ Entry RansacEntry() {
   info.summary = "iterative multi-plane RANSAC: best plane, remove its inliers, repeat";
   info.source = "001 sec. 2.1 (Fischler & Bolles 1981); reference pcl::SACSegmentation";
   info.input_note = "any scan; no normals; coplanar surfaces far apart share a segment";
-  return MakeEntry(info, Fields(), [](const Scan& s, const RansacParams& p) {
-    return SegmentRansac(s, p);
-  });
+  return MakeEntry(info, Fields(),
+                   [](const Scan& s, const RansacParams& p) { return SegmentRansac(s, p); });
 }
 
 }  // namespace segmenters

@@ -18,20 +18,20 @@
 namespace stevedore {
 
 struct RegionGrowingParams {
-  int neighbours = 30;               ///< k nearest, counting the point itself as PCL does
-                                     ///< (001 sec. 3.1, PCL's tutorial: 30); [2, 1000]
-  double smoothness_deg = 3.0;       ///< max angle between neighbouring normals [deg]
-                                     ///< (001: 3); (0, 90]
-  double curvature_threshold = 1.0;  ///< points below this curvature grow further (001: 1,
-                                     ///< i.e. every point, as curvature <= 1/3); (0, inf)
-  int min_segment_size = 50;         ///< smaller regions are dropped [points] (PCL tutorial 50);
-                                     ///< >= 1
-  int max_segment_size = 1000000;    ///< larger regions are dropped [points] (PCL tutorial 1e6);
-                                     ///< >= min_segment_size
-  double normal_radius_m = 0.02;     ///< normal support radius [m] (vision/normals.hpp; thesis
-                                     ///< 4.1.3: 2 cm); (0, 0.5]
+  int neighbours = 30;                  ///< k nearest, counting the point itself as PCL does
+                                        ///< (001 sec. 3.1, PCL's tutorial: 30); [2, 1000]
+  double smoothness_deg = 3.0;          ///< max angle between neighbouring normals [deg]
+                                        ///< (001: 3); (0, 90]
+  double curvature_threshold = 1.0;     ///< points below this curvature grow further (001: 1,
+                                        ///< i.e. every point, as curvature <= 1/3); (0, inf)
+  int min_segment_size = 50;            ///< smaller regions are dropped [points] (PCL tutorial 50);
+                                        ///< >= 1
+  int max_segment_size = 1000000;       ///< larger regions are dropped [points] (PCL tutorial 1e6);
+                                        ///< >= min_segment_size
+  double normal_radius_m = 0.02;        ///< normal support radius [m] (vision/normals.hpp; thesis
+                                        ///< 4.1.3: 2 cm); (0, 0.5]
   double max_neighbour_distance_m = 0;  ///< k-NN beyond this are ignored [m]; 0 = no limit (PCL)
-  int threads = 0;                   ///< 0 = all cores; results do not depend on it
+  int threads = 0;                      ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
 

@@ -21,9 +21,8 @@ const std::vector<segmenters::Entry>& Entries() {
         segmenters::GraphSegmentationEntry(),
         segmenters::SegmentGrowingEntry(),
     };
-    std::sort(e.begin(), e.end(), [](const auto& a, const auto& b) {
-      return a.info.number < b.info.number;
-    });
+    std::sort(e.begin(), e.end(),
+              [](const auto& a, const auto& b) { return a.info.number < b.info.number; });
     return e;
   }();
   return entries;

@@ -26,14 +26,14 @@ struct ParamInfo {
 };
 
 struct SegmenterInfo {
-  std::string name;     ///< registry key, e.g. "region_growing"
-  int number = 0;       ///< its number in the issue (1..9)
-  std::string summary;  ///< one line
-  std::string source;   ///< the paper / reference it follows
-  bool needs_colour = false;    ///< FAILED_PRECONDITION on scans without rgb
-  bool uses_organised = false;  ///< exploits the grid of an organised scan
-  bool needs_organised = false; ///< FAILED_PRECONDITION on unorganised scans
-  std::string input_note;       ///< what happens on unorganised input, or other limits
+  std::string name;              ///< registry key, e.g. "region_growing"
+  int number = 0;                ///< its number in the issue (1..9)
+  std::string summary;           ///< one line
+  std::string source;            ///< the paper / reference it follows
+  bool needs_colour = false;     ///< FAILED_PRECONDITION on scans without rgb
+  bool uses_organised = false;   ///< exploits the grid of an organised scan
+  bool needs_organised = false;  ///< FAILED_PRECONDITION on unorganised scans
+  std::string input_note;        ///< what happens on unorganised input, or other limits
   std::vector<ParamInfo> params;
 };
 

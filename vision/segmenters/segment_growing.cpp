@@ -1,10 +1,9 @@
 #include "vision/segmenters/segment_growing.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <deque>
-
-#include <Eigen/Eigenvalues>
 
 #include "vision/segmenters/common.hpp"
 #include "vision/segmenters/entries.hpp"
@@ -21,7 +20,9 @@ const segmenters::FieldTable<SegmentGrowingParams>& Fields() {
   static const segmenters::FieldTable<SegmentGrowingParams> table = {
       {"neighbours", &SegmentGrowingParams::neighbours, Closed(1, 1000),
        "k nearest neighbours (thesis 4.1.4: 30)"},
-      {"znormal_threshold", &SegmentGrowingParams::znormal_threshold, {0, 1, true, true},
+      {"znormal_threshold",
+       &SegmentGrowingParams::znormal_threshold,
+       {0, 1, true, true},
        "z-normal below = edge (thesis 4.1.4: 0.90)"},
       {"similarity", &SegmentGrowingParams::similarity, OpenClosed(0, 1),
        "max |z-normal - segment mean| to join (thesis: no value; ours 0.1)"},
@@ -29,7 +30,9 @@ const segmenters::FieldTable<SegmentGrowingParams>& Fields() {
        "z-normal axis: -1 dominant normal direction, 0/1/2 sensor x/y/z"},
       {"min_segment_size", &SegmentGrowingParams::min_segment_size, AtLeast(1),
        "smaller segments dissolved before the majority filter [points] (ours)"},
-      {"majority_filter", &SegmentGrowingParams::majority_filter, {},
+      {"majority_filter",
+       &SegmentGrowingParams::majority_filter,
+       {},
        "label leftover points by the majority around them (thesis: on)"},
       {"majority_radius_m", &SegmentGrowingParams::majority_radius_m, OpenClosed(0, 2),
        "majority filter radius [m] (thesis: 1 m at 10x scale = 0.1)"},

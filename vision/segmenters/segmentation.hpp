@@ -12,12 +12,11 @@
 //  - Empty or all-invalid input is not an error: status OK, no segments, all labels 0.
 //  - Bad parameters, missing colour for a colour method: status not OK, labels empty.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "vision/geometry.hpp"
 #include "vision/status.hpp"
@@ -51,12 +50,12 @@ struct StageTiming {
 
 struct PlaneSegmentation {
   Status status = FailedPrecondition("no segmenter was run");
-  std::string method;                 ///< registry name of the method that produced it
-  std::vector<uint32_t> labels;       ///< per input point, 0 = unlabelled (see above)
-  std::vector<PlaneSegment> segments; ///< segments[k].label == k + 1
-  std::vector<StageTiming> timing_ms; ///< stages in execution order, last "total"
-  size_t valid_points = 0;            ///< finite input points
-  size_t labelled_points = 0;         ///< points with a label > 0
+  std::string method;                  ///< registry name of the method that produced it
+  std::vector<uint32_t> labels;        ///< per input point, 0 = unlabelled (see above)
+  std::vector<PlaneSegment> segments;  ///< segments[k].label == k + 1
+  std::vector<StageTiming> timing_ms;  ///< stages in execution order, last "total"
+  size_t valid_points = 0;             ///< finite input points
+  size_t labelled_points = 0;          ///< points with a label > 0
 
   /// Milliseconds of a stage; 0 if it did not run.
   double StageMs(const std::string& stage) const;

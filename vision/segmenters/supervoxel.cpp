@@ -1,10 +1,10 @@
 // The only TU that includes PCL's supervoxel templates (precompiled in pcl_segmentation).
 #include "vision/segmenters/supervoxel.hpp"
 
+#include <pcl/segmentation/supervoxel_clustering.h>
+
 #include <cmath>
 #include <map>
-
-#include <pcl/segmentation/supervoxel_clustering.h>
 
 #include "vision/segmenters/common.hpp"
 #include "vision/segmenters/entries.hpp"
@@ -14,11 +14,12 @@ namespace stevedore {
 namespace {
 
 using segmenters::AtLeast;
+using segmenters::Closed;
 using segmenters::OpenClosed;
 
 const segmenters::FieldTable<SupervoxelParams>& Fields() {
   static const segmenters::FieldTable<SupervoxelParams> table = {
-      {"voxel_resolution_m", &SupervoxelParams::voxel_resolution_m, OpenClosed(0, 1),
+      {"voxel_resolution_m", &SupervoxelParams::voxel_resolution_m, Closed(0.001, 1),
        "R_voxel [m] (001 sec. 3.1: 0.01)"},
       {"seed_resolution_m", &SupervoxelParams::seed_resolution_m, OpenClosed(0, 100),
        "R_seed [m] (001: 5.0)"},
@@ -41,10 +42,9 @@ const segmenters::FieldTable<SupervoxelParams>& Fields() {
 Status SupervoxelParams::Validate() const {
   if (Status s = segmenters::ValidateFields(Fields(), *this, "supervoxel"); !s.ok()) return s;
   if (!(seed_resolution_m > voxel_resolution_m))
-    return OutOfRange("supervoxel.seed_resolution_m = " +
-                      segmenters::FormatNumber(seed_resolution_m) +
-                      ", must be > voxel_resolution_m (" +
-                      segmenters::FormatNumber(voxel_resolution_m) + ")");
+    return OutOfRange(
+        "supervoxel.seed_resolution_m = " + segmenters::FormatNumber(seed_resolution_m) +
+        ", must be > voxel_resolution_m (" + segmenters::FormatNumber(voxel_resolution_m) + ")");
   return {};
 }
 
@@ -73,50 +73,58 @@ PlaneSegmentation SegmentSupervoxel(const Scan& scan, const SupervoxelParams& pa
   cloud->is_dense = true;
   clock.Mark(r, "prepare");
 
-  pcl::SupervoxelClustering<pcl::PointXYZ> svc(static_cast<float>(params.voxel_resolution_m),
-                                               static_cast<float>(params.seed_resolution_m));
-  // A lidar has no depth-dependent quantisation: no single-camera (log z) transform.
-  svc.setUseSingleCameraTransform(false);
-  svc.setColorImportance(static_cast<float>(params.colour_importance));
-  svc.setSpatialImportance(static_cast<float>(params.spatial_importance));
-  svc.setNormalImportance(static_cast<float>(params.normal_importance));
-  svc.setInputCloud(cloud);
-  std::map<uint32_t, pcl::Supervoxel<pcl::PointXYZ>::Ptr> clusters;
-  svc.extract(clusters);
-  const auto labelled = svc.getLabeledCloud();
-  clock.Mark(r, "supervoxels");
+  // PCL may throw (e.g. an octree too deep for the bounding box); nothing escapes this call.
+  try {
+    pcl::SupervoxelClustering<pcl::PointXYZ> svc(static_cast<float>(params.voxel_resolution_m),
+                                                 static_cast<float>(params.seed_resolution_m));
+    // A lidar has no depth-dependent quantisation: no single-camera (log z) transform.
+    svc.setUseSingleCameraTransform(false);
+    svc.setColorImportance(static_cast<float>(params.colour_importance));
+    svc.setSpatialImportance(static_cast<float>(params.spatial_importance));
+    svc.setNormalImportance(static_cast<float>(params.normal_importance));
+    svc.setInputCloud(cloud);
+    std::map<uint32_t, pcl::Supervoxel<pcl::PointXYZ>::Ptr> clusters;
+    svc.extract(clusters);
+    const auto labelled = svc.getLabeledCloud();
+    clock.Mark(r, "supervoxels");
 
-  std::map<uint32_t, uint32_t> index;  // supervoxel label -> dense id
-  for (const auto& [label, sv] : clusters) index.emplace(label, static_cast<uint32_t>(index.size()));
-  segmenters::UnionFind uf(index.size());
-  if (params.merge) {
-    std::multimap<uint32_t, uint32_t> adjacency;
-    svc.getSupervoxelAdjacency(adjacency);
-    const float cos_max = static_cast<float>(std::cos(params.merge_angle_deg * M_PI / 180.0));
-    const float dmax = static_cast<float>(params.merge_distance_m);
-    for (const auto& [a, b] : adjacency) {
-      if (a >= b) continue;  // each pair is listed both ways
-      const auto ia = clusters.find(a), ib = clusters.find(b);
-      if (ia == clusters.end() || ib == clusters.end()) continue;
-      const auto& na = ia->second->normal_;
-      const auto& nb = ib->second->normal_;
-      const Eigen::Vector3f n1(na.normal_x, na.normal_y, na.normal_z);
-      const Eigen::Vector3f n2(nb.normal_x, nb.normal_y, nb.normal_z);
-      if (!std::isfinite(n1.x()) || !std::isfinite(n2.x())) continue;
-      if (std::abs(n1.normalized().dot(n2.normalized())) < cos_max) continue;
-      const Eigen::Vector3f c1 = ia->second->centroid_.getVector3fMap();
-      const Eigen::Vector3f c2 = ib->second->centroid_.getVector3fMap();
-      if (std::abs(n1.normalized().dot(c2 - c1)) > dmax ||
-          std::abs(n2.normalized().dot(c1 - c2)) > dmax)
-        continue;
-      uf.Union(index.at(a), index.at(b));
+    std::map<uint32_t, uint32_t> index;  // supervoxel label -> dense id
+    for (const auto& [label, sv] : clusters)
+      index.emplace(label, static_cast<uint32_t>(index.size()));
+    segmenters::UnionFind uf(index.size());
+    if (params.merge) {
+      std::multimap<uint32_t, uint32_t> adjacency;
+      svc.getSupervoxelAdjacency(adjacency);
+      const float cos_max = static_cast<float>(std::cos(params.merge_angle_deg * M_PI / 180.0));
+      const float dmax = static_cast<float>(params.merge_distance_m);
+      for (const auto& [a, b] : adjacency) {
+        if (a >= b) continue;  // each pair is listed both ways
+        const auto ia = clusters.find(a), ib = clusters.find(b);
+        if (ia == clusters.end() || ib == clusters.end()) continue;
+        const auto& na = ia->second->normal_;
+        const auto& nb = ib->second->normal_;
+        const Eigen::Vector3f n1(na.normal_x, na.normal_y, na.normal_z);
+        const Eigen::Vector3f n2(nb.normal_x, nb.normal_y, nb.normal_z);
+        if (!std::isfinite(n1.x()) || !std::isfinite(n2.x())) continue;
+        if (std::abs(n1.normalized().dot(n2.normalized())) < cos_max) continue;
+        const Eigen::Vector3f c1 = ia->second->centroid_.getVector3fMap();
+        const Eigen::Vector3f c2 = ib->second->centroid_.getVector3fMap();
+        if (std::abs(n1.normalized().dot(c2 - c1)) > dmax ||
+            std::abs(n2.normalized().dot(c1 - c2)) > dmax)
+          continue;
+        uf.Union(index.at(a), index.at(b));
+      }
     }
-  }
-  for (size_t k = 0; k < to_scan.size() && k < labelled->size(); ++k) {
-    const uint32_t l = (*labelled)[k].label;
-    const auto it = index.find(l);
-    if (l == 0 || it == index.end()) continue;
-    r.labels[to_scan[k]] = uf.Find(it->second) + 1;
+    for (size_t k = 0; k < to_scan.size() && k < labelled->size(); ++k) {
+      const uint32_t l = (*labelled)[k].label;
+      const auto it = index.find(l);
+      if (l == 0 || it == index.end()) continue;
+      r.labels[to_scan[k]] = uf.Find(it->second) + 1;
+    }
+  } catch (const std::exception& e) {
+    r.labels.clear();
+    r.status = Internal(std::string("supervoxel: pcl::SupervoxelClustering failed: ") + e.what());
+    return r;
   }
   clock.Mark(r, "merge");
   segmenters::Finish(scan, static_cast<size_t>(params.min_segment_size), r);

@@ -18,7 +18,7 @@ namespace stevedore {
 
 struct SupervoxelParams {
   double voxel_resolution_m = 0.01;  ///< R_voxel, octree leaf size [m] (001 sec. 3.1: 0.01);
-                                     ///< (0, 1]
+                                     ///< [0.001, 1]
   double seed_resolution_m = 5.0;    ///< R_seed, seed grid [m] (001: 5.0); > voxel_resolution_m
   double colour_importance = 0.0;    ///< w_c (001: 0; our scans have no colour anyway); >= 0
   double spatial_importance = 0.0;   ///< w_s (001: 0); >= 0

@@ -1,0 +1,202 @@
+#include "sensors/lms4000/sweep.hpp"
+
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <utility>
+
+namespace stevedore::sensors::lms4000 {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+}  // namespace
+
+Status SweepParams::Validate() const {
+  if (!std::isfinite(ticks_per_unit) || ticks_per_unit == 0)
+    return InvalidArgument("sweep.ticks_per_unit = " + Num(ticks_per_unit) + ", must be != 0");
+  if (!std::isfinite(start) || !std::isfinite(end) || start == end)
+    return InvalidArgument("sweep.start = " + Num(start) + ", sweep.end = " + Num(end) +
+                           ", must be finite and differ");
+  const double half_span = std::abs(end - start) / 2;
+  if (!(tolerance > 0) || !(tolerance < half_span))
+    return InvalidArgument("sweep.tolerance = " + Num(tolerance) + ", must be in (0, " +
+                           Num(half_span) + ")");
+  if (expected_profiles < 0)
+    return InvalidArgument("sweep.expected_profiles = " + std::to_string(expected_profiles) +
+                           ", must be >= 0");
+  if (max_profiles < 1)
+    return InvalidArgument("sweep.max_profiles = " + std::to_string(max_profiles) +
+                           ", must be >= 1");
+  if (expected_profiles > max_profiles)
+    return InvalidArgument("sweep.expected_profiles = " + std::to_string(expected_profiles) +
+                           ", must be <= sweep.max_profiles (" + std::to_string(max_profiles) +
+                           ")");
+  if (!(min_range_m >= 0) || !(max_range_m > min_range_m))
+    return InvalidArgument("sweep.min_range_m = " + Num(min_range_m) + ", sweep.max_range_m = " +
+                           Num(max_range_m) + ", must satisfy 0 <= min < max");
+  return Status::Ok();
+}
+
+Expected<ProfileRow> ConvertProfile(const LmdScanData& telegram,
+                                    int64_t host_time_us,
+                                    const SweepParams& params) {
+  const LmdChannel16* dist = telegram.FindChannel16("DIST");
+  if (!dist)
+    return DataLoss("LMDscandata telegram " + std::to_string(telegram.telegram_counter) +
+                    " has no 16-bit DIST channel");
+  const LmdChannel16* rssi16 = telegram.FindChannel16("RSSI");
+  const LmdChannel8* rssi8 = rssi16 ? nullptr : telegram.FindChannel8("RSSI");
+  const size_t n = dist->data.size();
+  if ((rssi16 && rssi16->data.size() != n) || (rssi8 && rssi8->data.size() != n))
+    return DataLoss("LMDscandata telegram " + std::to_string(telegram.telegram_counter) + ": " +
+                    std::to_string(n) + " distances but a different number of RSSI values");
+  if (telegram.encoders.empty())
+    return DataLoss("LMDscandata telegram " + std::to_string(telegram.telegram_counter) +
+                    " carries no encoder; a sweep needs the axis position");
+
+  ProfileRow row;
+  // The encoder field is u32 on the wire; the axis counts through 0, so read it as signed.
+  const int32_t ticks = static_cast<int32_t>(telegram.encoders[0].position_ticks);
+  row.info.encoder_ticks = ticks;
+  row.info.device_time_us = telegram.time_since_startup_us;
+  row.info.host_time_us = host_time_us;
+  const double axis = ticks / params.ticks_per_unit;
+  const bool tilt = params.axis == SweepParams::Axis::kTilt;
+  if (tilt)
+    row.info.sweep_angle_rad = axis * kDeg;
+  else
+    row.info.sweep_position_m = axis;
+  const double cphi = tilt ? std::cos(axis * kDeg) : 1.0;
+  const double sphi = tilt ? std::sin(axis * kDeg) : 0.0;
+  const double z0 = tilt ? 0.0 : axis;
+
+  row.points.assign(n, pcl::PointXYZ(kNaN, kNaN, kNaN));
+  row.intensity.assign(n, 0.0F);
+  row.status.assign(n, ReturnStatus::kNoEcho);
+  for (size_t c = 0; c < n; ++c) {
+    const uint16_t raw = dist->data[c];
+    const unsigned rssi = rssi16 ? rssi16->data[c] : rssi8 ? rssi8->data[c] : 0U;
+    if (raw == 0) continue;  // kNoEcho
+    if (raw < 16) {
+      row.status[c] = raw == 1 && rssi == 0xFFFF ? ReturnStatus::kDazzled : ReturnStatus::kInvalid;
+      continue;
+    }
+    const double r = raw * double{dist->scale} / 1000.0 + dist->offset;
+    if (r < params.min_range_m || r > params.max_range_m) {
+      row.status[c] = ReturnStatus::kOutOfRange;
+      continue;
+    }
+    const double theta =
+        ((dist->start_angle + static_cast<double>(c) * dist->angular_step) / 1e4 - 90.0) * kDeg;
+    const double x = r * std::cos(theta);
+    const double y = r * std::sin(theta);
+    // R_y(phi) (x, y, 0) = (x cos phi, y, -x sin phi): positive phi tilts the fan down.
+    row.points[c] = pcl::PointXYZ(static_cast<float>(x * cphi), static_cast<float>(y),
+                                  static_cast<float>(-x * sphi + z0));
+    row.intensity[c] = static_cast<float>(rssi);
+    row.status[c] = ReturnStatus::kValid;
+  }
+  return row;
+}
+
+SweepAssembler::SweepAssembler(const SweepParams& params) : params_(params) {
+  assert(params_.Validate().ok());
+}
+
+double SweepAssembler::Progress(const ProfileRow& row) const {
+  const double axis = row.info.encoder_ticks / params_.ticks_per_unit;
+  return params_.end > params_.start ? axis - params_.start : params_.start - axis;
+}
+
+Status SweepAssembler::Fail(std::string message) {
+  const int n = static_cast<int>(rows_.size());
+  rows_.clear();
+  in_sweep_ = false;
+  ++failed_;
+  return {StatusCode::kDataLoss,
+          "sweep failed after " + std::to_string(n) + " profiles: " + std::move(message)};
+}
+
+Scan SweepAssembler::Publish() {
+  const int rows = static_cast<int>(rows_.size());
+  const int cols = static_cast<int>(rows_.front().points.size());
+  Scan scan = Scan::Organised(rows, cols);
+  scan.intensity.resize(scan.size());
+  scan.profiles.resize(static_cast<size_t>(rows));
+  for (int k = 0; k < rows; ++k) {
+    ProfileRow& row = rows_[static_cast<size_t>(k)];
+    const size_t base = static_cast<size_t>(k) * static_cast<size_t>(cols);
+    for (int c = 0; c < cols; ++c) {
+      const size_t i = base + static_cast<size_t>(c);
+      (*scan.points)[i] = row.points[static_cast<size_t>(c)];
+      scan.intensity[i] = row.intensity[static_cast<size_t>(c)];
+      scan.status[i] = row.status[static_cast<size_t>(c)];
+    }
+    scan.profiles[static_cast<size_t>(k)] = row.info;
+  }
+  rows_.clear();
+  in_sweep_ = false;
+  ++completed_;
+  return scan;
+}
+
+std::optional<Expected<Scan>> SweepAssembler::Add(const LmdScanData& telegram,
+                                                  int64_t host_time_us) {
+  auto row = ConvertProfile(telegram, host_time_us, params_);
+  if (!row.ok()) {
+    if (in_sweep_) return Expected<Scan>(Fail(row.status().message()));
+    return std::nullopt;  // outside a sweep a bad telegram costs nothing
+  }
+  const double span = std::abs(params_.end - params_.start);
+  const double progress = Progress(*row);
+  std::optional<Expected<Scan>> outcome;
+
+  if (in_sweep_) {
+    if (progress < last_progress_ - params_.tolerance) {
+      outcome = Expected<Scan>(Fail("the axis turned back (progress " + Num(progress) + " of " +
+                                    Num(span) + ") before reaching sweep.end"));
+    } else if (row->points.size() != rows_.front().points.size()) {
+      return Expected<Scan>(Fail("beam count changed from " +
+                                 std::to_string(rows_.front().points.size()) + " to " +
+                                 std::to_string(row->points.size())));
+    } else if (static_cast<int>(rows_.size()) >= params_.max_profiles) {
+      return Expected<Scan>(
+          Fail("more than sweep.max_profiles = " + std::to_string(params_.max_profiles)));
+    }
+  }
+  if (!in_sweep_) {
+    if (std::abs(progress) > params_.tolerance) return outcome;  // wait for the axis at start
+    in_sweep_ = true;
+  }
+  last_progress_ = std::max(last_progress_, progress);
+  if (rows_.empty()) last_progress_ = progress;
+  rows_.push_back(std::move(*row));
+
+  if (progress >= span - params_.tolerance) {
+    if (params_.expected_profiles > 0 &&
+        static_cast<int>(rows_.size()) != params_.expected_profiles)
+      return Expected<Scan>(Fail(
+          std::to_string(rows_.size()) +
+          " profiles, sweep.expected_profiles = " + std::to_string(params_.expected_profiles)));
+    return Expected<Scan>(Publish());
+  }
+  return outcome;
+}
+
+std::optional<Status> SweepAssembler::Interrupt(const Status& why) {
+  if (!in_sweep_) return std::nullopt;
+  Status s = Fail("interrupted: " + why.ToString());
+  return Status(why.code() == StatusCode::kOk ? StatusCode::kDataLoss : why.code(), s.message());
+}
+
+}  // namespace stevedore::sensors::lms4000

@@ -1,0 +1,96 @@
+#pragma once
+// Sweep assembly: LMS4000 profiles (LMDscandata telegrams) -> one organised Scan in the sensor
+// frame of docs/frames.md.
+//
+// Per profile k and beam c (docs/frames.md, "Sensor frame" and "Sweeps"):
+//   theta_c = (start_angle + c * angular_step) / 10000 deg - 90 deg   (device is 90 deg ahead)
+//   r       = DIST raw * scale [mm] / 1000 + offset [m]
+//   tilt:   phi_k = encoder ticks / ticks_per_unit [deg];  p = R_y(phi_k) r (cos t, sin t, 0)
+//   linear: s_k   = encoder ticks / ticks_per_unit [m];    p = (r cos t, r sin t, s_k)
+// Row = profile in arrival order, column = beam. Invalid cells (x = y = z = NaN, intensity 0):
+// raw 0 -> kNoEcho; raw 1 with RSSI 0xFFFF -> kDazzled; raw 1..15 otherwise (reserved) ->
+// kInvalid; a range outside [min_range_m, max_range_m] -> kOutOfRange.
+//
+// A sweep starts at the first profile whose axis position is within `tolerance` of `start`,
+// runs while the position moves towards `end` (never back by more than `tolerance`) and is
+// complete at the first profile within `tolerance` of `end` (or past it). Then, and only then, a
+// Scan is published. A sweep that reverses early, exceeds max_profiles, changes its beam count,
+// misses `expected_profiles`, or is interrupted (Interrupt(), e.g. a disconnect) is reported as a
+// failed Status and its profiles are discarded.
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "sensors/lms4000/lmd_scandata.hpp"
+#include "vision/scan.hpp"
+#include "vision/status.hpp"
+
+namespace stevedore::sensors::lms4000 {
+
+struct SweepParams {
+  enum class Axis { kTilt, kLinear };
+  Axis axis = Axis::kTilt;  ///< tilt about the sensor y axis, or travel along the sensor z axis
+  /// Encoder ticks per degree (tilt) or per metre (linear); != 0. The simulator uses 10000
+  /// (encoder_ticks = round(angle_deg * 10000)); a negative value flips the encoder direction.
+  double ticks_per_unit = 10000.0;
+  double start = -24.0;  ///< first axis position [deg or m] (simulator presets: -24 deg)
+  double end = 38.0;     ///< last axis position [deg or m], != start (simulator presets: 38 deg)
+  /// How far from start / end a profile may be and still open / close the sweep, and how far the
+  /// axis may move backwards inside a sweep [deg or m]; > 0 and < |end - start| / 2. Must exceed
+  /// half the axis step between profiles (62 deg / 1200 profiles = 0.05 deg).
+  double tolerance = 0.5;
+  int expected_profiles = 0;  ///< profiles a complete sweep must have; 0 = any count; >= 0
+  int max_profiles = 20000;   ///< a longer sweep fails (bounds memory: 20000 x 841 cells); >= 1
+  double min_range_m = 0.0;   ///< shorter ranges -> kOutOfRange [m]; >= 0
+  double max_range_m = 1e9;   ///< longer ranges -> kOutOfRange [m]; > min_range_m
+
+  Status Validate() const;
+};
+
+/// The cells of one profile, converted (no sweep logic); used by SweepAssembler and by tests.
+/// Errors: no DIST channel, an RSSI channel of a different length, no encoder.
+struct ProfileRow {
+  std::vector<pcl::PointXYZ> points;  ///< NaN for invalid cells
+  std::vector<float> intensity;       ///< RSSI, 0 for invalid cells (0 everywhere without RSSI)
+  std::vector<ReturnStatus> status;
+  ProfileInfo info;
+};
+Expected<ProfileRow> ConvertProfile(const LmdScanData& telegram,
+                                    int64_t host_time_us,
+                                    const SweepParams& params);
+
+/// Collects profiles into sweeps (state lives across calls, hence a class).
+class SweepAssembler {
+ public:
+  explicit SweepAssembler(const SweepParams& params = {});  ///< params must validate (asserted)
+
+  /// Adds one profile. Returns nullopt while no sweep finished, a Scan when this profile
+  /// completed one, or a Status when a sweep in progress failed (the profile may then have opened
+  /// the next sweep).
+  std::optional<Expected<Scan>> Add(const LmdScanData& telegram, int64_t host_time_us);
+
+  /// The stream was interrupted (disconnect, timeout): the sweep in progress, if any, fails with
+  /// a Status carrying `why`. nullopt when no sweep was in progress.
+  std::optional<Status> Interrupt(const Status& why);
+
+  bool in_sweep() const { return in_sweep_; }
+  int profiles_in_sweep() const { return static_cast<int>(rows_.size()); }
+  uint64_t completed() const { return completed_; }
+  uint64_t failed() const { return failed_; }
+
+ private:
+  /// Position along the sweep, 0 at start, |end - start| at end.
+  double Progress(const ProfileRow& row) const;
+  Status Fail(std::string message);
+  Scan Publish();
+
+  SweepParams params_;
+  bool in_sweep_ = false;
+  double last_progress_ = 0;
+  std::vector<ProfileRow> rows_;
+  uint64_t completed_ = 0;
+  uint64_t failed_ = 0;
+};
+
+}  // namespace stevedore::sensors::lms4000

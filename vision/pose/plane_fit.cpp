@@ -1,0 +1,232 @@
+#include "vision/pose/plane_fit.hpp"
+
+#include <ceres/ceres.h>
+#include <ceres/manifold.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+namespace stevedore {
+
+namespace {
+
+/// r = n . (p - c) + d_c for one point p, with the centroid c subtracted beforehand (better
+/// conditioning: d_c is the distance of the plane from the centroid, not from the origin).
+class PointPlaneDistance final : public ceres::SizedCostFunction<1, 3, 1> {
+ public:
+  explicit PointPlaneDistance(const Eigen::Vector3d& q) : q_(q) {}
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override {
+    const double* n = parameters[0];
+    residuals[0] = n[0] * q_(0) + n[1] * q_(1) + n[2] * q_(2) + parameters[1][0];
+    if (jacobians) {
+      if (jacobians[0]) {
+        jacobians[0][0] = q_(0);
+        jacobians[0][1] = q_(1);
+        jacobians[0][2] = q_(2);
+      }
+      if (jacobians[1]) jacobians[1][0] = 1.0;
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d q_;
+};
+
+std::unique_ptr<ceres::LossFunction> MakeLoss(PlaneLoss loss, double scale) {
+  switch (loss) {
+    case PlaneLoss::kHuber:
+      return std::make_unique<ceres::HuberLoss>(scale);
+    case PlaneLoss::kCauchy:
+      return std::make_unique<ceres::CauchyLoss>(scale);
+    case PlaneLoss::kNone:
+      break;
+  }
+  return nullptr;
+}
+
+double MedianAbs(std::vector<double> v) {
+  for (double& x : v) x = std::abs(x);
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+}  // namespace
+
+const char* PlaneLossName(PlaneLoss loss) {
+  switch (loss) {
+    case PlaneLoss::kNone:
+      return "none";
+    case PlaneLoss::kHuber:
+      return "huber";
+    case PlaneLoss::kCauchy:
+      return "cauchy";
+  }
+  return "unknown";
+}
+
+Expected<PlaneLoss> ParsePlaneLoss(std::string_view name) {
+  for (PlaneLoss l : {PlaneLoss::kNone, PlaneLoss::kHuber, PlaneLoss::kCauchy})
+    if (name == PlaneLossName(l)) return l;
+  return InvalidArgument("plane_fit.loss = '" + std::string(name) +
+                         "' is unknown; valid: none, huber, cauchy");
+}
+
+Status PlaneFitParams::Validate() const {
+  if (loss != PlaneLoss::kNone && loss != PlaneLoss::kHuber && loss != PlaneLoss::kCauchy)
+    return OutOfRange("plane_fit.loss = " + std::to_string(static_cast<int>(loss)) +
+                      ", must be none, huber or cauchy");
+  if (!(loss_scale_m > 0 && loss_scale_m <= 1))
+    return OutOfRange("plane_fit.loss_scale_m = " + std::to_string(loss_scale_m) +
+                      ", must be in (0, 1]");
+  if (max_iterations < 1 || max_iterations > 10000)
+    return OutOfRange("plane_fit.max_iterations = " + std::to_string(max_iterations) +
+                      ", must be in [1, 10000]");
+  if (coarse_points < 0)
+    return OutOfRange("plane_fit.coarse_points = " + std::to_string(coarse_points) +
+                      ", must be >= 0");
+  if (!(inlier_threshold_m > 0 && inlier_threshold_m <= 1))
+    return OutOfRange("plane_fit.inlier_threshold_m = " + std::to_string(inlier_threshold_m) +
+                      ", must be in (0, 1]");
+  if (!(function_tolerance > 0 && function_tolerance < 1))
+    return OutOfRange("plane_fit.function_tolerance = " + std::to_string(function_tolerance) +
+                      ", must be in (0, 1)");
+  return {};
+}
+
+PlaneFitResult FitPlaneRobust(const std::vector<Eigen::Vector3d>& points,
+                              const PlaneFitParams& params,
+                              const Plane* initial) {
+  PlaneFitResult r;
+  r.num_points = static_cast<int>(points.size());
+  if (Status s = params.Validate(); !s.ok()) {
+    r.status = InvalidArgument(s.message());
+    return r;
+  }
+  for (size_t i = 0; i < points.size(); ++i)
+    if (!points[i].allFinite()) {
+      r.status = InvalidArgument("plane_fit: point " + std::to_string(i) + " is not finite");
+      return r;
+    }
+  if (points.size() < 3) {
+    r.status = FailedPrecondition("plane_fit: " + std::to_string(points.size()) +
+                                  " points, need at least 3");
+    return r;
+  }
+  const std::optional<Plane> pca = FitPlane(points, &r.pca_rmse_m);
+  if (!pca) {
+    r.status = FailedPrecondition("plane_fit: the points are collinear or coincide");
+    return r;
+  }
+  Plane start = *pca;
+  if (initial) {
+    if (!initial->normal.allFinite() || !std::isfinite(initial->d) ||
+        std::abs(initial->normal.norm() - 1.0) > 1e-6) {
+      r.status = InvalidArgument("plane_fit: initial plane must be finite with a unit normal");
+      return r;
+    }
+    start = *initial;
+  }
+
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+
+  Eigen::Vector3d n = start.normal;
+  double d_c = start.Distance(centroid);  // plane offset relative to the centroid
+
+  // Scales of the solves: one for least squares or a fixed scale, else graduated.
+  std::vector<double> scales{params.loss_scale_m};
+  if (params.loss != PlaneLoss::kNone && params.graduated) {
+    std::vector<double> residuals(points.size());
+    for (size_t i = 0; i < points.size(); ++i) residuals[i] = n.dot(points[i] - centroid) + d_c;
+    double s = 3.0 * 1.4826 * MedianAbs(std::move(residuals));
+    scales.clear();
+    while (s > params.loss_scale_m && scales.size() < 5) {
+      scales.push_back(s);
+      s *= 0.25;
+    }
+    scales.push_back(params.loss_scale_m);
+  }
+
+  std::vector<std::unique_ptr<PointPlaneDistance>> costs;
+  costs.reserve(points.size());
+  for (const auto& p : points) costs.push_back(std::make_unique<PointPlaneDistance>(p - centroid));
+
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // 4 parameters: J^T J is 4 x 4
+  options.max_num_iterations = params.max_iterations;
+  options.function_tolerance = params.function_tolerance;
+  options.num_threads = 1;  // callers parallelise over faces
+  options.logging_type = ceres::SILENT;
+  options.minimizer_progress_to_stdout = false;
+
+  // Two problems: the wide-scale solves of the graduated scheme only need to find the basin,
+  // so they run on an evenly strided subset of coarse_points; the last solve (loss_scale_m)
+  // runs on all points. LossFunctionWrapper lets each solve swap in its scale; it is declared
+  // before the problems, which hold pointers to it (not owned).
+  ceres::LossFunctionWrapper loss(MakeLoss(params.loss, scales[0]).release(),
+                                  ceres::TAKE_OWNERSHIP);
+  ceres::Problem::Options problem_options;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  auto make_problem = [&](size_t stride) {
+    auto problem = std::make_unique<ceres::Problem>(problem_options);
+    for (size_t i = 0; i < costs.size(); i += stride)
+      problem->AddResidualBlock(costs[i].get(), &loss, n.data(), &d_c);
+    problem->SetManifold(n.data(), new ceres::SphereManifold<3>());
+    return problem;
+  };
+  const size_t coarse_stride =
+      params.coarse_points > 0
+          ? std::max<size_t>(1, costs.size() / static_cast<size_t>(params.coarse_points))
+          : 1;
+  std::unique_ptr<ceres::Problem> coarse;
+  if (scales.size() > 1) coarse = make_problem(coarse_stride);
+  const std::unique_ptr<ceres::Problem> fine =
+      coarse_stride == 1 && coarse ? std::move(coarse) : make_problem(1);
+  ceres::Problem* coarse_problem = coarse ? coarse.get() : fine.get();
+
+  ceres::Solver::Summary summary;
+  for (size_t k = 0; k < scales.size(); ++k) {
+    const bool last = k + 1 == scales.size();
+    if (k > 0) loss.Reset(MakeLoss(params.loss, scales[k]).release(), ceres::TAKE_OWNERSHIP);
+    ceres::Solve(options, last ? fine.get() : coarse_problem, &summary);
+    r.iterations += static_cast<int>(summary.iterations.size()) - 1;
+    ++r.solves;
+    if (!summary.IsSolutionUsable()) {
+      r.status = FailedPrecondition("plane_fit: Ceres failed: " + summary.message);
+      r.termination = summary.message;
+      return r;
+    }
+  }
+  r.initial_cost = summary.initial_cost;
+  r.final_cost = summary.final_cost;
+  r.termination = summary.message;
+
+  n.normalize();
+  r.plane.normal = n;
+  r.plane.d = d_c - n.dot(centroid);
+  double sum_sq = 0;
+  for (const auto& p : points) {
+    const double dist = r.plane.Distance(p);
+    if (std::abs(dist) <= params.inlier_threshold_m) {
+      ++r.num_inliers;
+      sum_sq += dist * dist;
+    }
+  }
+  if (r.num_inliers < 3) {
+    r.status = FailedPrecondition("plane_fit: " + std::to_string(r.num_inliers) +
+                                  " inliers within plane_fit.inlier_threshold_m, need 3");
+    return r;
+  }
+  r.rmse_m = std::sqrt(sum_sq / r.num_inliers);
+  r.status = Status::Ok();
+  return r;
+}
+
+}  // namespace stevedore
