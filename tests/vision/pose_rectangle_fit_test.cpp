@@ -105,12 +105,16 @@ TEST_P(RectangleRotationTest, RecoversAngleAndSize) {
       EXPECT_GT(r.x_axis.dot(face.x_axis), std::cos(0.5 * kDeg));
       EXPECT_NEAR(r.width, face.width, 0.002);
     }
+    if (GetParam() > 46.0) {  // the truth height axis is now the horizontal-most: it becomes x
+      EXPECT_GT(std::abs(r.x_axis.dot(face.y_axis)), std::cos(0.5 * kDeg));
+      EXPECT_NEAR(r.width, face.height, 0.002);
+    }
   }
 }
 
 INSTANTIATE_TEST_SUITE_P(InPlaneAngles,
                          RectangleRotationTest,
-                         ::testing::Values(0.0, 7.0, 30.0, 45.0),
+                         ::testing::Values(0.0, 7.0, 30.0, 45.0, 60.0),
                          [](const auto& param_info) {
                            return "deg_" + std::to_string(static_cast<int>(param_info.param));
                          });
