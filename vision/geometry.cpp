@@ -1,6 +1,7 @@
 #include "vision/geometry.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 
 namespace stevedore {
@@ -25,8 +26,10 @@ std::optional<Plane> FitPlane(const std::vector<Eigen::Vector3d>& points, double
 
 Eigen::Vector3d RollPitchYaw(const Eigen::Matrix3d& R) {
   // Thesis eq. 20: R31 = -sin(pitch), R32 = sin(roll) cos(pitch), R21 = cos(pitch) sin(yaw).
-  const double pitch = std::asin(std::clamp(-R(2, 0), -1.0, 1.0));
-  if (std::abs(std::cos(pitch)) < 1e-9) {
+  // atan2 rather than asin: asin loses half the digits near +-90 deg.
+  const double cos_pitch = std::hypot(R(0, 0), R(1, 0));
+  const double pitch = std::atan2(-R(2, 0), cos_pitch);
+  if (cos_pitch < 1e-9) {
     // Gimbal lock: yaw and roll are coupled; report yaw = 0.
     return {std::atan2(-R(1, 2), R(1, 1)), pitch, 0.0};
   }

@@ -86,20 +86,60 @@ cv::Mat1i Relabel(const cv::Mat1i& labels, std::vector<int>& parent, const std::
   return out;
 }
 
+/// What the merge test needs of a region: its pixel count, centroid and convex hull (the
+/// extremes of any projection of a region lie on its hull, so the hull stands in for the
+/// pixels exactly).
+struct Region {
+  int area = 0;
+  cv::Point2f mean{0, 0};
+  std::vector<cv::Point2f> hull;
+};
+
+/// Regions of a label image in one pass: row extremes per label, then their hulls.
+std::vector<Region> Regions(const cv::Mat1i& labels, size_t max_label) {
+  const size_t n = max_label + 1;
+  std::vector<Region> out(n);
+  std::vector<double> sx(n, 0), sy(n, 0);
+  std::vector<int> last_row(n, -1), row_min(n, 0), row_max(n, 0);
+  std::vector<std::vector<cv::Point2f>> extremes(n);
+  auto flush = [&](size_t l) {
+    if (last_row[l] < 0) return;
+    const float r = static_cast<float>(last_row[l]);
+    extremes[l].emplace_back(static_cast<float>(row_min[l]), r);
+    if (row_max[l] != row_min[l]) extremes[l].emplace_back(static_cast<float>(row_max[l]), r);
+  };
+  for (int r = 0; r < labels.rows; ++r) {
+    const int* row = labels[r];
+    for (int c = 0; c < labels.cols; ++c) {
+      if (row[c] <= 0) continue;
+      const size_t l = static_cast<size_t>(row[c]);
+      ++out[l].area;
+      sx[l] += c, sy[l] += r;
+      if (last_row[l] != r) {
+        flush(l);
+        last_row[l] = r;
+        row_min[l] = row_max[l] = c;
+      } else {
+        row_max[l] = c;
+      }
+    }
+  }
+  for (size_t l = 1; l < n; ++l) {
+    flush(l);
+    if (out[l].area == 0) continue;
+    out[l].mean = {static_cast<float>(sx[l] / out[l].area), static_cast<float>(sy[l] / out[l].area)};
+    cv::convexHull(extremes[l], out[l].hull);
+  }
+  return out;
+}
+
 /// Share of foreground pixels on the cut between regions a and b: the line perpendicular to
 /// the direction between their centroids, through the middle of the gap between their extents
-/// along that direction, clipped to the union's extent across.
-double CutLineForeground(const std::vector<cv::Point2f>& pa,
-                         const std::vector<cv::Point2f>& pb,
-                         const cv::Mat1b& binary) {
-  if (pa.empty() || pb.empty()) return 0;
-  auto mean = [](const std::vector<cv::Point2f>& p) {
-    cv::Point2f m(0, 0);
-    for (const auto& q : p) m += q;
-    return m * (1.0f / static_cast<float>(p.size()));
-  };
-  const cv::Point2f ca = mean(pa), cb = mean(pb);
-  cv::Point2f d = cb - ca;
+/// along that direction, over the stretch where both regions face each other.
+double CutLineForeground(const Region& a, const Region& b, const cv::Mat1b& binary) {
+  if (a.hull.empty() || b.hull.empty()) return 0;
+  const cv::Point2f ca = a.mean;
+  cv::Point2f d = b.mean - ca;
   const float len = std::hypot(d.x, d.y);
   if (len < 1e-3f) return 0;
   d *= 1.0f / len;
@@ -109,20 +149,17 @@ double CutLineForeground(const std::vector<cv::Point2f>& pa,
   else if (std::abs(d.y) > 0.95f)
     d = {0, d.y > 0 ? 1.0f : -1.0f};
   const cv::Point2f perp(-d.y, d.x);
-  float a_max = -1e9f, b_min = 1e9f, lo = 1e9f, hi = -1e9f;
-  for (const auto& q : pa)
-    a_max = std::max(a_max, (q - ca).dot(d)), lo = std::min(lo, (q - ca).dot(perp)),
-    hi = std::max(hi, (q - ca).dot(perp));
-  for (const auto& q : pb)
-    b_min = std::min(b_min, (q - ca).dot(d)), lo = std::min(lo, (q - ca).dot(perp)),
-    hi = std::max(hi, (q - ca).dot(perp));
-  // Only the overlap of the two regions across the cut counts.
-  float a_lo = 1e9f, a_hi = -1e9f, b_lo = 1e9f, b_hi = -1e9f;
-  for (const auto& q : pa)
+  float a_max = -1e9f, b_min = 1e9f, a_lo = 1e9f, a_hi = -1e9f, b_lo = 1e9f, b_hi = -1e9f;
+  for (const auto& q : a.hull) {
+    a_max = std::max(a_max, (q - ca).dot(d));
     a_lo = std::min(a_lo, (q - ca).dot(perp)), a_hi = std::max(a_hi, (q - ca).dot(perp));
-  for (const auto& q : pb)
+  }
+  for (const auto& q : b.hull) {
+    b_min = std::min(b_min, (q - ca).dot(d));
     b_lo = std::min(b_lo, (q - ca).dot(perp)), b_hi = std::max(b_hi, (q - ca).dot(perp));
-  lo = std::max(a_lo, b_lo), hi = std::min(a_hi, b_hi);
+  }
+  // Only the overlap of the two regions across the cut counts.
+  const float lo = std::max(a_lo, b_lo), hi = std::min(a_hi, b_hi);
   if (hi - lo < 2) return 0;
   const float mid = 0.5f * (a_max + b_min);
   // A position along the cut counts as foreground only if the whole band +-kBand px across
@@ -145,15 +182,16 @@ double CutLineForeground(const std::vector<cv::Point2f>& pa,
   return total ? static_cast<double>(fg) / total : 0.0;
 }
 
-double UnionFill(const std::vector<cv::Point2f>& pa, const std::vector<cv::Point2f>& pb) {
-  std::vector<cv::Point2f> px(pa);
-  px.insert(px.end(), pb.begin(), pb.end());
+/// Pixels of the union / area of the union's minimum rectangle (the hull of two hulls).
+double UnionFill(const Region& a, const Region& b) {
+  std::vector<cv::Point2f> px(a.hull);
+  px.insert(px.end(), b.hull.begin(), b.hull.end());
   if (px.size() < 3) return 0;
   std::vector<cv::Point2f> hull;
   cv::convexHull(px, hull);
   const cv::RotatedRect rr = cv::minAreaRect(hull);
   const double area = (rr.size.width + 1.0) * (rr.size.height + 1.0);
-  return area > 0 ? std::min(1.0, px.size() / area) : 0.0;
+  return area > 0 ? std::min(1.0, (a.area + b.area) / area) : 0.0;
 }
 
 PostProcessResult Evidence(const WatershedResult& ws,
@@ -175,12 +213,7 @@ PostProcessResult Evidence(const WatershedResult& ws,
       for (int c = 0; c < labels.cols; ++c)
         if (labels(r, c) > 0) current(r, c) = root[static_cast<size_t>(labels(r, c))];
     auto adj = Adjacency(current);
-    std::vector<std::vector<cv::Point2f>> pix(static_cast<size_t>(max_label) + 1);
-    for (int r = 0; r < current.rows; ++r)
-      for (int c = 0; c < current.cols; ++c)
-        if (current(r, c) > 0)
-          pix[static_cast<size_t>(current(r, c))].emplace_back(static_cast<float>(c),
-                                                               static_cast<float>(r));
+    const std::vector<Region> regions = Regions(current, static_cast<size_t>(max_label));
     std::vector<std::pair<int, std::pair<int, int>>> pairs;
     for (const auto& [p, n] : adj) pairs.push_back({n, p});
     std::sort(pairs.rbegin(), pairs.rend());
@@ -188,8 +221,8 @@ PostProcessResult Evidence(const WatershedResult& ws,
     std::set<int> touched;
     for (const auto& [n, p] : pairs) {
       if (n < 3 || touched.count(p.first) || touched.count(p.second)) continue;
-      const auto& pa = pix[static_cast<size_t>(p.first)];
-      const auto& pb = pix[static_cast<size_t>(p.second)];
+      const Region& pa = regions[static_cast<size_t>(p.first)];
+      const Region& pb = regions[static_cast<size_t>(p.second)];
       const double fg = CutLineForeground(pa, pb, ws.binary);
       if (fg < params.merge_line_foreground) continue;
       if (UnionFill(pa, pb) < params.merge_min_fill) continue;

@@ -8,11 +8,12 @@
 // reconnects with exponential back-off. Nothing throws out of the thread: callbacks that throw
 // are caught and counted as an error.
 //
-// Start-up sequence (SICK LMS4000 operating instructions 8023198; order as in SICKAG/sick_scan_xd
-// for the LMS4xxx family):
+// Start-up sequence (SICK LMS4000 operating instructions 8023198; order and reply forms as in
+// SICKAG/sick_scan_xd sick_scan_common.cpp, which for LMS4xxx also writes sWN LMPoutputRange and
+// skips FREchoFilter, not available on the LMS4000):
 //   sMN SetAccessMode 03 F4724744  -> sAN SetAccessMode 01
-//   sWN LMPoutputRange ... (only if output_range is set) -> sWA LMPoutputRange
-//   sRN LMPoutputRange            -> sRA LMPoutputRange (logged in the health, not checked)
+//   sRN LMPoutputRange            -> sRA LMPoutputRange (read, not checked; the range is not
+//                                    written: the device's configured output range is used)
 //   sWN LMDscandatacfg ...        -> sWA LMDscandatacfg
 //   sMN LMCstartmeas              -> sAN LMCstartmeas 00
 //   sMN Run                       -> sAN Run 01

@@ -340,5 +340,40 @@ TEST(SweepAssembler, AReversingAxisFailsTheSweepAndInterruptOutsideASweepIsSilen
   EXPECT_EQ(a.failed(), 1u);
 }
 
+TEST(SweepAssembler, LinearAxisAndAShortSweepFails) {
+  SweepParams p;
+  p.axis = SweepParams::Axis::kLinear;
+  p.ticks_per_unit = 10000;  // ticks per metre
+  p.start = 0.0;
+  p.end = 1.0;
+  p.tolerance = 0.05;
+  p.expected_profiles = 3;
+  SweepAssembler a(p);
+  auto telegram = [](double m) {
+    LmdScanData t;
+    t.encoders.push_back({static_cast<uint32_t>(static_cast<int32_t>(m * 10000)), 0});
+    // Beam 0 at device 90 deg = sensor 0 deg: straight ahead, 2 m.
+    t.channels16.push_back({"DIST1", 0.1F, 0.0F, 900000, 833, {20000}});
+    return t;
+  };
+  EXPECT_FALSE(a.Add(telegram(0.0), 0).has_value());
+  auto short_sweep = a.Add(telegram(1.0), 0);  // 2 profiles, 3 expected
+  ASSERT_TRUE(short_sweep.has_value());
+  EXPECT_FALSE(short_sweep->ok());
+  EXPECT_NE(short_sweep->status().message().find("expected_profiles = 3"), std::string::npos)
+      << short_sweep->status().message();
+  EXPECT_FALSE(a.Add(telegram(0.0), 0).has_value());
+  EXPECT_FALSE(a.Add(telegram(0.5), 0).has_value());
+  auto done = a.Add(telegram(1.0), 0);
+  ASSERT_TRUE(done.has_value() && done->ok());
+  const Scan& scan = done->value();
+  EXPECT_EQ(scan.rows(), 3);
+  EXPECT_NEAR((*scan.points)[1].x, 2.0, 1e-6);
+  EXPECT_NEAR((*scan.points)[1].y, 0.0, 1e-6);
+  EXPECT_NEAR((*scan.points)[1].z, 0.5, 1e-6);
+  EXPECT_NEAR(scan.profiles[1].sweep_position_m, 0.5, 1e-9);
+  EXPECT_TRUE(std::isnan(scan.profiles[1].sweep_angle_rad));
+}
+
 }  // namespace
 }  // namespace stevedore::sensors::lms4000
