@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Runs every benchmark (Release build in build/) with 5 repetitions and prints medians.
-#   tools/bench.sh [FILTER]     e.g. tools/bench.sh Normals
+# Runs every benchmark of the Release build in build/ and prints medians.
+#   tools/bench.sh [FILTER]     FILTER: a Google Benchmark filter, e.g. Normals
+# bench_segmenters is its own program (a Markdown table per run): 3 repetitions, 300 profiles.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${STEVEDORE_BUILD_DIR:-build}
@@ -8,6 +9,10 @@ cmake --build "$build" >/dev/null
 for b in "$build"/bench/bench_*; do
   [ -x "$b" ] || continue
   echo "== $(basename "$b")"
+  if [ "$(basename "$b")" = bench_segmenters ]; then
+    [ -n "${1:-}" ] || "$b" --reps 3 --profiles 300
+    continue
+  fi
   "$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true \
        ${1:+--benchmark_filter="$1"} 2>&1 | grep -E "median|^Benchmark|^-|Run on|CPU"
 done
