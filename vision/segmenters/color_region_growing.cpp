@@ -75,18 +75,8 @@ Status ColorRegionGrowingParams::Validate() const {
 PlaneSegmentation SegmentColorRegionGrowing(const Scan& scan,
                                             const ColorRegionGrowingParams& params) {
   PlaneSegmentation r;
-  r.method = "color_region_growing";
-  if (Status s = params.Validate(); !s.ok()) {
-    r.status = s;
-    return r;
-  }
   segmenters::StageClock clock;
-  if (Status s = segmenters::Begin(scan, r.method, true, r); !s.ok()) return r;
-  if (r.valid_points == 0) {
-    segmenters::Finish(scan, 1, r);
-    clock.Total(r);
-    return r;
-  }
+  if (!segmenters::Open(scan, params, "color_region_growing", true, r, clock)) return r;
   const std::vector<uint8_t> valid = segmenters::ValidMask(scan);
   const segmenters::Neighbours nb =
       segmenters::KNearest(scan, valid, params.neighbours - 1, params.radius_m, params.threads);

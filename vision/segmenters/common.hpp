@@ -51,6 +51,30 @@ std::vector<uint8_t> ValidMask(const Scan& scan);
 /// convex hull) and labelled_points, and sets status OK. Classes are left kUnclassified.
 void Finish(const Scan& scan, size_t min_points, PlaneSegmentation& r);
 
+/// The opening every method shares: its name, parameter validation, Begin's input checks and
+/// the result for a scan without valid points. False: `r` is final (an error status, or the
+/// empty result); the method returns it as it is.
+template <typename Params>
+bool Open(const Scan& scan,
+          const Params& params,
+          const char* method,
+          bool needs_colour,
+          PlaneSegmentation& r,
+          StageClock& clock) {
+  r.method = method;
+  if (Status s = params.Validate(); !s.ok()) {
+    r.status = s;
+    return false;
+  }
+  if (Status s = Begin(scan, r.method, needs_colour, r); !s.ok()) return false;
+  if (r.valid_points == 0) {
+    Finish(scan, 1, r);
+    clock.Total(r);
+    return false;
+  }
+  return true;
+}
+
 /// Ordered convex hull of `points` projected onto `plane`, as 3D points on the plane.
 std::vector<Eigen::Vector3d> ConvexHullOnPlane(const std::vector<Eigen::Vector3d>& points,
                                                const Plane& plane);

@@ -67,18 +67,8 @@ Status DifferenceOfNormalsParams::Validate() const {
 PlaneSegmentation SegmentDifferenceOfNormals(const Scan& scan,
                                              const DifferenceOfNormalsParams& params) {
   PlaneSegmentation r;
-  r.method = "difference_of_normals";
-  if (Status s = params.Validate(); !s.ok()) {
-    r.status = s;
-    return r;
-  }
   segmenters::StageClock clock;
-  if (Status s = segmenters::Begin(scan, r.method, false, r); !s.ok()) return r;
-  if (r.valid_points == 0) {
-    segmenters::Finish(scan, 1, r);
-    clock.Total(r);
-    return r;
-  }
+  if (!segmenters::Open(scan, params, "difference_of_normals", false, r, clock)) return r;
   auto small = NormalsAt(scan, params.small_radius_m, params);
   if (!small) {
     r.status = small.status();

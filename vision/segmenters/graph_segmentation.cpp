@@ -73,18 +73,8 @@ Status GraphSegmentationParams::Validate() const {
 
 PlaneSegmentation SegmentGraph(const Scan& scan, const GraphSegmentationParams& params) {
   PlaneSegmentation r;
-  r.method = "graph_segmentation";
-  if (Status s = params.Validate(); !s.ok()) {
-    r.status = s;
-    return r;
-  }
   segmenters::StageClock clock;
-  if (Status s = segmenters::Begin(scan, r.method, true, r); !s.ok()) return r;
-  if (r.valid_points == 0) {
-    segmenters::Finish(scan, 1, r);
-    clock.Total(r);
-    return r;
-  }
+  if (!segmenters::Open(scan, params, "graph_segmentation", true, r, clock)) return r;
   const std::vector<uint8_t> valid = segmenters::ValidMask(scan);
   const segmenters::Neighbours mesh =
       scan.IsOrganised() ? segmenters::GridNeighbours(scan, valid, false, params.edge_cut_m)

@@ -196,18 +196,8 @@ Status GrgParams::Validate() const {
 
 PlaneSegmentation SegmentGrg(const Scan& scan, const GrgParams& params) {
   PlaneSegmentation r;
-  r.method = "grg";
-  if (Status s = params.Validate(); !s.ok()) {
-    r.status = s;
-    return r;
-  }
   segmenters::StageClock clock;
-  if (Status s = segmenters::Begin(scan, r.method, false, r); !s.ok()) return r;
-  if (r.valid_points == 0) {
-    segmenters::Finish(scan, 1, r);
-    clock.Total(r);
-    return r;
-  }
+  if (!segmenters::Open(scan, params, "grg", false, r, clock)) return r;
   if (!scan.IsOrganised()) {
     r.labels.clear();
     r.status = FailedPrecondition(

@@ -49,18 +49,8 @@ Status RegionGrowingParams::Validate() const {
 
 PlaneSegmentation SegmentRegionGrowing(const Scan& scan, const RegionGrowingParams& params) {
   PlaneSegmentation r;
-  r.method = "region_growing";
-  if (Status s = params.Validate(); !s.ok()) {
-    r.status = s;
-    return r;
-  }
   segmenters::StageClock clock;
-  if (Status s = segmenters::Begin(scan, r.method, false, r); !s.ok()) return r;
-  if (r.valid_points == 0) {
-    segmenters::Finish(scan, 1, r);
-    clock.Total(r);
-    return r;
-  }
+  if (!segmenters::Open(scan, params, "region_growing", false, r, clock)) return r;
   auto normals = segmenters::SegmenterNormals(scan, params.normal_radius_m, params.threads);
   if (!normals) {
     r.status = normals.status();

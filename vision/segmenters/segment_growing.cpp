@@ -60,18 +60,8 @@ Status SegmentGrowingParams::Validate() const {
 
 PlaneSegmentation SegmentSegmentGrowing(const Scan& scan, const SegmentGrowingParams& params) {
   PlaneSegmentation r;
-  r.method = "segment_growing";
-  if (Status s = params.Validate(); !s.ok()) {
-    r.status = s;
-    return r;
-  }
   segmenters::StageClock clock;
-  if (Status s = segmenters::Begin(scan, r.method, false, r); !s.ok()) return r;
-  if (r.valid_points == 0) {
-    segmenters::Finish(scan, 1, r);
-    clock.Total(r);
-    return r;
-  }
+  if (!segmenters::Open(scan, params, "segment_growing", false, r, clock)) return r;
   auto normals = segmenters::SegmenterNormals(scan, params.normal_radius_m, params.threads);
   if (!normals) {
     r.status = normals.status();

@@ -50,18 +50,8 @@ Status SupervoxelParams::Validate() const {
 
 PlaneSegmentation SegmentSupervoxel(const Scan& scan, const SupervoxelParams& params) {
   PlaneSegmentation r;
-  r.method = "supervoxel";
-  if (Status s = params.Validate(); !s.ok()) {
-    r.status = s;
-    return r;
-  }
   segmenters::StageClock clock;
-  if (Status s = segmenters::Begin(scan, r.method, false, r); !s.ok()) return r;
-  if (r.valid_points == 0) {
-    segmenters::Finish(scan, 1, r);
-    clock.Total(r);
-    return r;
-  }
+  if (!segmenters::Open(scan, params, "supervoxel", false, r, clock)) return r;
   // PCL's octree must not see NaN: give it the valid points only.
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   std::vector<uint32_t> to_scan;
