@@ -1,6 +1,5 @@
 #include "vision/normals.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -33,13 +32,29 @@ struct Moments {
     c(1, 1) = yy * inv - my * my;
     c(1, 2) = c(2, 1) = yz * inv - my * mz;
     c(2, 2) = zz * inv - mz * mz;
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-    es.computeDirect(c);
-    const Eigen::Vector3d ev = es.eigenvalues();
-    const double sum = ev.sum();
+    // Smallest eigenpair in closed form (trigonometric solution of the characteristic cubic,
+    // then the eigenvector as the largest cross product of two rows of C - lambda I): only the
+    // one pair we need, unlike Eigen's computeDirect, which builds all three.
+    const double q = c.trace() / 3;
+    const double p1 = c(0, 1) * c(0, 1) + c(0, 2) * c(0, 2) + c(1, 2) * c(1, 2);
+    const double p2 = (c(0, 0) - q) * (c(0, 0) - q) + (c(1, 1) - q) * (c(1, 1) - q) +
+                      (c(2, 2) - q) * (c(2, 2) - q) + 2 * p1;
+    const double sum = 3 * q;
     if (!(sum > 0)) return false;
-    normal = es.eigenvectors().col(0).cast<float>();
-    curvature = static_cast<float>(std::max(0.0, ev(0)) / sum);
+    if (p2 <= 1e-30 * sum * sum) return false;  // isotropic: no preferred normal
+    const double pp = std::sqrt(p2 / 6);
+    const Eigen::Matrix3d b = (c - q * Eigen::Matrix3d::Identity()) / pp;
+    const double r = std::clamp(b.determinant() / 2, -1.0, 1.0);
+    const double lambda_min = q + 2 * pp * std::cos(std::acos(r) / 3 + 2 * M_PI / 3);
+    const Eigen::Matrix3d m = c - lambda_min * Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d r0 = m.row(0), r1 = m.row(1), r2 = m.row(2);
+    const Eigen::Vector3d c01 = r0.cross(r1), c02 = r0.cross(r2), c12 = r1.cross(r2);
+    const double n01 = c01.squaredNorm(), n02 = c02.squaredNorm(), n12 = c12.squaredNorm();
+    const Eigen::Vector3d& best = n01 >= n02 && n01 >= n12 ? c01 : (n02 >= n12 ? c02 : c12);
+    const double best_norm = std::max({n01, n02, n12});
+    if (!(best_norm > 0)) return false;
+    normal = (best / std::sqrt(best_norm)).cast<float>();
+    curvature = static_cast<float>(std::max(0.0, lambda_min) / sum);
     return std::isfinite(normal.x());
   }
 };
