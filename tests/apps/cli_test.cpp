@@ -8,6 +8,8 @@
 #include <sstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "tests/test_paths.hpp"
 
 namespace {
@@ -124,6 +126,70 @@ TEST(Cli, BadScanFilesGiveOneLineAndExit2) {
     EXPECT_NE(r.out.find(name), std::string::npos) << "the message must name the file: " << r.out;
   }
   fs::remove_all(dir);
+}
+
+TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
+  namespace fs = std::filesystem;
+  const fs::path base = fs::temp_directory_path() / "stevedore_cli_detect";
+  fs::remove_all(base);
+  ASSERT_EQ(Stevedore("simulate --scene standard --seed 3 --profiles 600 --out " + (base / "sim").string())
+                .exit_code,
+            0);
+  const std::string scan = (base / "sim" / "scan.ply").string();
+  const CliRun r = Stevedore("detect " + scan + " --json " + (base / "det.json").string() +
+                             " --debug-dir " + (base / "debug").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const auto j = nlohmann::json::parse(Slurp(base / "det.json"));
+  EXPECT_EQ(j.at("schema"), "stevedore.detections/v1");
+  EXPECT_EQ(j.at("frame"), "sensor");
+  EXPECT_EQ(j.at("input"), scan);
+  EXPECT_GT(j.at("num_points").get<int>(), 100000);
+  ASSERT_GT(j.at("boxes").size(), 20u);
+  for (const auto& b : j.at("boxes")) {
+    for (const char* key : {"center", "normal", "x_axis", "rpy_deg"}) EXPECT_EQ(b.at(key).size(), 3u) << key;
+    EXPECT_EQ(b.at("size").size(), 2u);
+    EXPECT_GT(b.at("num_points").get<int>(), 0);
+    EXPECT_GE(b.at("confidence").get<double>(), 0.0);
+    EXPECT_LE(b.at("confidence").get<double>(), 1.0);
+  }
+  for (const char* stage : {"total", "normals", "projection", "watershed"})
+    EXPECT_TRUE(j.at("timing_ms").contains(stage)) << stage;
+  for (const char* f : {"znormal.png", "edges.png", "binary.png", "distance.png", "markers.png",
+                        "watershed.png", "regions.png", "boxes.png", "labels.ply"})
+    EXPECT_TRUE(fs::exists(base / "debug" / f)) << f;
+  // Unorganised input, another point order: the same command works and finds as many boxes.
+  const CliRun flat = Stevedore("detect " + (base / "sim" / "scan_unorganised.ply").string() + " --json -");
+  ASSERT_EQ(flat.exit_code, 0);
+  const auto jf = nlohmann::json::parse(flat.out);
+  EXPECT_NEAR(static_cast<double>(jf.at("boxes").size()), static_cast<double>(j.at("boxes").size()), 2.0);
+  fs::remove_all(base);
+}
+
+TEST(Cli, DetectBadInputAndBadParameters) {
+  EXPECT_EQ(Stevedore("detect").exit_code, 2);
+  const CliRun missing = Stevedore("detect /nonexistent/scan.ply");
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_EQ(Lines(missing.out), 1) << missing.out;
+  const CliRun bad_param = Stevedore("detect /nonexistent/scan.ply --set projection.footprint_px=4");
+  EXPECT_EQ(bad_param.exit_code, 2);
+  EXPECT_NE(bad_param.out.find("projection.footprint_px = 4"), std::string::npos) << bad_param.out;
+  EXPECT_EQ(Stevedore("detect x.ply --params nope").exit_code, 2);
+  // A scan with no pile: exit 0, no boxes, the reason in the JSON.
+  namespace fs = std::filesystem;
+  const fs::path ply = fs::temp_directory_path() / "stevedore_cli_nopile.ply";
+  {
+    std::ofstream out(ply);
+    out << "ply\nformat ascii 1.0\nelement vertex 400\nproperty float x\nproperty float y\n"
+           "property float z\nend_header\n";
+    for (int i = 0; i < 20; ++i)
+      for (int k = 0; k < 20; ++k) out << -1.0 << " " << i * 0.01 << " " << k * 0.01 << "\n";
+  }
+  const CliRun none = Stevedore("detect " + ply.string() + " --json -");
+  EXPECT_EQ(none.exit_code, 0) << none.out;
+  const auto j = nlohmann::json::parse(none.out);
+  EXPECT_TRUE(j.at("boxes").empty());
+  EXPECT_NE(j.at("status").get<std::string>().find("behind the sensor"), std::string::npos);
+  fs::remove_all(ply);
 }
 
 }  // namespace
