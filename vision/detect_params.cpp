@@ -144,8 +144,8 @@ const std::vector<Field>& Fields() {
 
 }  // namespace
 
-std::vector<ParamInfo> ListDetectParams(const DetectParams& params) {
-  std::vector<ParamInfo> out;
+std::vector<DetectParamInfo> ListDetectParams(const DetectParams& params) {
+  std::vector<DetectParamInfo> out;
   for (const Field& f : Fields()) out.push_back({f.name, f.type, f.get(params), f.choices});
   return out;
 }

@@ -10,7 +10,7 @@
 
 namespace stevedore {
 
-struct ParamInfo {
+struct DetectParamInfo {
   std::string name;     ///< "stage.field"
   std::string type;     ///< "double", "int", "bool" or "enum"
   std::string value;    ///< current value as text
@@ -18,7 +18,7 @@ struct ParamInfo {
 };
 
 /// Every field of `params` with its current value.
-std::vector<ParamInfo> ListDetectParams(const DetectParams& params);
+std::vector<DetectParamInfo> ListDetectParams(const DetectParams& params);
 
 /// Sets one field from text; unknown names and malformed values name the field. Does not
 /// validate ranges: call params.Validate() after the last change.

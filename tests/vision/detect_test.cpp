@@ -48,7 +48,7 @@ TEST(DetectParams, DefaultsAndThesisValidateAndNamesRoundTrip) {
   EXPECT_TRUE(DetectParams{}.Validate().ok());
   EXPECT_TRUE(ThesisParams().Validate().ok());
   DetectParams p;
-  for (const ParamInfo& info : ListDetectParams(p))
+  for (const DetectParamInfo& info : ListDetectParams(p))
     EXPECT_TRUE(SetDetectParam(p, info.name, info.value).ok()) << info.name;
   EXPECT_TRUE(p.Validate().ok());
   EXPECT_EQ(SetDetectParam(p, "projection.nope", "1").code(), StatusCode::kNotFound);
