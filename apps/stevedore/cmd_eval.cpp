@@ -10,6 +10,7 @@
 #include "vision/box_eval.hpp"
 #include "vision/detect.hpp"
 #include "vision/detect_params.hpp"
+#include "vision/segmenters/registry.hpp"
 
 namespace stevedore::cli {
 
@@ -22,11 +23,32 @@ std::vector<FaceRectangle> Faces(const Detection& det) {
   return out;
 }
 
+/// A plane segmenter's segments as face rectangles, for the thesis's comparison of its direct
+/// segment growing with the watershed (thesis 5.2): each segment facing the pile (within 45
+/// deg) becomes the rectangle of its outline along the pile's axes.
+std::vector<FaceRectangle> SegmentFaces(const PlaneSegmentation& seg, const Eigen::Isometry3d& T_sensor_pile) {
+  std::vector<FaceRectangle> out;
+  const Eigen::Vector3d px = T_sensor_pile.linear().col(0), pn = T_sensor_pile.linear().col(2);
+  for (const PlaneSegment& s : seg.segments) {
+    Eigen::Vector3d n = s.plane.normal;
+    if (n.dot(pn) < 0) n = -n;
+    if (n.dot(pn) < std::cos(45 * M_PI / 180) || s.hull.size() < 3) continue;
+    const Eigen::Vector3d x = (px - px.dot(n) * n).normalized(), y = n.cross(x);
+    double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
+    for (const Eigen::Vector3d& h : s.hull) {
+      x0 = std::min(x0, (h - s.centroid).dot(x)), x1 = std::max(x1, (h - s.centroid).dot(x));
+      y0 = std::min(y0, (h - s.centroid).dot(y)), y1 = std::max(y1, (h - s.centroid).dot(y));
+    }
+    out.push_back({s.centroid + 0.5 * (x0 + x1) * x + 0.5 * (y0 + y1) * y, n, x, y, x1 - x0, y1 - y0});
+  }
+  return out;
+}
+
 int RunEval(int argc, char** argv) {
   const std::string cmd = "eval";
   Args args(argc, argv, {"help"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set"});
+  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set", "method"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
@@ -34,7 +56,7 @@ int RunEval(int argc, char** argv) {
         "usage: stevedore eval [--scene NAME|all] [--seed N] [--seeds K] [--params "
         "default|thesis]\n"
         "       [--set STAGE.FIELD=VALUE ...]\n"
-        "                      [--profiles N]\n"
+        "                      [--profiles N] [--method watershed|SEGMENTER]\n"
         "Simulates each scene, detects, and scores against the ground truth: precision,\n"
         "recall and F1 at IoU 0.8 and 0.5, over/under-segmentation, geometry errors.\n");
     return kExitOk;
@@ -49,6 +71,9 @@ int RunEval(int argc, char** argv) {
   if (!seeds) return Fail(cmd, seeds.status());
   if (!profiles) return Fail(cmd, profiles.status());
   if (*seeds < 1) return FailUsage(cmd, "--seeds must be >= 1");
+  const std::string method = args.GetOr("method", "watershed");
+  if (method != "watershed")
+    if (auto found = FindSegmenter(method); !found) return Fail(cmd, found.status());
   std::vector<sim::ScenePreset> presets;
   const std::string scene = args.GetOr("scene", "all");
   if (scene == "all") {
@@ -75,7 +100,15 @@ int RunEval(int argc, char** argv) {
       const auto refs = sim::ReferencesFromTruth(sim_result->truth);
       const Eigen::Isometry3d T =
           det.status.ok() ? det.frame.T_sensor_pile : Eigen::Isometry3d::Identity();
-      const BoxEvalResult e = EvaluateBoxes(Faces(det), refs, T);
+      double ms = det.timing_ms.count("total") ? det.timing_ms.at("total") : 0.0;
+      std::vector<FaceRectangle> faces = Faces(det);
+      if (method != "watershed") {
+        const PlaneSegmentation seg = RunSegmenter(method, sim_result->scan);
+        if (!seg.status.ok()) return Fail(cmd, seg.status);
+        faces = SegmentFaces(seg, T);
+        ms = seg.StageMs("total");
+      }
+      const BoxEvalResult e = EvaluateBoxes(faces, refs, T);
       std::printf(
           "| %s | %llu | %d | %d | %.3f | %.3f | %.3f | %.3f | %d | %d | %.1f | %.2f | %.1f | %.0f "
           "|\n",
