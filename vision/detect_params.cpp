@@ -99,6 +99,7 @@ const std::vector<Field>& Fields() {
       I("projection.edge_window_px", projection.edge_window_px),
       D("projection.edge_share", projection.edge_share),
       D("projection.edge_min_length_m", projection.edge_min_length_m),
+      D("projection.equalise_spacing_m", projection.equalise_spacing_m),
       I("watershed.gaussian_px", watershed.gaussian_px),
       D("watershed.threshold", watershed.threshold),
       D("watershed.min_threshold", watershed.min_threshold),

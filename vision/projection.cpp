@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
@@ -29,6 +30,8 @@ Status ProjectionParams::Validate() const {
   if (edge_window_px < 1 || edge_window_px % 2 == 0)
     return OutOfRange("projection.edge_window_px = " + std::to_string(edge_window_px) +
                       ", must be odd and >= 1");
+  if (!(equalise_spacing_m >= 0))
+    return OutOfRange("projection.equalise_spacing_m must be >= 0");
   if (!(edge_min_length_m >= 0)) return OutOfRange("projection.edge_min_length_m must be >= 0");
   if (!(edge_share > 0 && edge_share <= 1))
     return OutOfRange("projection.edge_share must be in (0, 1]");
@@ -175,6 +178,25 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     cv::dilate(depth0, depth, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k0, k0)));
   }
 
+  // Density equalisation (thesis 4.1.1): where the local spacing is below the target, only a
+  // share (spacing / target)^2 of the points paints the image. The choice hashes the point's
+  // position, so it does not depend on the point order.
+  std::vector<uint8_t> paint;
+  if (params.equalise_spacing_m > 0) {
+    paint.assign(kept.size(), 1);
+    for (size_t k = 0; k < kept.size(); ++k) {
+      const double s = all.Spacing(all.Cell(u[k], v[k]));
+      if (s >= params.equalise_spacing_m) continue;
+      const double keep = (s / params.equalise_spacing_m) * (s / params.equalise_spacing_m);
+      uint32_t bits[3];
+      std::memcpy(&bits[0], &u[k], 4), std::memcpy(&bits[1], &v[k], 4), std::memcpy(&bits[2], &h[k], 4);
+      uint64_t x = (static_cast<uint64_t>(bits[0]) << 32 | bits[1]) ^ (static_cast<uint64_t>(bits[2]) * 0x9E3779B97F4A7C15ull);
+      x = (x ^ (x >> 31)) * 0xBF58476D1CE4E5B9ull;
+      x ^= x >> 29;
+      paint[k] = (static_cast<double>(x >> 11) / 9007199254740992.0) < keep;
+    }
+  }
+
   // Occlusion: a point far behind the front-most surface at its pixel paints nothing.
   cv::Mat1f z0(rows, cols, 0.0f), z;
   cv::Mat1f edge_count(rows, cols, 0.0f), all_count(rows, cols, 0.0f);
@@ -184,6 +206,7 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     img.point_pixel[i] = pix[k];
     if (h[k] < depth(r, c) - static_cast<float>(params.occlusion_m)) continue;
     img.point_front[i] = 1;
+    if (!paint.empty() && !paint[k]) continue;  // density equalisation: labelled, not painted
     all_count(r, c) += 1;
     if (edge_point[k]) {
       edge_count(r, c) += 1;

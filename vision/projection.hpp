@@ -47,6 +47,9 @@ struct ProjectionParams {
                                    ///< at least this long [m] (grooves are lines, curvature
                                    ///< noise makes blobs); 0 = keep all. Measured, 33 scans:
                                    ///< min F1@0.8 0.842 -> 0.918 at 0.02, 0.04 is worse
+  double equalise_spacing_m = 0.0;  ///< density equalisation (thesis 4.1.1): where points are
+                                    ///< denser than this spacing, only a share paints the image
+                                    ///< [m]; 0 = off (measured: see docs/detection.md)
   int max_image_side = 6000;        ///< larger images are refused [px]
   Status Validate() const;
 };

@@ -151,6 +151,42 @@ TEST(Projection, EdgePointsWinTheVote) {
   EXPECT_EQ(flat_edge_cols, 0);
 }
 
+TEST(Projection, DensityEqualisationThinsDenseFacesIndependentOfPointOrder) {
+  Scan scan;
+  Normals n;
+  AddWall(scan, n, 2.0, -0.2, 0.2, -0.2, 0.2, 0.002);  // 2 mm spacing
+  ProjectionParams p;
+  p.pixel_size_m = 0.002;
+  p.equalise_spacing_m = 0.004;  // keep about a quarter of the points for painting
+  auto a = ProjectZNormals(scan, n, Frame(), p);
+  ASSERT_TRUE(a.ok());
+  // The same points in reverse order give the same image.
+  Scan reversed;
+  Normals nr;
+  for (size_t i = scan.size(); i-- > 0;) {
+    reversed.points->push_back((*scan.points)[i]);
+    nr.normal.push_back(n.normal[i]);
+    nr.curvature.push_back(n.curvature[i]);
+  }
+  reversed.points->width = static_cast<uint32_t>(reversed.size());
+  auto b = ProjectZNormals(reversed, nr, Frame(), p);
+  ASSERT_TRUE(b.ok());
+  ASSERT_EQ(a->znormal.size(), b->znormal.size());
+  EXPECT_EQ(cv::countNonZero(a->znormal != b->znormal), 0);
+  // Thinned, with 1 x 1 footprints, fewer pixels are painted than without equalisation.
+  p.footprint_px = 1;
+  auto thin = ProjectZNormals(scan, n, Frame(), p);
+  p.equalise_spacing_m = 0;
+  auto full = ProjectZNormals(scan, n, Frame(), p);
+  ASSERT_TRUE(thin.ok() && full.ok());
+  const double ratio = static_cast<double>(cv::countNonZero(thin->znormal > 0.5f)) /
+                       cv::countNonZero(full->znormal > 0.5f);
+  EXPECT_GT(ratio, 0.15);
+  EXPECT_LT(ratio, 0.40);
+  // Every point still gets its pixel (labels go back to all of them).
+  for (size_t i = 0; i < scan.size(); ++i) EXPECT_GE(thin->point_pixel[i], 0);
+}
+
 TEST(Projection, NothingNearThePileIsAClearError) {
   Scan scan;
   Normals n;
