@@ -2,6 +2,7 @@
 add_executable(stevedore
   main.cpp
   cli.cpp
+  cmd_demo.cpp
   cmd_detect.cpp
   cmd_eval.cpp
   cmd_info.cpp

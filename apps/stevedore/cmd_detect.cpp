@@ -6,6 +6,7 @@
 
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
+#include "apps/stevedore/detect_common.hpp"
 #include "apps/stevedore/detect_json.hpp"
 #include "vision/detect.hpp"
 #include "vision/detect_params.hpp"

@@ -4,6 +4,7 @@
 
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
+#include "apps/stevedore/detect_common.hpp"
 #include "sim/ground_truth.hpp"
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
@@ -13,8 +14,6 @@
 #include "vision/segmenters/registry.hpp"
 
 namespace stevedore::cli {
-
-Expected<DetectParams> ParamsByName(const std::string& name);
 
 std::vector<FaceRectangle> Faces(const Detection& det) {
   std::vector<FaceRectangle> out;

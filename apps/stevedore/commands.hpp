@@ -8,6 +8,7 @@ namespace stevedore::cli {
 int RunInfo(int argc, char** argv);
 int RunSimulate(int argc, char** argv);
 int RunDetect(int argc, char** argv);
+int RunDemo(int argc, char** argv);
 int RunEval(int argc, char** argv);
 int RunLms4000Decode(int argc, char** argv);
 int RunLms4000Emulator(int argc, char** argv);

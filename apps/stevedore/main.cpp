@@ -17,6 +17,8 @@ struct Command {
 };
 
 constexpr Command kCommands[] = {
+    {"demo", stevedore::cli::RunDemo,
+     "the main job on the default scene: simulate, detect, score, write the pictures"},
     {"simulate", stevedore::cli::RunSimulate,
      "simulate an LMS4000 container scan with ground truth (--list for the scenes)"},
     {"detect", stevedore::cli::RunDetect, "find the visible cartons of a PLY/PCD scan"},

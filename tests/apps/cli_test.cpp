@@ -165,6 +165,20 @@ TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
   fs::remove_all(base);
 }
 
+TEST(Cli, DemoRunsTheMainJobOnTheDefaultScene) {
+  namespace fs = std::filesystem;
+  const fs::path out = fs::temp_directory_path() / "stevedore_cli_demo";
+  fs::remove_all(out);
+  const CliRun r = Stevedore("demo --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("scene standard (seed 1)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cartons found at IoU >= 0.8"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(out / "detection" / "boxes.png"));
+  EXPECT_TRUE(fs::exists(out / "scene" / "ground_truth.json"));
+  EXPECT_EQ(Stevedore("demo --scene nowhere").exit_code, 2);
+  fs::remove_all(out);
+}
+
 TEST(Cli, DetectBadInputAndBadParameters) {
   EXPECT_EQ(Stevedore("detect").exit_code, 2);
   const CliRun missing = Stevedore("detect /nonexistent/scan.ply");

@@ -1,0 +1,23 @@
+#pragma once
+// Pieces the detection subcommands (detect, eval, demo) share.
+
+#include <string>
+#include <vector>
+
+#include "vision/box_eval.hpp"
+#include "vision/detect.hpp"
+#include "vision/scan.hpp"
+#include "vision/status.hpp"
+
+namespace stevedore::cli {
+
+/// "default" or "thesis".
+Expected<DetectParams> ParamsByName(const std::string& name);
+/// The stage pictures and labels.ply into dir.
+Status WriteDebug(const Scan& scan, const Detection& det, const std::string& dir);
+/// One line per box, then the counts and the stage timings.
+void PrintTable(const Detection& det);
+/// The detected boxes as face rectangles for EvaluateBoxes.
+std::vector<FaceRectangle> Faces(const Detection& det);
+
+}  // namespace stevedore::cli
