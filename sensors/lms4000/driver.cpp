@@ -14,6 +14,7 @@
 #include <cstring>
 #include <deque>
 #include <exception>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -191,6 +192,25 @@ struct Lms4000Driver::Impl {
     return Status::Ok();
   }
 
+  /// The next received reply that is not scan data, or nullopt when none is pending. Scan
+  /// data met on the way is delivered; unparsable payloads are counted and skipped.
+  std::optional<Reply> TakeReply() {
+    while (!pending.empty()) {
+      auto reply = ParseReply(pending.front());
+      pending.pop_front();
+      if (!reply.ok()) {
+        Update([](Lms4000DriverHealth& h) { ++h.parse_errors; });
+        continue;
+      }
+      if (reply->kind == ReplyKind::kScanData) {
+        Deliver(*reply->scan);
+        continue;
+      }
+      return std::move(*reply);
+    }
+    return std::nullopt;
+  }
+
   /// Sends a request and waits for the answer named `name` (or an sFA). Telegrams that arrive
   /// meanwhile are delivered.
   Status Command(std::span<const uint8_t> payload, const std::string& name, Reply* answer) {
@@ -199,17 +219,7 @@ struct Lms4000Driver::Impl {
     const std::string what = std::to_string(params.reply_timeout_ms) + " ms waiting for " + name;
     for (;;) {
       if (Status s = Receive(deadline, what.c_str()); !s.ok()) return s;
-      while (!pending.empty()) {
-        auto reply = ParseReply(pending.front());
-        pending.pop_front();
-        if (!reply.ok()) {
-          Update([](Lms4000DriverHealth& h) { ++h.parse_errors; });
-          continue;
-        }
-        if (reply->kind == ReplyKind::kScanData) {
-          Deliver(*reply->scan);
-          continue;
-        }
+      while (auto reply = TakeReply()) {
         if (reply->kind == ReplyKind::kError)
           return FailedPrecondition(name + " refused by the device: sFA " +
                                     std::to_string(reply->error_code) + " (" + reply->error_name +
@@ -281,14 +291,8 @@ struct Lms4000Driver::Impl {
     for (;;) {
       const auto deadline = Clock::now() + std::chrono::milliseconds(params.receive_timeout_ms);
       if (Status s = Receive(deadline, what.c_str()); !s.ok()) return s;
-      while (!pending.empty()) {
-        auto reply = ParseReply(pending.front());
-        pending.pop_front();
-        if (!reply.ok()) {
-          Update([](Lms4000DriverHealth& h) { ++h.parse_errors; });
-        } else if (reply->kind == ReplyKind::kScanData) {
-          Deliver(*reply->scan);
-        }
+      while (TakeReply()) {
+        // Streaming: scan data is delivered inside TakeReply; other replies are not awaited.
       }
     }
   }

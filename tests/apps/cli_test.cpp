@@ -1,36 +1,19 @@
 // The stevedore binary as a user runs it: exit codes, one-line errors, reproducible output.
 #include <gtest/gtest.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
-#include <nlohmann/json.hpp>
-
-#include "tests/test_paths.hpp"
+#include "tests/cli_runner.hpp"
 
 namespace {
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;  // stdout and stderr together
-};
+using stevedore::testing::CliRun;
 
-CliRun Stevedore(const std::string& args) {
-  const std::string cmd = stevedore::testing::StevedoreBinary() + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+CliRun Stevedore(const std::string& args) { return stevedore::testing::RunStevedore(args); }
 
 std::string Slurp(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -39,11 +22,7 @@ std::string Slurp(const std::filesystem::path& p) {
   return s.str();
 }
 
-int Lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
+int Lines(const std::string& s) { return stevedore::testing::CountLines(s); }
 
 TEST(Cli, NoCommandIsUsageError) {
   EXPECT_EQ(Stevedore("").exit_code, 2);
@@ -132,7 +111,8 @@ TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
   namespace fs = std::filesystem;
   const fs::path base = fs::temp_directory_path() / "stevedore_cli_detect";
   fs::remove_all(base);
-  ASSERT_EQ(Stevedore("simulate --scene standard --seed 3 --profiles 600 --out " + (base / "sim").string())
+  ASSERT_EQ(Stevedore("simulate --scene standard --seed 3 --profiles 600 --out " +
+                      (base / "sim").string())
                 .exit_code,
             0);
   const std::string scan = (base / "sim" / "scan.ply").string();
@@ -146,7 +126,8 @@ TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
   EXPECT_GT(j.at("num_points").get<int>(), 100000);
   ASSERT_GT(j.at("boxes").size(), 20u);
   for (const auto& b : j.at("boxes")) {
-    for (const char* key : {"center", "normal", "x_axis", "rpy_deg"}) EXPECT_EQ(b.at(key).size(), 3u) << key;
+    for (const char* key : {"center", "normal", "x_axis", "rpy_deg"})
+      EXPECT_EQ(b.at(key).size(), 3u) << key;
     EXPECT_EQ(b.at("size").size(), 2u);
     EXPECT_GT(b.at("num_points").get<int>(), 0);
     EXPECT_GE(b.at("confidence").get<double>(), 0.0);
@@ -158,10 +139,12 @@ TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
                         "watershed.png", "regions.png", "boxes.png", "labels.ply"})
     EXPECT_TRUE(fs::exists(base / "debug" / f)) << f;
   // Unorganised input, another point order: the same command works and finds as many boxes.
-  const CliRun flat = Stevedore("detect " + (base / "sim" / "scan_unorganised.ply").string() + " --json -");
+  const CliRun flat =
+      Stevedore("detect " + (base / "sim" / "scan_unorganised.ply").string() + " --json -");
   ASSERT_EQ(flat.exit_code, 0);
   const auto jf = nlohmann::json::parse(flat.out);
-  EXPECT_NEAR(static_cast<double>(jf.at("boxes").size()), static_cast<double>(j.at("boxes").size()), 2.0);
+  EXPECT_NEAR(static_cast<double>(jf.at("boxes").size()), static_cast<double>(j.at("boxes").size()),
+              2.0);
   fs::remove_all(base);
 }
 
@@ -184,7 +167,8 @@ TEST(Cli, DetectBadInputAndBadParameters) {
   const CliRun missing = Stevedore("detect /nonexistent/scan.ply");
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_EQ(Lines(missing.out), 1) << missing.out;
-  const CliRun bad_param = Stevedore("detect /nonexistent/scan.ply --set projection.footprint_px=4");
+  const CliRun bad_param =
+      Stevedore("detect /nonexistent/scan.ply --set projection.footprint_px=4");
   EXPECT_EQ(bad_param.exit_code, 2);
   EXPECT_NE(bad_param.out.find("projection.footprint_px = 4"), std::string::npos) << bad_param.out;
   EXPECT_EQ(Stevedore("detect x.ply --params nope").exit_code, 2);

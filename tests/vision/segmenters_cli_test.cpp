@@ -10,7 +10,7 @@
 #include <sstream>
 #include <string>
 
-#include "tests/test_paths.hpp"
+#include "tests/cli_runner.hpp"
 #include "tests/vision/segmenters_synthetic.hpp"
 #include "vision/io/scan_io.hpp"
 #include "vision/segmenters/registry.hpp"
@@ -18,29 +18,11 @@
 namespace stevedore {
 namespace {
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;  // stdout and stderr together
-};
+using testing::CliRun;
 
-CliRun Segment(const std::string& args) {
-  const std::string cmd = testing::StevedoreBinary() + " segment " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+CliRun Segment(const std::string& args) { return testing::RunStevedore("segment " + args); }
 
-int Lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
+int Lines(const std::string& s) { return testing::CountLines(s); }
 
 class SegmentCli : public ::testing::Test {
  protected:
