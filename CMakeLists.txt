@@ -36,6 +36,12 @@ find_package(Ceres 2.1 REQUIRED)
 add_subdirectory(vision/pose)
 add_subdirectory(sim)
 add_subdirectory(sensors)
+# gRPC: the CONFIG package needs protobuf-compiler-grpc; protobuf itself is found in module mode.
+find_package(Protobuf 3.21 REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(yaml-cpp REQUIRED)
+add_subdirectory(proto)
+add_subdirectory(service)
 add_subdirectory(apps)
 
 if(STEVEDORE_BUILD_TESTS)
