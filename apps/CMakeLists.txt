@@ -1,1 +1,2 @@
 add_subdirectory(stevedore)
+add_subdirectory(stevedored)

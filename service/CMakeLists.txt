@@ -1,1 +1,14 @@
-# service (stevedored core)
+# The adapter layer of stevedored: configuration, the detection engine, scan sources and the
+# gRPC front end. Depends on vision/ (through the wire conversions), never the other way.
+add_library(stevedore_service STATIC
+  config.cpp
+  engine.cpp
+  grpc_server.cpp
+  log.cpp
+  sources.cpp
+)
+target_include_directories(stevedore_service PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(stevedore_service
+  PUBLIC stevedore_wire stevedore_vision
+  PRIVATE stevedore_sim stevedore_segmenters stevedore_pose yaml-cpp gRPC::grpc++_reflection)
+stevedore_set_warnings(stevedore_service)

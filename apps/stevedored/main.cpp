@@ -1,0 +1,130 @@
+// stevedored: the Stevedore vision service for the robot cell (docs/api.md, deploy/).
+//   stevedored [--config cell.yaml] [--listen HOST:PORT] [--modbus-listen HOST:PORT]
+//              [--source simulator:SCENE|replay:DIR|lms4000:HOST:PORT] [--ready-file PATH]
+//   stevedored --print-default-config
+// Exit codes: 0 clean shutdown (SIGTERM/SIGINT), 2 bad configuration or usage (one line on
+// stderr), 1 the server could not start.
+
+#include <signal.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include "service/config.hpp"
+#include "service/engine.hpp"
+#include "service/grpc_server.hpp"
+#include "service/log.hpp"
+#include "service/sources.hpp"
+
+namespace {
+
+using namespace stevedore;
+using namespace stevedore::service;
+
+constexpr const char* kUsage =
+    "usage: stevedored [--config FILE] [--listen HOST:PORT] [--modbus-listen HOST:PORT]\n"
+    "                  [--source simulator:SCENE|replay:DIR|lms4000:HOST:PORT]\n"
+    "                  [--log-level debug|info|warning|error] [--ready-file PATH]\n"
+    "       stevedored --print-default-config\n";
+
+int Fail(const std::string& line) {
+  std::fprintf(stderr, "stevedored: %s\n", line.c_str());
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config_path, listen, modbus_listen, source, log_level, ready_file;
+  bool print_default = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](std::string& out) -> bool {
+      if (i + 1 >= argc) return false;
+      out = argv[++i];
+      return true;
+    };
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if (a == "--print-default-config") {
+      print_default = true;
+    } else if (a == "--config") {
+      if (!value(config_path)) return Fail("--config needs a file");
+    } else if (a == "--listen") {
+      if (!value(listen)) return Fail("--listen needs HOST:PORT");
+    } else if (a == "--modbus-listen") {
+      if (!value(modbus_listen)) return Fail("--modbus-listen needs HOST:PORT");
+    } else if (a == "--source") {
+      if (!value(source)) return Fail("--source needs simulator:SCENE, replay:DIR or lms4000:HOST:PORT");
+    } else if (a == "--log-level") {
+      if (!value(log_level)) return Fail("--log-level needs debug|info|warning|error");
+    } else if (a == "--ready-file") {
+      if (!value(ready_file)) return Fail("--ready-file needs a path");
+    } else {
+      return Fail("unknown argument '" + a + "' (see --help)");
+    }
+  }
+  if (print_default) {
+    std::fputs(ToYaml(CellConfig{}).c_str(), stdout);
+    return 0;
+  }
+
+  CellConfig config;
+  if (!config_path.empty()) {
+    auto loaded = LoadConfigFile(config_path);
+    if (!loaded.ok()) return Fail(loaded.status().message());
+    config = std::move(loaded.value());
+  }
+  if (!listen.empty()) config.server.listen = listen;
+  if (!modbus_listen.empty()) config.plc.listen = modbus_listen;
+  if (!source.empty()) config.source.spec = source;
+  if (!log_level.empty()) config.log_level = log_level;
+  if (Status s = config.Validate(); !s.ok()) return Fail(s.message());
+  LogLevel level = LogLevel::kInfo;
+  ParseLogLevel(config.log_level, level);
+  SetLogLevel(level);
+  if (!config.plc.listen.empty()) {
+    return Fail("plc.listen / --modbus-listen: the PLC bridge is not part of this build yet");
+  }
+
+  auto src = MakeSource(config.source);
+  if (!src.ok()) return Fail(src.status().message());
+
+  // Signals are taken by sigwait below: block them before any thread starts.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  Engine engine(config, std::move(src.value()));
+  auto server = GrpcServer::Start(&engine);
+  if (!server.ok()) {
+    std::fprintf(stderr, "stevedored: %s\n", server.status().message().c_str());
+    return 1;
+  }
+  const int port = server.value()->port();
+  if (!ready_file.empty()) {
+    const std::string tmp = ready_file + ".tmp";
+    std::ofstream(tmp) << port << "\n";
+    std::rename(tmp.c_str(), ready_file.c_str());
+  }
+  Log(LogLevel::kInfo, "ready", {F("port", port), F("source", config.source.spec),
+                                 F("workers", config.server.workers)});
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  Log(LogLevel::kInfo, "shutdown", {F("signal", sig == SIGTERM ? "SIGTERM" : "SIGINT")});
+  server.value()->Shutdown(std::chrono::seconds(5));
+  engine.Shutdown();
+  const EngineStats st = engine.stats();
+  Log(LogLevel::kInfo, "stopped", {F("completed", static_cast<unsigned long long>(st.completed)),
+                                   F("failed", static_cast<unsigned long long>(st.failed)),
+                                   F("cancelled", static_cast<unsigned long long>(st.cancelled)),
+                                   F("rejected_full", static_cast<unsigned long long>(st.rejected_full))});
+  return 0;
+}

@@ -1,0 +1,102 @@
+#pragma once
+// The cell configuration of `stevedored`: one YAML file (docs/configuration.md). Every field
+// has its default in the structs below (detection parameters: vision's Params structs, through
+// the one field table of vision/detect_params.hpp); a file overrides only what it names, and
+// an unknown or malformed key is an error naming the key and its line.
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "vision/detect.hpp"
+#include "vision/status.hpp"
+
+namespace stevedore::service {
+
+struct TlsConfig {
+  std::string cert_pem;            ///< server certificate chain file; "" = no TLS
+  std::string key_pem;             ///< its private key file
+  std::string client_ca_pem;       ///< CA bundle for client certificates; "" = none
+  bool require_client_cert = false;  ///< mutual TLS: refuse clients without a valid cert
+  bool enabled() const { return !cert_pem.empty(); }
+};
+
+struct ServerConfig {
+  std::string listen = "127.0.0.1:50051";  ///< gRPC HOST:PORT; port 0 = any free port
+  bool allow_insecure_remote = false;  ///< plaintext on a non-loopback address (else TLS needed)
+  int max_message_mb = 64;             ///< largest gRPC message either way [MiB]; an inline
+                                       ///< 1.1 M-point scan is ~18 MB; [1, 1024]
+  int max_points = 4'000'000;          ///< largest scan accepted (inline or uploaded); [1, 2^28]
+  int upload_ttl_s = 300;              ///< an uploaded scan is kept this long [s]; [1, 86400]
+  int max_uploads = 8;                 ///< uploads kept at once (each up to max_points); [1, 256]
+  int workers = 1;                     ///< detections run at once (each uses both cores); [1, 16]
+  int queue_depth = 4;                 ///< detections waiting beyond that: RESOURCE_EXHAUSTED
+                                       ///< when full; [0, 256]
+  int result_history = 32;             ///< results kept for GetResult; [1, 10000]
+  int watch_buffer = 16;               ///< results buffered per slow WatchResults subscriber
+                                       ///< before the oldest is dropped; [1, 1000]
+  TlsConfig tls;
+  Status Validate() const;
+};
+
+struct SourceConfig {
+  /// Where Trigger gets scans: "simulator:SCENE" (a preset of `stevedore simulate --list`),
+  /// "replay:DIR" (PLY/PCD scans in DIR, in name order, cycling), "lms4000:HOST:PORT".
+  std::string spec = "simulator:default";
+  uint64_t seed = 1;  ///< simulator: seed of the first scan; each trigger takes the next one
+  int timeout_s = 30;  ///< acquisition deadline [s]; [1, 600]
+  Status Validate() const;
+};
+
+struct OutputConfig {
+  std::string euler_convention = "zyx_kuka_abc";  ///< pick Euler angles: zyx_kuka_abc|xyz_fixed
+  Status Validate() const;
+};
+
+struct PlcConfig {
+  std::string listen;  ///< Modbus TCP server HOST:PORT; "" = no PLC bridge
+};
+
+struct CellConfig {
+  ServerConfig server;
+  SourceConfig source;
+  DetectParams detect;  ///< the running defaults
+  /// Named parameter sets: "stage.field=value" applied on top of `detect`.
+  std::map<std::string, std::vector<std::string>> parameter_sets;
+  OutputConfig output;
+  PlcConfig plc;
+  std::string log_level = "info";  ///< debug|info|warning|error
+  /// Every field checked; the first error names the field ("server.workers = 0, must be
+  /// >= 1", "parameter_sets.night: watershed.footprint_px = 0, must be >= 1").
+  Status Validate() const;
+  /// Detection parameters of a set ("" = the defaults): NOT_FOUND for an unknown set.
+  Expected<DetectParams> ParamsFor(const std::string& parameter_set) const;
+};
+
+/// One configuration problem, for ValidateConfig.
+struct FieldError {
+  std::string field;
+  std::string message;
+};
+
+/// Applies YAML text on top of `config` (absent keys keep their values). `origin` names the
+/// text in messages ("cell.yaml"). Errors name the key and line: "cell.yaml:4: server.listn:
+/// unknown field". Does not Validate().
+Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig& config);
+
+/// Reads a file onto the defaults and validates.
+Expected<CellConfig> LoadConfigFile(const std::string& path);
+
+/// All errors of a configuration, each by field (Validate() stops at the first).
+std::vector<FieldError> CheckConfig(const CellConfig& config);
+
+/// The complete configuration as commented YAML; parsing it back gives the same config.
+std::string ToYaml(const CellConfig& config, bool with_comments = true);
+
+/// "HOST:PORT" split; INVALID_ARGUMENT naming `field` otherwise.
+Status ParseHostPort(const std::string& text, const std::string& field, std::string& host,
+                     int& port);
+bool IsLoopbackHost(const std::string& host);
+
+}  // namespace stevedore::service

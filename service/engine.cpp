@@ -1,0 +1,375 @@
+#include "service/engine.hpp"
+
+#include <chrono>
+
+#include "convert.hpp"
+#include "service/log.hpp"
+#include "vision/detect_params.hpp"
+
+namespace stevedore::service {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsBetween(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+int64_t UnixMicros() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+void AddTiming(v1::DetectResult& msg, const std::string& stage, double ms) {
+  v1::StageTiming* t = msg.add_timing_ms();
+  t->set_stage(stage);
+  t->set_ms(ms);
+}
+
+// Keeps what the front ends read; drops the per-point and per-pixel intermediates (~60 MB for
+// a 1.2 M-point scan) so that stored results stay small.
+std::shared_ptr<const Detection> Slim(Detection&& det) {
+  det.normals = {};
+  det.image = {};
+  det.watershed = {};
+  det.post = {};
+  det.regions.release();
+  det.point_labels.clear();
+  det.point_labels.shrink_to_fit();
+  return std::make_shared<const Detection>(std::move(det));
+}
+
+}  // namespace
+
+bool Subscription::Next(Result& out, int timeout_ms) {
+  std::unique_lock lock(mutex_);
+  cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms),
+               [&] { return closed_ || !queue_.empty(); });
+  if (queue_.empty()) return false;
+  out = std::move(queue_.front());
+  queue_.pop_front();
+  return true;
+}
+
+bool Subscription::closed() const {
+  std::lock_guard lock(mutex_);
+  return closed_ && queue_.empty();
+}
+
+uint64_t Subscription::dropped() const {
+  std::lock_guard lock(mutex_);
+  return dropped_;
+}
+
+Engine::Engine(CellConfig config, std::unique_ptr<ScanSource> source)
+    : config_(std::make_shared<const CellConfig>(std::move(config))), source_(std::move(source)) {
+  const int workers = std::max(1, config_->server.workers);
+  for (int i = 0; i < workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+}
+
+Engine::~Engine() { Shutdown(); }
+
+std::shared_ptr<const CellConfig> Engine::config() const {
+  std::lock_guard lock(mutex_);
+  return config_;
+}
+
+uint64_t Engine::config_revision() const {
+  std::lock_guard lock(mutex_);
+  return revision_;
+}
+
+Status Engine::SetConfig(const CellConfig& next) {
+  if (Status s = next.Validate(); !s.ok()) return s;
+  std::lock_guard lock(mutex_);
+  const CellConfig& now = *config_;
+  // Restart-only parts: compare their YAML (the one serialisation of every field).
+  CellConfig a = now, b = next;
+  a.detect = b.detect = {};
+  a.parameter_sets.clear();
+  b.parameter_sets.clear();
+  a.output = b.output = {};
+  a.log_level = b.log_level = "";
+  if (ToYaml(a, false) != ToYaml(b, false)) {
+    return FailedPrecondition(
+        "server, source and plc settings only change with a restart of stevedored; this change "
+        "touches them");
+  }
+  config_ = std::make_shared<const CellConfig>(next);
+  ++revision_;
+  return {};
+}
+
+Expected<std::future<Outcome>> Engine::Submit(JobRequest request) {
+  auto job = std::make_unique<Job>();
+  const std::shared_ptr<const CellConfig> config = this->config();
+  auto params = config->ParamsFor(request.parameter_set);
+  if (!params.ok()) return params.status();
+  job->params = params.value();
+  if (Status s = ApplyDetectOverrides(job->params, request.overrides); !s.ok()) {
+    return Status(s.code(), "overrides: " + s.message());
+  }
+  job->parameter_set = request.parameter_set;
+  job->request = std::move(request);
+  job->queued_at = Clock::now();
+  std::future<Outcome> future = job->promise.get_future();
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_) return Status(StatusCode::kUnavailable, "stevedored is shutting down");
+    const size_t capacity = workers_.size() + static_cast<size_t>(config->server.queue_depth);
+    if (queue_.size() + running_ >= capacity) {
+      ++stats_.rejected_full;
+      return ResourceExhausted("the detection queue is full (" + std::to_string(running_) +
+                               " running, " + std::to_string(queue_.size()) +
+                               " waiting; server.queue_depth = " +
+                               std::to_string(config->server.queue_depth) + "); retry later");
+    }
+    ++stats_.submitted;
+    queue_.push_back(std::move(job));
+  }
+  cv_.notify_one();
+  return future;
+}
+
+void Engine::WorkerLoop() {
+  for (;;) {
+    std::unique_ptr<Job> job;
+    {
+      std::unique_lock lock(mutex_);
+      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // stopping
+      job = std::move(queue_.front());
+      queue_.pop_front();
+      if (job->request.cancel->load()) {
+        ++stats_.cancelled;
+        job->promise.set_value(Outcome{Status(StatusCode::kCancelled, "cancelled while queued"), {}, {}});
+        continue;
+      }
+      ++running_;
+    }
+    Outcome outcome;
+    try {
+      outcome = Run(*job);
+    } catch (const std::exception& e) {  // nothing escapes into a worker thread
+      outcome.status = Internal(std::string("detection threw: ") + e.what());
+    }
+    {
+      std::lock_guard lock(mutex_);
+      --running_;
+      if (outcome.status.code() == StatusCode::kCancelled) {
+        ++stats_.cancelled;
+      } else if (outcome.result.message) {
+        ++stats_.completed;
+      } else {
+        ++stats_.failed;
+      }
+    }
+    job->promise.set_value(std::move(outcome));
+  }
+}
+
+Outcome Engine::Run(Job& job) {
+  const Clock::time_point started = Clock::now();
+  Outcome out;
+  std::shared_ptr<const Scan> scan = job.request.scan;
+  std::string source_label = job.request.source_label;
+  double acquire_ms = 0;
+  if (!scan) {
+    const int timeout_s = config()->source.timeout_s;
+    std::lock_guard lock(source_mutex_);
+    if (!source_) {
+      out.status = FailedPrecondition("no acquisition source is configured (source.spec)");
+      return out;
+    }
+    auto acquired = source_->Acquire(timeout_s);
+    if (!acquired.ok()) {
+      out.status = Status(acquired.status().code(),
+                          "acquisition from " + source_->Name() + " failed: " +
+                              acquired.status().message());
+      Log(LogLevel::kWarning, "acquire_failed", {F("source", source_->Name()),
+                                                 F("error", out.status.ToString())});
+      return out;
+    }
+    scan = std::make_shared<const Scan>(std::move(acquired.value()));
+    source_label = "trigger:" + source_->Name();
+    acquire_ms = MsBetween(started, Clock::now());
+  }
+  if (job.request.cancel->load()) {
+    out.status = Status(StatusCode::kCancelled, "cancelled before detection");
+    return out;
+  }
+  Detection det = DetectBoxes(*scan, job.params);
+  if (job.request.cancel->load()) {
+    out.status = Status(StatusCode::kCancelled, "cancelled during detection; result discarded");
+    return out;
+  }
+  auto msg = std::make_shared<v1::DetectResult>();
+  wire::ResultOptions options;
+  options.euler_convention = config()->output.euler_convention;
+  wire::DetectionToProto(det, *scan, options, msg.get());
+  msg->set_source(source_label);
+  msg->set_parameter_set(job.parameter_set);
+  AddTiming(*msg, "queue_wait", MsBetween(job.queued_at, started));
+  if (acquire_ms > 0) AddTiming(*msg, "acquire", acquire_ms);
+  AddTiming(*msg, "service_total", MsBetween(job.queued_at, Clock::now()));
+  msg->set_finished_unix_us(UnixMicros());
+  out.status = det.status;
+  if (job.request.include_point_labels) out.point_labels = std::move(det.point_labels);
+  out.result.detection = Slim(std::move(det));
+  {
+    std::lock_guard lock(mutex_);
+    msg->set_result_id(next_id_);
+    msg->set_sequence(next_id_);
+    ++next_id_;
+  }
+  out.result.message = std::move(msg);
+  Publish(out.result);
+  Log(LogLevel::kInfo, "detect",
+      {F("result_id", static_cast<unsigned long long>(out.result.message->result_id())),
+       F("source", source_label), F("boxes", out.result.message->boxes_size()),
+       F("status", StatusCodeName(out.status.code())),
+       F("ms", MsBetween(started, Clock::now()))});
+  return out;
+}
+
+void Engine::Publish(const Result& result) {
+  std::vector<std::function<void(const Result&)>> listeners;
+  {
+    std::lock_guard lock(mutex_);
+    history_.push_back(result);
+    while (history_.size() > static_cast<size_t>(config_->server.result_history)) {
+      history_.pop_front();
+    }
+    for (const auto& s : subscribers_) {
+      std::lock_guard slock(s->mutex_);
+      if (s->queue_.size() >= s->capacity_) {
+        s->queue_.pop_front();
+        ++s->dropped_;
+      }
+      s->queue_.push_back(result);
+      s->cv_.notify_all();
+    }
+    listeners = listeners_;
+  }
+  for (const auto& l : listeners) l(result);
+}
+
+void Engine::AddResultListener(std::function<void(const Result&)> listener) {
+  std::lock_guard lock(mutex_);
+  listeners_.push_back(std::move(listener));
+}
+
+Expected<std::string> Engine::StoreUpload(Scan scan, int64_t& expires_unix_us) {
+  const auto config = this->config();
+  std::lock_guard lock(mutex_);
+  const auto now = Clock::now();
+  std::erase_if(uploads_, [&](const auto& kv) { return kv.second.expires <= now; });
+  if (uploads_.size() >= static_cast<size_t>(config->server.max_uploads)) {
+    return ResourceExhausted("server.max_uploads = " + std::to_string(config->server.max_uploads) +
+                             " uploaded scans are stored already; detect them or wait " +
+                             std::to_string(config->server.upload_ttl_s) + " s for them to expire");
+  }
+  const std::string id = "scan-" + std::to_string(next_upload_++);
+  Upload up;
+  up.scan = std::make_shared<const Scan>(std::move(scan));
+  up.expires = now + std::chrono::seconds(config->server.upload_ttl_s);
+  up.expires_unix_us = UnixMicros() + int64_t{config->server.upload_ttl_s} * 1'000'000;
+  expires_unix_us = up.expires_unix_us;
+  uploads_.emplace(id, std::move(up));
+  return id;
+}
+
+Expected<std::shared_ptr<const Scan>> Engine::FindUpload(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  auto it = uploads_.find(id);
+  if (it == uploads_.end() || it->second.expires <= Clock::now()) {
+    if (it != uploads_.end()) uploads_.erase(it);
+    return NotFound("scan_id '" + id + "' is unknown or expired (uploads live server.upload_ttl_s)");
+  }
+  return it->second.scan;
+}
+
+Expected<Result> Engine::GetResult(uint64_t id) const {
+  std::lock_guard lock(mutex_);
+  if (history_.empty()) return NotFound("no result yet");
+  if (id == 0) return history_.back();
+  for (const Result& r : history_) {
+    if (r.message->result_id() == id) return r;
+  }
+  return NotFound("result_id " + std::to_string(id) + " is not stored (the last " +
+                  std::to_string(history_.size()) + " results are kept)");
+}
+
+std::shared_ptr<Subscription> Engine::Subscribe(bool send_latest) {
+  auto s = std::make_shared<Subscription>();
+  std::lock_guard lock(mutex_);
+  s->capacity_ = static_cast<size_t>(config_->server.watch_buffer);
+  if (stopping_) s->closed_ = true;
+  if (send_latest && !history_.empty()) s->queue_.push_back(history_.back());
+  subscribers_.push_back(s);
+  return s;
+}
+
+void Engine::Unsubscribe(const std::shared_ptr<Subscription>& s) {
+  std::lock_guard lock(mutex_);
+  subscribers_.remove(s);
+}
+
+bool Engine::SourceHealthy() const {
+  std::lock_guard lock(source_mutex_);
+  return source_ && source_->Healthy();
+}
+
+void Engine::DropCancelled() {
+  std::vector<std::unique_ptr<Job>> dropped;
+  {
+    std::lock_guard lock(mutex_);
+    for (auto it = queue_.begin(); it != queue_.end();) {
+      if ((*it)->request.cancel->load()) {
+        dropped.push_back(std::move(*it));
+        it = queue_.erase(it);
+        ++stats_.cancelled;
+      } else {
+        ++it;
+      }
+    }
+  }
+  for (auto& job : dropped) {
+    job->promise.set_value(Outcome{Status(StatusCode::kCancelled, "cancelled while queued"), {}, {}});
+  }
+}
+
+EngineStats Engine::stats() const {
+  std::lock_guard lock(mutex_);
+  EngineStats s = stats_;
+  s.queued = queue_.size();
+  s.running = running_;
+  s.uploads = uploads_.size();
+  s.subscribers = subscribers_.size();
+  return s;
+}
+
+void Engine::Shutdown() {
+  std::deque<std::unique_ptr<Job>> dropped;
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_ && workers_.empty()) return;
+    stopping_ = true;
+    dropped.swap(queue_);
+    stats_.cancelled += dropped.size();
+    for (const auto& s : subscribers_) {
+      std::lock_guard slock(s->mutex_);
+      s->closed_ = true;
+      s->cv_.notify_all();
+    }
+  }
+  for (auto& job : dropped) {
+    job->promise.set_value(Outcome{Status(StatusCode::kCancelled, "stevedored is shutting down"), {}, {}});
+  }
+  cv_.notify_all();
+  for (auto& t : workers_) t.join();
+  workers_.clear();
+}
+
+}  // namespace stevedore::service

@@ -1,0 +1,29 @@
+#pragma once
+// Where Trigger gets its scans (SourceConfig::spec): the simulator, a directory of recorded
+// scans, or a live LMS4000.
+
+#include <memory>
+#include <string>
+
+#include "service/config.hpp"
+#include "vision/scan.hpp"
+#include "vision/status.hpp"
+
+namespace stevedore::service {
+
+class ScanSource {
+ public:
+  virtual ~ScanSource() = default;
+  /// The next scan. Called from one worker at a time (the engine serialises calls).
+  virtual Expected<Scan> Acquire(int timeout_s) = 0;
+  /// "simulator:default", "replay:/data/scans", "lms4000:192.168.0.1:2112"
+  virtual std::string Name() const = 0;
+  /// False when the sensor is known to be unreachable (reported to the PLC).
+  virtual bool Healthy() const { return true; }
+};
+
+/// The source of a spec; INVALID_ARGUMENT/NOT_FOUND naming source.spec when it cannot work
+/// (unknown scene, empty directory).
+Expected<std::unique_ptr<ScanSource>> MakeSource(const SourceConfig& config);
+
+}  // namespace stevedore::service
