@@ -12,3 +12,4 @@ target_link_libraries(stevedore_service
   PUBLIC stevedore_wire stevedore_vision
   PRIVATE stevedore_sim stevedore_segmenters stevedore_pose yaml-cpp gRPC::grpc++_reflection)
 stevedore_set_warnings(stevedore_service)
+target_compile_definitions(stevedore_service PRIVATE STEVEDORE_VERSION="${PROJECT_VERSION}")

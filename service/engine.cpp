@@ -85,13 +85,14 @@ Status Engine::SetConfig(const CellConfig& next) {
   std::lock_guard lock(mutex_);
   const CellConfig& now = *config_;
   // Restart-only parts: compare their YAML (the one serialisation of every field).
-  CellConfig a = now, b = next;
-  a.detect = b.detect = {};
-  a.parameter_sets.clear();
-  b.parameter_sets.clear();
-  a.output = b.output = {};
-  a.log_level = b.log_level = "";
-  if (ToYaml(a, false) != ToYaml(b, false)) {
+  auto restart_only = [](const CellConfig& c) {
+    CellConfig r;
+    r.server = c.server;
+    r.source = c.source;
+    r.plc = c.plc;
+    return ToYaml(r, false);
+  };
+  if (restart_only(now) != restart_only(next)) {
     return FailedPrecondition(
         "server, source and plc settings only change with a restart of stevedored; this change "
         "touches them");

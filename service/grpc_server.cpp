@@ -235,6 +235,28 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
     return grpc::Status::OK;
   }
 
+  grpc::Status GetStatus(grpc::ServerContext*, const v1::GetStatusRequest*,
+                         v1::ServiceStatus* resp) override {
+    const EngineStats st = engine_->stats();
+    resp->set_version(STEVEDORE_VERSION);
+    resp->set_started_unix_us(started_unix_us_);
+    resp->set_submitted(st.submitted);
+    resp->set_completed(st.completed);
+    resp->set_failed(st.failed);
+    resp->set_rejected_full(st.rejected_full);
+    resp->set_cancelled(st.cancelled);
+    resp->set_queued(static_cast<uint32_t>(st.queued));
+    resp->set_running(static_cast<uint32_t>(st.running));
+    resp->set_uploads(static_cast<uint32_t>(st.uploads));
+    resp->set_subscribers(static_cast<uint32_t>(st.subscribers));
+    resp->set_source(engine_->config()->source.spec);
+    resp->set_source_healthy(engine_->SourceHealthy());
+    resp->set_config_revision(engine_->config_revision());
+    auto last = engine_->GetResult(0);
+    resp->set_last_result_id(last.ok() ? last.value().message->result_id() : 0);
+    return grpc::Status::OK;
+  }
+
   grpc::Status SetConfig(grpc::ServerContext* ctx, const v1::ConfigChange* req,
                          v1::GetConfigResponse* resp) override {
     CellConfig next;
@@ -259,7 +281,11 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
   grpc::Status RunJob(grpc::ServerContext* ctx, JobRequest job, v1::DetectResult* resp) {
     CancelFlag cancel = job.cancel;
     auto future = engine_->Submit(std::move(job));
-    if (!future.ok()) return ToGrpc(future.status());
+    if (!future.ok()) {
+      // An unknown parameter or parameter set is a bad argument, not a missing resource.
+      if (future.status().code() == StatusCode::kNotFound) return Invalid(future.status().message());
+      return ToGrpc(future.status());
+    }
     std::future<Outcome>& f = future.value();
     while (f.wait_for(kPoll) != std::future_status::ready) {
       if (ctx->IsCancelled()) {
@@ -310,6 +336,9 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
 
   Engine* engine_;
   std::atomic<int> segmenting_{0};
+  const int64_t started_unix_us_ = std::chrono::duration_cast<std::chrono::microseconds>(
+                                       std::chrono::system_clock::now().time_since_epoch())
+                                       .count();
 };
 
 Expected<std::unique_ptr<GrpcServer>> GrpcServer::Start(Engine* engine) {

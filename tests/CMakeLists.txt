@@ -38,3 +38,10 @@ stevedore_add_test(vision_pose_plane_fit_test SOURCES vision/pose_plane_fit_test
 stevedore_add_test(vision_pose_rectangle_fit_test SOURCES vision/pose_rectangle_fit_test.cpp LIBS stevedore_pose)
 stevedore_add_test(sensors_emulator_test SOURCES sensors/emulator_test.cpp LIBS stevedore_sensors_emulator stevedore_sim)
 stevedore_add_test(sensors_driver_test SOURCES sensors/driver_test.cpp LIBS stevedore_sensors_emulator stevedore_sim)
+stevedore_add_test(service_grpc_test SOURCES service/service_test.cpp LIBS stevedore_wire stevedore_sim stevedore_vision)
+add_dependencies(service_grpc_test stevedored)
+# The Python client: Debian's /usr/bin/python3 has python3-grpcio (a pyenv python may not).
+add_test(NAME service_python_client
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/python_client_test.py ${PROJECT_BINARY_DIR}
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(service_python_client PROPERTIES TIMEOUT 300)

@@ -1,0 +1,717 @@
+// Integration tests of stevedored: the real binary on a loopback port, driven by a real gRPC
+// client. Scans come from the simulator; reference results from calling DetectBoxes in the
+// test process, so the service is checked against the library it wraps.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <future>
+#include <thread>
+
+#include "convert.hpp"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "sim/scene.hpp"
+#include "sim/simulator.hpp"
+#include "tests/service/daemon.hpp"
+#include "vision/detect.hpp"
+
+namespace stevedore {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::Daemon;
+using testing::WriteConfig;
+
+const Scan& SimScan(const std::string& scene, uint64_t seed, int profiles = 0) {
+  static std::map<std::string, Scan> cache;
+  const std::string key = scene + "/" + std::to_string(seed) + "/" + std::to_string(profiles);
+  auto it = cache.find(key);
+  if (it == cache.end()) {
+    const sim::ScenePreset preset = sim::FindPreset(scene).value();
+    sim::SimParams params = sim::ParamsForPreset(preset);
+    if (profiles > 0) params.sweep.profiles = profiles;
+    auto r = sim::Simulate(sim::BuildScene(preset, seed), params, seed);
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    it = cache.emplace(key, std::move(r.value().scan)).first;
+  }
+  return it->second;
+}
+
+v1::DetectRequest InlineRequest(const Scan& scan) {
+  v1::DetectRequest req;
+  wire::ScanToProto(scan, req.mutable_scan());
+  return req;
+}
+
+grpc::Status Upload(v1::Stevedore::Stub& stub, const Scan& scan, std::string& id,
+                    size_t points_per_chunk = 100000) {
+  grpc::ClientContext ctx;
+  v1::UploadScanResponse resp;
+  auto writer = stub.UploadScan(&ctx, &resp);
+  for (const auto& chunk : wire::ScanToChunks(scan, points_per_chunk)) {
+    if (!writer->Write(chunk)) break;
+  }
+  writer->WritesDone();
+  grpc::Status s = writer->Finish();
+  id = resp.scan_id();
+  return s;
+}
+
+// The result without what legitimately differs between two runs of the same detection.
+v1::DetectResult Comparable(v1::DetectResult r) {
+  r.clear_result_id();
+  r.clear_sequence();
+  r.clear_source();
+  r.clear_finished_unix_us();
+  r.clear_timing_ms();
+  return r;
+}
+
+void ExpectMatchesLibrary(const v1::DetectResult& got, const Scan& scan) {
+  const Detection ref = DetectBoxes(scan);
+  ASSERT_TRUE(ref.status.ok()) << ref.status.ToString();
+  ASSERT_EQ(got.boxes_size(), static_cast<int>(ref.boxes.size()));
+  for (int i = 0; i < got.boxes_size(); ++i) {
+    const auto& p = got.boxes(i).pose_sensor().position_m();
+    EXPECT_NEAR(p.x(), ref.boxes[i].center.x(), 1e-9);
+    EXPECT_NEAR(p.y(), ref.boxes[i].center.y(), 1e-9);
+    EXPECT_NEAR(p.z(), ref.boxes[i].center.z(), 1e-9);
+    EXPECT_NEAR(got.boxes(i).width_m(), ref.boxes[i].width, 1e-9);
+  }
+}
+
+grpc::Status Status(v1::Stevedore::Stub& stub, v1::ServiceStatus& out) {
+  grpc::ClientContext ctx;
+  return stub.GetStatus(&ctx, v1::GetStatusRequest(), &out);
+}
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    // queue_depth 8: the concurrency test sends 8 detections at once.
+    const auto dir = std::filesystem::temp_directory_path() / "stevedored_suite";
+    const std::string cfg = WriteConfig(dir, "cell.yaml",
+                                        "server:\n  queue_depth: 8\n"
+                                        "parameter_sets:\n  coarse:\n    watershed:\n"
+                                        "      gaussian_px: 5\n");
+    daemon_ = new Daemon({"--config", cfg, "--source", "simulator:standard"});
+  }
+  static void TearDownTestSuite() {
+    EXPECT_EQ(daemon_->Stop(), 0) << daemon_->Log();
+    delete daemon_;
+  }
+  void SetUp() override { ASSERT_TRUE(daemon_->running()) << daemon_->Log(); }
+  static Daemon* daemon_;
+};
+Daemon* ServiceTest::daemon_ = nullptr;
+
+TEST_F(ServiceTest, HealthIsServing) {
+  auto health = grpc::health::v1::Health::NewStub(daemon_->Channel());
+  for (const std::string service : {"", "stevedore.v1.Stevedore"}) {
+    grpc::ClientContext ctx;
+    grpc::health::v1::HealthCheckRequest req;
+    req.set_service(service);
+    grpc::health::v1::HealthCheckResponse resp;
+    ASSERT_TRUE(health->Check(&ctx, req, &resp).ok());
+    EXPECT_EQ(resp.status(), grpc::health::v1::HealthCheckResponse::SERVING) << service;
+  }
+}
+
+TEST_F(ServiceTest, InlineAndChunkedUploadGiveTheSameResultAsTheLibrary) {
+  const Scan& scan = SimScan("standard", 7);
+  auto stub = daemon_->Stub();
+  v1::DetectResult inline_result;
+  {
+    grpc::ClientContext ctx;
+    grpc::Status s = stub->Detect(&ctx, InlineRequest(scan), &inline_result);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  std::string id;
+  ASSERT_TRUE(Upload(*stub, scan, id).ok());
+  ASSERT_FALSE(id.empty());
+  v1::DetectResult upload_result;
+  {
+    grpc::ClientContext ctx;
+    v1::DetectRequest req;
+    req.set_scan_id(id);
+    grpc::Status s = stub->Detect(&ctx, req, &upload_result);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  EXPECT_GT(inline_result.boxes_size(), 30);
+  EXPECT_EQ(Comparable(inline_result).SerializeAsString(),
+            Comparable(upload_result).SerializeAsString());
+  EXPECT_EQ(inline_result.source(), "inline");
+  EXPECT_EQ(upload_result.source(), "upload:" + id);
+  EXPECT_GT(upload_result.result_id(), inline_result.result_id());
+  ExpectMatchesLibrary(inline_result, scan);
+  // Per-stage timings, service stages included.
+  std::set<std::string> stages;
+  for (const auto& t : inline_result.timing_ms()) stages.insert(t.stage());
+  for (const char* s : {"normals", "projection", "watershed", "total", "queue_wait", "service_total"}) {
+    EXPECT_TRUE(stages.count(s)) << s;
+  }
+}
+
+TEST_F(ServiceTest, PointLabelsOnlyWhenAsked) {
+  const Scan& scan = SimScan("standard", 3, 300);
+  auto stub = daemon_->Stub();
+  v1::DetectRequest req = InlineRequest(scan);
+  v1::DetectResult without, with;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->Detect(&ctx, req, &without).ok());
+  }
+  req.set_include_point_labels(true);
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->Detect(&ctx, req, &with).ok());
+  }
+  EXPECT_EQ(without.point_labels_size(), 0);
+  ASSERT_EQ(with.point_labels_size(), static_cast<int>(scan.size()));
+  std::set<uint32_t> ids(with.point_labels().begin(), with.point_labels().end());
+  EXPECT_EQ(ids.size(), static_cast<size_t>(with.boxes_size()) + 1);  // + 0 = none
+}
+
+TEST_F(ServiceTest, WatchResultsSeesTriggersFromAnotherClient) {
+  auto watcher = daemon_->Stub();
+  grpc::ClientContext watch_ctx;
+  auto reader = watcher->WatchResults(&watch_ctx, v1::WatchResultsRequest());
+  // The subscription exists once the server counts it.
+  auto stub = daemon_->Stub();
+  for (int i = 0; i < 200; ++i) {
+    v1::ServiceStatus st;
+    ASSERT_TRUE(Status(*stub, st).ok());
+    if (st.subscribers() >= 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::vector<uint64_t> triggered;
+  for (int i = 0; i < 2; ++i) {
+    grpc::ClientContext ctx;
+    v1::DetectResult r;
+    grpc::Status s = stub->Trigger(&ctx, v1::TriggerRequest(), &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_EQ(r.source(), "trigger:simulator:standard");
+    EXPECT_GT(r.boxes_size(), 30);
+    triggered.push_back(r.result_id());
+  }
+  std::vector<uint64_t> seen;
+  v1::DetectResult r;
+  while (seen.size() < triggered.size() && reader->Read(&r)) seen.push_back(r.result_id());
+  EXPECT_EQ(seen, triggered);
+  watch_ctx.TryCancel();
+  reader->Finish();
+  // Consecutive triggers acquire consecutive simulator seeds: different scans.
+  grpc::ClientContext c1, c2;
+  v1::GetResultRequest g1, g2;
+  g1.set_result_id(triggered[0]);
+  g2.set_result_id(triggered[1]);
+  v1::DetectResult r1, r2;
+  ASSERT_TRUE(stub->GetResult(&c1, g1, &r1).ok());
+  ASSERT_TRUE(stub->GetResult(&c2, g2, &r2).ok());
+  EXPECT_NE(Comparable(r1).SerializeAsString(), Comparable(r2).SerializeAsString());
+}
+
+TEST_F(ServiceTest, ListSegmentersAndSegmentWithEveryMethod) {
+  auto stub = daemon_->Stub();
+  v1::ListSegmentersResponse list;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->ListSegmenters(&ctx, v1::ListSegmentersRequest(), &list).ok());
+  }
+  ASSERT_GE(list.segmenters_size(), 8);
+  // A short colour sweep (the colour method needs rgb), uploaded once and segmented by all.
+  Scan scan = SimScan("standard", 11, 200);
+  {
+    const sim::ScenePreset preset = sim::FindPreset("standard").value();
+    sim::SimParams params = sim::ParamsForPreset(preset);
+    params.sweep.profiles = 200;
+    params.colour = true;
+    scan = sim::Simulate(sim::BuildScene(preset, 11), params, 11).value().scan;
+  }
+  std::string id;
+  ASSERT_TRUE(Upload(*stub, scan, id).ok());
+  for (const auto& info : list.segmenters()) {
+    EXPECT_FALSE(info.summary().empty()) << info.name();
+    for (const auto& p : info.params()) {
+      EXPECT_FALSE(p.type().empty()) << info.name() << "." << p.name();
+      EXPECT_FALSE(p.default_value().empty()) << info.name() << "." << p.name();
+      EXPECT_FALSE(p.description().empty()) << info.name() << "." << p.name();
+    }
+    grpc::ClientContext ctx;
+    v1::SegmentRequest req;
+    req.set_method(info.name());
+    req.set_scan_id(id);
+    req.set_include_labels(true);
+    v1::SegmentResponse resp;
+    grpc::Status s = stub->Segment(&ctx, req, &resp);
+    ASSERT_TRUE(s.ok()) << info.name() << ": " << s.error_message();
+    EXPECT_EQ(resp.method(), info.name());
+    EXPECT_EQ(resp.labels_size(), static_cast<int>(scan.size())) << info.name();
+    EXPECT_GT(resp.segments_size(), 0) << info.name();
+    for (const auto& seg : resp.segments()) {
+      const double n = std::hypot(seg.normal().x(), seg.normal().y(), seg.normal().z());
+      EXPECT_NEAR(n, 1.0, 1e-6) << info.name();
+    }
+  }
+}
+
+TEST_F(ServiceTest, ParameterSetsAndOverridesChangeTheResult) {
+  const Scan& scan = SimScan("standard", 3, 300);
+  auto stub = daemon_->Stub();
+  auto run = [&](const std::string& set, std::vector<std::pair<std::string, std::string>> ov,
+                 v1::DetectResult& out) {
+    grpc::ClientContext ctx;
+    v1::DetectRequest req = InlineRequest(scan);
+    req.set_parameter_set(set);
+    for (auto& [k, v] : ov) {
+      auto* p = req.add_overrides();
+      p->set_name(k);
+      p->set_value(v);
+    }
+    return stub->Detect(&ctx, req, &out);
+  };
+  v1::DetectResult base, coarse, same_as_coarse;
+  ASSERT_TRUE(run("", {}, base).ok());
+  ASSERT_TRUE(run("coarse", {}, coarse).ok());
+  ASSERT_TRUE(run("", {{"watershed.gaussian_px", "5"}}, same_as_coarse).ok());
+  EXPECT_EQ(coarse.parameter_set(), "coarse");
+  EXPECT_EQ(Comparable(coarse).boxes_size(), Comparable(same_as_coarse).boxes_size());
+  v1::DetectResult a = Comparable(coarse), b = Comparable(same_as_coarse);
+  a.clear_parameter_set();
+  EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString());
+  EXPECT_NE(Comparable(base).SerializeAsString(), b.SerializeAsString());
+}
+
+// Every bad request gets a precise status naming the field, and the service keeps serving with
+// earlier results intact.
+TEST_F(ServiceTest, BadRequestsGetPreciseStatusesAndLoseNothing) {
+  auto stub = daemon_->Stub();
+  const Scan& scan = SimScan("standard", 3, 300);
+  v1::DetectResult earlier;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->Detect(&ctx, InlineRequest(scan), &earlier).ok());
+  }
+  auto detect = [&](const v1::DetectRequest& req) {
+    grpc::ClientContext ctx;
+    v1::DetectResult r;
+    return stub->Detect(&ctx, req, &r);
+  };
+  struct Case {
+    std::string name;
+    v1::DetectRequest req;
+    grpc::StatusCode code;
+    std::string says;
+  };
+  std::vector<Case> cases;
+  {
+    Case c{"no scan", {}, grpc::StatusCode::INVALID_ARGUMENT, "scan_source"};
+    cases.push_back(c);
+  }
+  {
+    Case c{"empty scan", {}, grpc::StatusCode::INVALID_ARGUMENT, "empty"};
+    c.req.mutable_scan()->set_rows(0);
+    c.req.mutable_scan()->set_cols(0);
+    cases.push_back(c);
+  }
+  {
+    Case c{"xyz too short", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT, "scan.xyz_m"};
+    c.req.mutable_scan()->mutable_xyz_m()->RemoveLast();
+    cases.push_back(c);
+  }
+  {
+    Case c{"intensity length", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
+           "scan.intensity"};
+    c.req.mutable_scan()->add_intensity(1.0f);
+    cases.push_back(c);
+  }
+  {
+    Case c{"bad status byte", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
+           "scan.status"};
+    std::string st(scan.size(), '\0');
+    st[5] = 9;
+    c.req.mutable_scan()->set_status(st);
+    cases.push_back(c);
+  }
+  {
+    Case c{"NaN flood", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT, "none of the"};
+    for (auto& v : *c.req.mutable_scan()->mutable_xyz_m()) v = std::numeric_limits<float>::quiet_NaN();
+    cases.push_back(c);
+  }
+  {
+    Case c{"out-of-range parameter", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
+           "watershed.gaussian_px"};
+    auto* p = c.req.add_overrides();
+    p->set_name("watershed.gaussian_px");
+    p->set_value("-3");
+    cases.push_back(c);
+  }
+  {
+    Case c{"unknown parameter", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
+           "watershed.no_such_field"};
+    auto* p = c.req.add_overrides();
+    p->set_name("watershed.no_such_field");
+    p->set_value("1");
+    cases.push_back(c);
+  }
+  {
+    Case c{"malformed parameter", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
+           "not a number"};
+    auto* p = c.req.add_overrides();
+    p->set_name("pile.min_facing");
+    p->set_value("lots");
+    cases.push_back(c);
+  }
+  {
+    Case c{"unknown parameter set", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
+           "night_shift"};
+    c.req.set_parameter_set("night_shift");
+    cases.push_back(c);
+  }
+  {
+    Case c{"unknown scan id", {}, grpc::StatusCode::NOT_FOUND, "scan-999"};
+    c.req.set_scan_id("scan-999");
+    cases.push_back(c);
+  }
+  {
+    Case c{"no pile in the scan", {}, grpc::StatusCode::FAILED_PRECONDITION, ""};
+    // A handful of points floating in space: well formed, but no carton wall.
+    Scan tiny = Scan::Unorganised(50);
+    for (size_t i = 0; i < tiny.size(); ++i) (*tiny.points)[i] = pcl::PointXYZ(1.0f + 0.01f * i, 0, 0);
+    wire::ScanToProto(tiny, c.req.mutable_scan());
+    cases.push_back(c);
+  }
+  for (const Case& c : cases) {
+    grpc::Status s = detect(c.req);
+    EXPECT_EQ(s.error_code(), c.code) << c.name << ": " << s.error_message();
+    EXPECT_THAT(s.error_message(), HasSubstr(c.says)) << c.name;
+  }
+  // Segment: unknown method and out-of-range parameter.
+  {
+    grpc::ClientContext ctx;
+    v1::SegmentRequest req;
+    req.set_method("watershed_magic");
+    wire::ScanToProto(scan, req.mutable_scan());
+    v1::SegmentResponse resp;
+    grpc::Status s = stub->Segment(&ctx, req, &resp);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(s.error_message(), HasSubstr("watershed_magic"));
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::SegmentRequest req;
+    req.set_method("ransac");
+    auto* p = req.add_params();
+    p->set_name("distance_threshold");
+    p->set_value("-1");
+    wire::ScanToProto(scan, req.mutable_scan());
+    v1::SegmentResponse resp;
+    grpc::Status s = stub->Segment(&ctx, req, &resp);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(s.error_message(), HasSubstr("distance_threshold"));
+  }
+  // Still serving, the earlier result unchanged.
+  grpc::ClientContext ctx;
+  v1::GetResultRequest g;
+  g.set_result_id(earlier.result_id());
+  v1::DetectResult again;
+  ASSERT_TRUE(stub->GetResult(&ctx, g, &again).ok());
+  EXPECT_EQ(again.SerializeAsString(), [&] {
+    v1::DetectResult e = earlier;
+    e.clear_point_labels();
+    return e.SerializeAsString();
+  }());
+}
+
+TEST_F(ServiceTest, BadUploadsGetPreciseStatuses) {
+  auto stub = daemon_->Stub();
+  const Scan& scan = SimScan("standard", 3, 300);
+  auto chunks = wire::ScanToChunks(scan, 50000);
+  ASSERT_GT(chunks.size(), 3u);
+  auto send = [&](const std::vector<v1::ScanChunk>& cs) {
+    grpc::ClientContext ctx;
+    v1::UploadScanResponse resp;
+    auto w = stub->UploadScan(&ctx, &resp);
+    for (const auto& c : cs) {
+      if (!w->Write(c)) break;
+    }
+    w->WritesDone();
+    return w->Finish();
+  };
+  {  // The stream stops half way.
+    std::vector<v1::ScanChunk> half(chunks.begin(), chunks.begin() + 2);
+    grpc::Status s = send(half);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(s.error_message(), HasSubstr("upload ended after 100000 of"));
+  }
+  {  // A chunk skipped.
+    std::vector<v1::ScanChunk> gap = chunks;
+    gap.erase(gap.begin() + 1);
+    grpc::Status s = send(gap);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(s.error_message(), HasSubstr("chunk[1].first_point = 100000, expected 50000"));
+  }
+  {  // No header.
+    std::vector<v1::ScanChunk> headless = chunks;
+    headless[0].clear_header();
+    grpc::Status s = send(headless);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(s.error_message(), HasSubstr("chunk[0].header"));
+  }
+  {  // Oversize: the header announces more points than server.max_points.
+    std::vector<v1::ScanChunk> big = {chunks[0]};
+    big[0].mutable_header()->set_rows(100000);
+    big[0].mutable_header()->set_cols(841);
+    big[0].mutable_header()->clear_profiles();
+    grpc::Status s = send(big);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    EXPECT_THAT(s.error_message(), HasSubstr("limit"));
+  }
+  {  // The client cancels mid-stream: nothing is stored.
+    v1::ServiceStatus before;
+    ASSERT_TRUE(Status(*stub, before).ok());
+    grpc::ClientContext ctx;
+    v1::UploadScanResponse resp;
+    auto w = stub->UploadScan(&ctx, &resp);
+    ASSERT_TRUE(w->Write(chunks[0]));
+    ASSERT_TRUE(w->Write(chunks[1]));
+    ctx.TryCancel();
+    EXPECT_EQ(w->Finish().error_code(), grpc::StatusCode::CANCELLED);
+    v1::ServiceStatus after;
+    ASSERT_TRUE(Status(*stub, after).ok());
+    EXPECT_EQ(after.uploads(), before.uploads());
+  }
+}
+
+TEST_F(ServiceTest, EightConcurrentClientsGetCorrectResults) {
+  const Scan& a = SimScan("standard", 21);
+  const Scan& b = SimScan("mixed_sizes", 22);
+  const v1::DetectRequest ra = InlineRequest(a), rb = InlineRequest(b);
+  std::vector<std::future<std::pair<grpc::Status, v1::DetectResult>>> futures;
+  for (int i = 0; i < 8; ++i) {
+    futures.push_back(std::async(std::launch::async, [&, i] {
+      auto stub = daemon_->Stub();  // one channel per client
+      grpc::ClientContext ctx;
+      v1::DetectResult r;
+      grpc::Status s = stub->Detect(&ctx, i % 2 ? rb : ra, &r);
+      return std::make_pair(s, r);
+    }));
+  }
+  std::vector<v1::DetectResult> results;
+  for (auto& f : futures) {
+    auto [s, r] = f.get();
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    results.push_back(r);
+  }
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_EQ(Comparable(results[i]).SerializeAsString(),
+              Comparable(results[i % 2]).SerializeAsString())
+        << "client " << i;
+  }
+  ExpectMatchesLibrary(results[0], a);
+  ExpectMatchesLibrary(results[1], b);
+  std::set<uint64_t> ids;
+  for (const auto& r : results) ids.insert(r.result_id());
+  EXPECT_EQ(ids.size(), 8u);
+}
+
+TEST_F(ServiceTest, ConfigGetValidateSet) {
+  auto stub = daemon_->Stub();
+  v1::GetConfigResponse cfg;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetConfig(&ctx, v1::GetConfigRequest(), &cfg).ok());
+  }
+  EXPECT_THAT(cfg.yaml(), HasSubstr("queue_depth: 8"));
+  EXPECT_THAT(cfg.parameter_sets(), ::testing::ElementsAre("coarse"));
+  ASSERT_GT(cfg.detect_parameters_size(), 40);
+  {  // Validation names each bad field.
+    grpc::ClientContext ctx;
+    v1::ConfigChange change;
+    change.set_yaml("detect:\n  watershed:\n    gaussian_px: 0\n");
+    v1::ValidateConfigResponse v;
+    ASSERT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
+    EXPECT_FALSE(v.valid());
+    ASSERT_EQ(v.errors_size(), 1);
+    EXPECT_EQ(v.errors(0).field(), "detect.watershed.gaussian_px");
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::ConfigChange change;
+    change.set_yaml("server:\n  workerz: 2\n");
+    v1::ValidateConfigResponse v;
+    ASSERT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
+    ASSERT_EQ(v.errors_size(), 1);
+    EXPECT_THAT(v.errors(0).message(), HasSubstr("yaml:2: server.workerz: unknown field"));
+  }
+  {  // A bad SetConfig changes nothing.
+    grpc::ClientContext ctx;
+    v1::ConfigChange change;
+    auto* p = change.add_set();
+    p->set_name("projection.footprint_px");
+    p->set_value("0");
+    v1::GetConfigResponse after;
+    grpc::Status s = stub->SetConfig(&ctx, change, &after);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(s.error_message(), HasSubstr("projection.footprint_px"));
+  }
+  {  // Restart-only fields are refused.
+    grpc::ClientContext ctx;
+    v1::ConfigChange change;
+    change.set_yaml("server:\n  listen: \"127.0.0.1:1\"\n");
+    v1::GetConfigResponse after;
+    EXPECT_EQ(stub->SetConfig(&ctx, change, &after).error_code(),
+              grpc::StatusCode::FAILED_PRECONDITION);
+  }
+  {  // A good change applies and bumps the revision; then put it back.
+    grpc::ClientContext ctx;
+    v1::ConfigChange change;
+    change.set_yaml("parameter_sets:\n  fine:\n    projection:\n      footprint_px: 3\n");
+    v1::GetConfigResponse after;
+    ASSERT_TRUE(stub->SetConfig(&ctx, change, &after).ok());
+    EXPECT_EQ(after.revision(), cfg.revision() + 1);
+    EXPECT_THAT(after.parameter_sets(), ::testing::ElementsAre("coarse", "fine"));
+  }
+}
+
+TEST_F(ServiceTest, CancelledRequestFreesItsWork) {
+  // One worker: a Trigger occupies it, a queued Detect is then cancelled by its client and
+  // must be dropped from the queue without running.
+  auto stub = daemon_->Stub();
+  v1::ServiceStatus before;
+  ASSERT_TRUE(Status(*stub, before).ok());
+  auto busy = std::async(std::launch::async, [&] {
+    auto s2 = daemon_->Stub();
+    grpc::ClientContext ctx;
+    v1::DetectResult r;
+    return s2->Trigger(&ctx, v1::TriggerRequest(), &r);
+  });
+  for (int i = 0; i < 500; ++i) {
+    v1::ServiceStatus st;
+    ASSERT_TRUE(Status(*stub, st).ok());
+    if (st.running() == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  grpc::ClientContext ctx;
+  v1::DetectResult r;
+  v1::DetectRequest req = InlineRequest(SimScan("standard", 3, 300));
+  auto call = std::async(std::launch::async, [&] { return stub->Detect(&ctx, req, &r); });
+  for (int i = 0; i < 500; ++i) {
+    v1::ServiceStatus st;
+    ASSERT_TRUE(Status(*stub, st).ok());
+    if (st.queued() == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ctx.TryCancel();
+  EXPECT_EQ(call.get().error_code(), grpc::StatusCode::CANCELLED);
+  EXPECT_TRUE(busy.get().ok());
+  v1::ServiceStatus after;
+  ASSERT_TRUE(Status(*stub, after).ok());
+  EXPECT_EQ(after.cancelled(), before.cancelled() + 1);
+  EXPECT_EQ(after.completed(), before.completed() + 1);  // only the trigger ran
+  EXPECT_EQ(after.queued(), 0u);
+}
+
+TEST_F(ServiceTest, DeadlineExceededIsHonoured) {
+  auto stub = daemon_->Stub();
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(50));
+  v1::DetectResult r;
+  grpc::Status s = stub->Trigger(&ctx, v1::TriggerRequest(), &r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  v1::ServiceStatus st;
+  EXPECT_TRUE(Status(*stub, st).ok());
+}
+
+// Separate daemons for limits and shutdown.
+
+TEST(ServiceLimits, QueueFullIsResourceExhausted) {
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_queue";
+  Daemon d({"--config", WriteConfig(dir, "cell.yaml", "server:\n  queue_depth: 0\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  auto stub = d.Stub();
+  auto busy = std::async(std::launch::async, [&] {
+    auto s2 = d.Stub();
+    grpc::ClientContext ctx;
+    v1::DetectResult r;
+    return s2->Trigger(&ctx, v1::TriggerRequest(), &r);
+  });
+  for (int i = 0; i < 1000; ++i) {
+    v1::ServiceStatus st;
+    ASSERT_TRUE(Status(*stub, st).ok());
+    if (st.running() == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  grpc::ClientContext ctx;
+  v1::DetectResult r;
+  grpc::Status s = stub->Trigger(&ctx, v1::TriggerRequest(), &r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(s.error_message(), HasSubstr("queue_depth"));
+  EXPECT_TRUE(busy.get().ok());
+  EXPECT_EQ(d.Stop(), 0);
+}
+
+TEST(ServiceLimits, OversizeInlineMessageIsRefusedAndServiceSurvives) {
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_msg";
+  Daemon d({"--config", WriteConfig(dir, "cell.yaml", "server:\n  max_message_mb: 4\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  auto stub = d.Stub();
+  const Scan& big = SimScan("standard", 7);  // ~20 MB inline
+  {
+    grpc::ClientContext ctx;
+    v1::DetectResult r;
+    grpc::Status s = stub->Detect(&ctx, InlineRequest(big), &r);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  }
+  std::string id;  // the chunked upload is the way for big scans
+  ASSERT_TRUE(Upload(*stub, big, id, 65536).ok());
+  grpc::ClientContext ctx;
+  v1::DetectRequest req;
+  req.set_scan_id(id);
+  v1::DetectResult r;
+  EXPECT_TRUE(stub->Detect(&ctx, req, &r).ok());
+  EXPECT_EQ(d.Stop(), 0);
+}
+
+TEST(ServiceLifecycle, SigtermLetsAnInFlightRequestFinish) {
+  Daemon d({});
+  ASSERT_TRUE(d.running()) << d.Log();
+  auto stub = d.Stub();
+  auto call = std::async(std::launch::async, [&] {
+    grpc::ClientContext ctx;
+    v1::DetectResult r;
+    grpc::Status s = stub->Trigger(&ctx, v1::TriggerRequest(), &r);
+    return std::make_pair(s, r.boxes_size());
+  });
+  for (int i = 0; i < 1000; ++i) {
+    v1::ServiceStatus st;
+    ASSERT_TRUE(Status(*stub, st).ok());
+    if (st.running() == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_EQ(d.Stop(SIGTERM), 0);
+  auto [s, boxes] = call.get();
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  EXPECT_GT(boxes, 30);
+  EXPECT_THAT(d.Log(), HasSubstr("\"event\":\"shutdown\""));
+}
+
+TEST(ServiceLifecycle, BadConfigurationExitsWithCodeTwoAndOneLine) {
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_badcfg";
+  Daemon d({"--config", WriteConfig(dir, "cell.yaml", "server:\n  workers: 0\n")});
+  EXPECT_FALSE(d.running());
+  EXPECT_EQ(d.Wait(), 2);
+  const std::string log = d.Log();
+  EXPECT_THAT(log, HasSubstr("server.workers = 0, must be in [1, 16]"));
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 1) << log;
+}
+
+TEST(ServiceLifecycle, PlaintextOnANonLoopbackAddressNeedsExplicitConsent) {
+  Daemon d({"--listen", "0.0.0.0:0"}, /*add_listen=*/false);
+  EXPECT_EQ(d.Wait(), 2);
+  EXPECT_THAT(d.Log(), HasSubstr("allow_insecure_remote"));
+}
+
+}  // namespace
+}  // namespace stevedore
