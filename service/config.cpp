@@ -266,6 +266,11 @@ std::vector<FieldError> CheckConfig(const CellConfig& c) {
 }
 
 Status CellConfig::Validate() const {
+  // The sections' own statuses first, so their codes (FAILED_PRECONDITION for plaintext on a
+  // public address) survive.
+  for (const Status& s : {server.Validate(), source.Validate(), output.Validate()}) {
+    if (!s.ok()) return s;
+  }
   const std::vector<FieldError> errors = CheckConfig(*this);
   if (errors.empty()) return {};
   return InvalidArgument(errors.front().message);

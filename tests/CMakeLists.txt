@@ -45,3 +45,6 @@ add_test(NAME service_python_client
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/python_client_test.py ${PROJECT_BINARY_DIR}
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(service_python_client PROPERTIES TIMEOUT 300)
+stevedore_add_test(service_tls_test SOURCES service/tls_test.cpp LIBS stevedore_proto)
+add_dependencies(service_tls_test stevedored)
+stevedore_add_test(service_config_test SOURCES service/config_test.cpp LIBS stevedore_service)

@@ -1,0 +1,152 @@
+# Stevedore cell configuration (stevedored --config FILE). Every key is optional:
+# an absent key keeps the default shown here. docs/configuration.md explains it.
+server:
+  # gRPC HOST:PORT; port 0 = any free port
+  listen: "127.0.0.1:50051"
+  # plaintext gRPC on a non-loopback address (otherwise TLS is required there)
+  allow_insecure_remote: false
+  # largest gRPC message either way [MiB], [1, 1024]; an inline 1.1 M-point scan is ~18 MB
+  max_message_mb: 64
+  # largest scan accepted, inline or uploaded [points], [1, 268435456]
+  max_points: 4000000
+  # an uploaded scan is kept this long [s]
+  upload_ttl_s: 300
+  # uploaded scans kept at once, [1, 256]
+  max_uploads: 8
+  # detections running at once, [1, 16]; each already uses every core
+  workers: 1
+  # detections waiting for a worker, [0, 256]; beyond: RESOURCE_EXHAUSTED
+  queue_depth: 4
+  # results kept for GetResult, [1, 10000]
+  result_history: 32
+  # results buffered per slow WatchResults subscriber before the oldest is dropped
+  watch_buffer: 16
+  tls:
+    # server certificate chain (PEM file); empty = plaintext
+    cert_pem: ""
+    # private key of cert_pem (PEM file)
+    key_pem: ""
+    # CA bundle that client certificates must chain to (PEM file); empty = none
+    client_ca_pem: ""
+    # mutual TLS: refuse clients without a valid certificate
+    require_client_cert: false
+source:
+  # where Trigger gets scans: simulator:SCENE | replay:DIR | lms4000:HOST:PORT
+  spec: "simulator:default"
+  # simulator: seed of the first scan, +1 per trigger
+  seed: 1
+  # acquisition deadline [s], [1, 600]
+  timeout_s: 30
+output:
+  # Euler angles of picks: zyx_kuka_abc (A, B, C) | xyz_fixed (roll, pitch, yaw)
+  euler_convention: "zyx_kuka_abc"
+plc:
+  # Modbus TCP server HOST:PORT for the PLC; empty = off
+  listen: ""
+# Detection parameters (stage.field, as `stevedore detect --set`); docs/detection.md
+detect:
+  normals:
+    # double; default 0.02
+    radius_m: 0.02
+    # int; default 8
+    max_stencil_half: 8
+    # int; default 5
+    samples_per_axis: 5
+    # int; default 5
+    min_neighbours: 5
+    # int; default 0
+    threads: 0
+  pile:
+    # enum auto|three_points; default auto
+    method: "auto"
+    # int; default 200
+    ransac_iterations: 200
+    # double; default 0.04
+    inlier_distance_m: 0.04
+    # double; default 0.8
+    min_facing: 0.8
+    # int; default 4000
+    max_samples: 4000
+  projection:
+    # double; default 0
+    pixel_size_m: 0
+    # double; default 0.5
+    pixel_per_spacing: 0.5
+    # int; default 5
+    footprint_px: 5
+    # bool; default false
+    adaptive_footprint: false
+    # double; default 0.3
+    front_m: 0.3
+    # double; default 1
+    behind_m: 1
+    # double; default 0.03
+    occlusion_m: 0.03
+    # double; default 0.02
+    depth_edge_m: 0.02
+    # double; default 0.005
+    edge_curvature: 0.005
+    # double; default 0.9
+    edge_znormal: 0.9
+    # int; default 5
+    edge_window_px: 5
+    # double; default 0.3
+    edge_share: 0.3
+    # double; default 0.02
+    edge_min_length_m: 0.02
+    # double; default 0
+    equalise_spacing_m: 0
+  watershed:
+    # int; default 3
+    gaussian_px: 3
+    # double; default 0
+    threshold: 0
+    # double; default 0.9
+    min_threshold: 0.9
+    # int; default 1
+    close_iterations: 1
+    # int; default 1
+    open_iterations: 1
+    # double; default 0.02
+    marker_distance_m: 0.02
+  post:
+    # enum evidence|thesis; default evidence
+    method: "evidence"
+    # double; default 0.85
+    merge_line_foreground: 0.85
+    # double; default 0.85
+    merge_min_fill: 0.85
+    # double; default 0.08
+    min_side_m: 0.08
+    # double; default 0.7
+    min_fill: 0.7
+    # double; default 1
+    small_sigma_k: 1
+    # double; default 0.5
+    merge_distance_fraction: 0.5
+    # double; default 0.5
+    keep_fraction: 0.5
+    # double; default 0
+    overlap_iou: 0
+  geometry:
+    # int; default 150
+    min_points: 150
+    # double; default 0.005
+    max_plane_rmse_m: 0.005
+    # double; default 0.08
+    min_size_m: 0.08
+    # double; default 1.5
+    max_size_m: 1.5
+    # double; default 45
+    max_tilt_deg: 45
+    # double; default 0.02
+    grow_m: 0.02
+    # double; default 0.002
+    extent_bin_m: 0.002
+    # double; default 0.2
+    extent_min_share: 0.2
+# Named parameter sets (select per request, or by PLC recipe number in name order):
+# NAME: {stage: {field: value}}, applied on top of detect.
+parameter_sets: {}
+# debug | info | warning | error
+log_level: "info"

@@ -1,0 +1,138 @@
+#include "service/config.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "vision/detect_params.hpp"
+
+namespace stevedore::service {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(CellConfig, DefaultsValidate) {
+  EXPECT_TRUE(CellConfig{}.Validate().ok());
+  EXPECT_TRUE(CheckConfig(CellConfig{}).empty());
+}
+
+TEST(CellConfig, YamlRoundTripsEveryField) {
+  CellConfig c;
+  ASSERT_TRUE(ApplyYaml(ToYaml(c), "default", c).ok());
+  EXPECT_EQ(ToYaml(c), ToYaml(CellConfig{}));
+  // Change something in every section, write, read back onto defaults: identical.
+  c.server.workers = 2;
+  c.server.tls.cert_pem = "/etc/stevedore/server.pem";
+  c.source.spec = "replay:/var/lib/stevedore/scans";
+  c.output.euler_convention = "xyz_fixed";
+  c.log_level = "debug";
+  ASSERT_TRUE(SetDetectParam(c.detect, "watershed.gaussian_px", "5").ok());
+  ASSERT_TRUE(SetDetectParam(c.detect, "post.method", "thesis").ok());
+  c.parameter_sets["night"] = {"projection.footprint_px=3", "pile.min_facing=0.7"};
+  CellConfig back;
+  ASSERT_TRUE(ApplyYaml(ToYaml(c), "written", back).ok());
+  EXPECT_EQ(ToYaml(back), ToYaml(c));
+  EXPECT_EQ(back.server.workers, 2);
+  EXPECT_EQ(back.detect.watershed.gaussian_px, 5);
+  EXPECT_EQ(back.parameter_sets.at("night").size(), 2u);
+}
+
+TEST(CellConfig, AbsentKeysKeepTheirValues) {
+  CellConfig c;
+  ASSERT_TRUE(ApplyYaml("server:\n  workers: 3\n", "a.yaml", c).ok());
+  EXPECT_EQ(c.server.workers, 3);
+  EXPECT_EQ(c.server.queue_depth, ServerConfig{}.queue_depth);
+  EXPECT_EQ(ToYaml(c).find("workers: 3") != std::string::npos, true);
+}
+
+TEST(CellConfig, ErrorsNameTheKeyAndLine) {
+  struct Case {
+    std::string yaml, says;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"server:\n  workerz: 2\n", "cell.yaml:2: server.workerz: unknown field"},
+           {"server:\n  workers: two\n", "cell.yaml:2: server.workers = 'two' is not an integer"},
+           {"detect:\n  watershed:\n    gaussian_pxx: 3\n", "cell.yaml:3: detect."},
+           {"detect:\n  pile:\n    method: magic\n", "not one of auto|three_points"},
+           {"parameter_sets:\n  night:\n    post:\n      nope: 1\n", "parameter_sets.night"},
+           {"server: [1, 2]\n", "server: expected a single value"},
+           {"server:\n  listen: [\n", "cell.yaml:"},
+       }) {
+    CellConfig config;
+    const std::string before = ToYaml(config);
+    Status s = ApplyYaml(c.yaml, "cell.yaml", config);
+    EXPECT_FALSE(s.ok()) << c.yaml;
+    EXPECT_THAT(s.message(), HasSubstr(c.says)) << c.yaml;
+    EXPECT_EQ(ToYaml(config), before) << "a failed ApplyYaml must change nothing";
+  }
+}
+
+TEST(CellConfig, ValidationNamesTheField) {
+  CellConfig c;
+  c.server.workers = 0;
+  c.detect.watershed.gaussian_px = 0;
+  c.parameter_sets["night"] = {"projection.footprint_px=0"};
+  c.output.euler_convention = "quaternion";
+  const auto errors = CheckConfig(c);
+  std::vector<std::string> fields;
+  for (const auto& e : errors) fields.push_back(e.field);
+  EXPECT_THAT(fields, ::testing::UnorderedElementsAre("server.workers", "output.euler_convention",
+                                                      "detect.watershed.gaussian_px",
+                                                      "parameter_sets.night.projection.footprint_px"));
+  EXPECT_THAT(c.Validate().message(), HasSubstr("server.workers = 0"));
+}
+
+TEST(CellConfig, NonLoopbackPlaintextNeedsConsent) {
+  CellConfig c;
+  c.server.listen = "0.0.0.0:50051";
+  EXPECT_EQ(c.Validate().code(), StatusCode::kFailedPrecondition);
+  c.server.allow_insecure_remote = true;
+  EXPECT_TRUE(c.Validate().ok());
+  c.server.allow_insecure_remote = false;
+  c.server.tls.cert_pem = "a.pem";
+  c.server.tls.key_pem = "a.key";
+  EXPECT_TRUE(c.Validate().ok());
+}
+
+TEST(CellConfig, HostPort) {
+  std::string host;
+  int port = 0;
+  EXPECT_TRUE(ParseHostPort("127.0.0.1:502", "f", host, port).ok());
+  EXPECT_EQ(host, "127.0.0.1");
+  EXPECT_EQ(port, 502);
+  EXPECT_TRUE(ParseHostPort("[::1]:0", "f", host, port).ok());
+  EXPECT_EQ(host, "::1");
+  for (const char* bad : {"", "host", ":5", "h:", "h:70000", "h:-1", "h:5x"}) {
+    EXPECT_FALSE(ParseHostPort(bad, "f", host, port).ok()) << bad;
+  }
+}
+
+TEST(CellConfig, ParameterSets) {
+  CellConfig c;
+  c.parameter_sets["coarse"] = {"watershed.gaussian_px=5"};
+  auto p = c.ParamsFor("coarse");
+  ASSERT_TRUE(p.ok());
+  EXPECT_EQ(p.value().watershed.gaussian_px, 5);
+  EXPECT_EQ(c.ParamsFor("").value().watershed.gaussian_px, DetectParams{}.watershed.gaussian_px);
+  EXPECT_EQ(c.ParamsFor("fine").status().code(), StatusCode::kNotFound);
+  EXPECT_THAT(c.ParamsFor("fine").status().message(), HasSubstr("known: coarse"));
+}
+
+// deploy/cell.example.yaml is `stevedored --print-default-config`: it must load, and must be
+// regenerated when a default changes.
+TEST(CellConfig, ExampleConfigIsCurrentAndLoads) {
+  const std::string path = std::string(STEVEDORE_SOURCE_DIR) + "/deploy/cell.example.yaml";
+  auto loaded = LoadConfigFile(path);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), ToYaml(CellConfig{}))
+      << "regenerate: build/apps/stevedored/stevedored --print-default-config > "
+         "deploy/cell.example.yaml";
+}
+
+}  // namespace
+}  // namespace stevedore::service
