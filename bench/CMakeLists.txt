@@ -14,3 +14,9 @@ add_executable(bench_segmenters segmenters_bench.cpp)
 target_link_libraries(bench_segmenters PRIVATE stevedore_segmenters stevedore_sim stevedore_pcl
   pcl_features pcl_filters pcl_segmentation pcl_sample_consensus pcl_search pcl_kdtree pcl_octree)
 stevedore_set_warnings(bench_segmenters)
+# stevedored under load from concurrent gRPC clients (runs the real daemon; its own program).
+add_executable(bench_service_load service_load.cpp)
+target_link_libraries(bench_service_load PRIVATE stevedore_wire stevedore_sim stevedore_vision)
+target_compile_definitions(bench_service_load PRIVATE STEVEDORE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(bench_service_load stevedored)
+stevedore_set_warnings(bench_service_load)

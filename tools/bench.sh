@@ -2,6 +2,7 @@
 # Runs every benchmark of the Release build in build/ and prints medians.
 #   tools/bench.sh [FILTER]     FILTER: a Google Benchmark filter, e.g. Normals
 # bench_segmenters is its own program (a Markdown table per run): 3 repetitions, 300 profiles.
+# bench_service_load runs the real stevedored: 1, 4 and 8 clients for 20 s each.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${STEVEDORE_BUILD_DIR:-build}
@@ -9,6 +10,10 @@ cmake --build "$build" >/dev/null
 for b in "$build"/bench/bench_*; do
   [ -x "$b" ] || continue
   echo "== $(basename "$b")"
+  if [ "$(basename "$b")" = bench_service_load ]; then
+    [ -n "${1:-}" ] || "$b" --clients 1,4,8 --seconds 20
+    continue
+  fi
   if [ "$(basename "$b")" = bench_segmenters ]; then
     [ -n "${1:-}" ] || "$b" --reps 3 --profiles 300
     continue
