@@ -21,6 +21,8 @@ server:
   result_history: 32
   # results buffered per slow WatchResults subscriber before the oldest is dropped
   watch_buffer: 16
+  # on SIGTERM, running calls get this long to finish before they are cancelled [s]
+  shutdown_grace_s: 5
   tls:
     # server certificate chain (PEM file); empty = plaintext
     cert_pem: ""
@@ -37,6 +39,38 @@ source:
   seed: 1
   # acquisition deadline [s], [1, 600]
   timeout_s: 30
+  lms4000:
+    # lms4000: TCP connect timeout [ms]
+    connect_timeout_ms: 2000
+    # lms4000: wait for the answer to one CoLa-B command [ms]
+    reply_timeout_ms: 2000
+    # lms4000: no telegram for this long = the device stalled [ms] (600 Hz: 500 ms = 300 telegrams)
+    receive_timeout_ms: 500
+    # lms4000: first reconnect back-off [ms], doubling up to reconnect_max_ms
+    reconnect_min_ms: 100
+    # lms4000: longest reconnect back-off [ms]
+    reconnect_max_ms: 5000
+    # lms4000: log in (SetAccessMode 03) before configuring
+    login: true
+  sweep:
+    # sweep axis: tilt (about sensor y) | linear (along sensor z)
+    axis: "tilt"
+    # encoder ticks per degree (tilt) or metre (linear); negative flips the direction
+    ticks_per_unit: 10000
+    # first axis position of a sweep [deg or m]
+    start: -24
+    # last axis position of a sweep [deg or m]
+    end: 38
+    # how near start/end a profile opens/closes a sweep, and the allowed backlash [deg or m]
+    tolerance: 0.5
+    # profiles a complete sweep must have; 0 = any
+    expected_profiles: 0
+    # a longer sweep fails (bounds memory)
+    max_profiles: 20000
+    # shorter ranges are out of range [m] (LMS4000: 0.65)
+    min_range_m: 0
+    # longer ranges are out of range [m] (LMS4000: 3.15)
+    max_range_m: 1000000000
 output:
   # Euler angles of picks: zyx_kuka_abc (A, B, C) | xyz_fixed (roll, pitch, yaw)
   euler_convention: "zyx_kuka_abc"

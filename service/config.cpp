@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <charconv>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -64,6 +65,28 @@ Status SetBool(const std::string& name, const std::string& text, bool& out) {
     NAME, DESC, [](const CellConfig& c) { return std::to_string(c.MEMBER); },                 \
         [](CellConfig& c, const std::string& t) { return SetU64(NAME, t, c.MEMBER); }          \
   }
+Status SetDouble(const std::string& name, const std::string& text, double& out) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size()) {
+    return InvalidArgument(name + " = '" + text + "' is not a number");
+  }
+  out = v;
+  return {};
+}
+
+std::string DoubleText(double v) {
+  std::ostringstream o;
+  o.precision(17);
+  o << v;
+  return o.str();
+}
+
+#define D_(NAME, MEMBER, DESC)                                                                \
+  CellField {                                                                                 \
+    NAME, DESC, [](const CellConfig& c) { return DoubleText(c.MEMBER); },                     \
+        [](CellConfig& c, const std::string& t) { return SetDouble(NAME, t, c.MEMBER); }       \
+  }
 #define B_(NAME, MEMBER, DESC)                                                                \
   CellField {                                                                                 \
     NAME, DESC, [](const CellConfig& c) { return std::string(c.MEMBER ? "true" : "false"); }, \
@@ -88,6 +111,8 @@ const std::vector<CellField>& CellFields() {
       I_("server.result_history", server.result_history, "results kept for GetResult, [1, 10000]"),
       I_("server.watch_buffer", server.watch_buffer,
          "results buffered per slow WatchResults subscriber before the oldest is dropped"),
+      I_("server.shutdown_grace_s", server.shutdown_grace_s,
+         "on SIGTERM, running calls get this long to finish before they are cancelled [s]"),
       S_("server.tls.cert_pem", server.tls.cert_pem,
          "server certificate chain (PEM file); empty = plaintext"),
       S_("server.tls.key_pem", server.tls.key_pem, "private key of cert_pem (PEM file)"),
@@ -99,6 +124,44 @@ const std::vector<CellField>& CellFields() {
          "where Trigger gets scans: simulator:SCENE | replay:DIR | lms4000:HOST:PORT"),
       U_("source.seed", source.seed, "simulator: seed of the first scan, +1 per trigger"),
       I_("source.timeout_s", source.timeout_s, "acquisition deadline [s], [1, 600]"),
+      I_("source.lms4000.connect_timeout_ms", source.driver.connect_timeout_ms,
+         "lms4000: TCP connect timeout [ms]"),
+      I_("source.lms4000.reply_timeout_ms", source.driver.reply_timeout_ms,
+         "lms4000: wait for the answer to one CoLa-B command [ms]"),
+      I_("source.lms4000.receive_timeout_ms", source.driver.receive_timeout_ms,
+         "lms4000: no telegram for this long = the device stalled [ms] (600 Hz: 500 ms = 300 telegrams)"),
+      I_("source.lms4000.reconnect_min_ms", source.driver.reconnect_min_ms,
+         "lms4000: first reconnect back-off [ms], doubling up to reconnect_max_ms"),
+      I_("source.lms4000.reconnect_max_ms", source.driver.reconnect_max_ms,
+         "lms4000: longest reconnect back-off [ms]"),
+      B_("source.lms4000.login", source.driver.login,
+         "lms4000: log in (SetAccessMode 03) before configuring"),
+      CellField{"source.sweep.axis", "sweep axis: tilt (about sensor y) | linear (along sensor z)",
+                [](const CellConfig& c) {
+                  return std::string(c.source.sweep.axis == sensors::lms4000::SweepParams::Axis::kTilt
+                                         ? "tilt" : "linear");
+                },
+                [](CellConfig& c, const std::string& t) -> Status {
+                  using Axis = sensors::lms4000::SweepParams::Axis;
+                  if (t == "tilt") return c.source.sweep.axis = Axis::kTilt, Status{};
+                  if (t == "linear") return c.source.sweep.axis = Axis::kLinear, Status{};
+                  return InvalidArgument("source.sweep.axis = '" + t + "' is not one of tilt|linear");
+                },
+                true},
+      D_("source.sweep.ticks_per_unit", source.sweep.ticks_per_unit,
+         "encoder ticks per degree (tilt) or metre (linear); negative flips the direction"),
+      D_("source.sweep.start", source.sweep.start, "first axis position of a sweep [deg or m]"),
+      D_("source.sweep.end", source.sweep.end, "last axis position of a sweep [deg or m]"),
+      D_("source.sweep.tolerance", source.sweep.tolerance,
+         "how near start/end a profile opens/closes a sweep, and the allowed backlash [deg or m]"),
+      I_("source.sweep.expected_profiles", source.sweep.expected_profiles,
+         "profiles a complete sweep must have; 0 = any"),
+      I_("source.sweep.max_profiles", source.sweep.max_profiles,
+         "a longer sweep fails (bounds memory)"),
+      D_("source.sweep.min_range_m", source.sweep.min_range_m,
+         "shorter ranges are out of range [m] (LMS4000: 0.65)"),
+      D_("source.sweep.max_range_m", source.sweep.max_range_m,
+         "longer ranges are out of range [m] (LMS4000: 3.15)"),
       S_("output.euler_convention", output.euler_convention,
          "Euler angles of picks: zyx_kuka_abc (A, B, C) | xyz_fixed (roll, pitch, yaw)"),
       S_("plc.listen", plc.listen, "Modbus TCP server HOST:PORT for the PLC; empty = off"),
@@ -138,8 +201,15 @@ Status Walk(const YAML::Node& node, const std::string& path, const std::string& 
 }
 
 std::string Where(const std::string& origin, const YAML::Node& node) {
+  // Appended piece by piece: GCC 12 warns (-Wrestrict, a false positive) on the one-liner.
   const YAML::Mark m = node.Mark();
-  return origin + (m.line >= 0 ? ":" + std::to_string(m.line + 1) : "") + ": ";
+  std::string out = origin;
+  if (m.line >= 0) {
+    out += ':';
+    out += std::to_string(m.line + 1);
+  }
+  out += ": ";
+  return out;
 }
 
 }  // namespace
@@ -184,7 +254,8 @@ Status ServerConfig::Validate() const {
                           Range("server.workers", workers, 1, 16),
                           Range("server.queue_depth", queue_depth, 0, 256),
                           Range("server.result_history", result_history, 1, 10000),
-                          Range("server.watch_buffer", watch_buffer, 1, 1000)}) {
+                          Range("server.watch_buffer", watch_buffer, 1, 1000),
+                          Range("server.shutdown_grace_s", shutdown_grace_s, 0, 600)}) {
     if (!s.ok()) return s;
   }
   if (tls.enabled() && tls.key_pem.empty()) {
@@ -212,6 +283,12 @@ Status SourceConfig::Validate() const {
         !s.ok()) {
       return s;
     }
+    sensors::lms4000::Lms4000DriverParams d = driver;
+    d.host = host;
+    d.port = static_cast<uint16_t>(port);
+    if (port == 0) return InvalidArgument("source.spec = '" + spec + "': the port must be >= 1");
+    if (Status s = d.Validate(); !s.ok()) return InvalidArgument("source.lms4000: " + s.message());
+    if (Status s = sweep.Validate(); !s.ok()) return InvalidArgument("source.sweep: " + s.message());
   }
   return Range("source.timeout_s", timeout_s, 1, 600);
 }

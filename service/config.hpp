@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "sensors/lms4000/driver.hpp"
+#include "sensors/lms4000/sweep.hpp"
 #include "vision/detect.hpp"
 #include "vision/status.hpp"
 
@@ -36,6 +38,8 @@ struct ServerConfig {
   int result_history = 32;             ///< results kept for GetResult; [1, 10000]
   int watch_buffer = 16;               ///< results buffered per slow WatchResults subscriber
                                        ///< before the oldest is dropped; [1, 1000]
+  int shutdown_grace_s = 5;            ///< on SIGTERM, running calls get this long to finish
+                                       ///< before they are cancelled [s]; [0, 600]
   TlsConfig tls;
   Status Validate() const;
 };
@@ -46,6 +50,10 @@ struct SourceConfig {
   std::string spec = "simulator:default";
   uint64_t seed = 1;  ///< simulator: seed of the first scan; each trigger takes the next one
   int timeout_s = 30;  ///< acquisition deadline [s]; [1, 600]
+  /// lms4000: timeouts and back-off of the driver (host and port come from `spec`).
+  sensors::lms4000::Lms4000DriverParams driver;
+  /// lms4000: how profiles become one sweep (axis, encoder scale, start/end, tolerance).
+  sensors::lms4000::SweepParams sweep;
   Status Validate() const;
 };
 

@@ -5,6 +5,8 @@
 #include <grpcpp/health_check_service_interface.h>
 
 #include <atomic>
+#include <condition_variable>
+#include <mutex>
 #include <fstream>
 #include <sstream>
 
@@ -74,8 +76,22 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
  public:
   explicit StevedoreServiceImpl(Engine* engine) : engine_(engine) {}
 
+  /// Refuses new calls (UNAVAILABLE) and waits up to `grace` for the running ones to finish;
+  /// false if some are still running. Watch streams end when the engine closes them.
+  bool Drain(std::chrono::milliseconds grace) {
+    std::unique_lock lock(calls_mutex_);
+    draining_ = true;
+    return calls_cv_.wait_for(lock, grace, [&] { return in_flight_ == 0; });
+  }
+  int in_flight() const {
+    std::lock_guard lock(calls_mutex_);
+    return in_flight_;
+  }
+
   grpc::Status Detect(grpc::ServerContext* ctx, const v1::DetectRequest* req,
                       v1::DetectResult* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     JobRequest job;
     switch (req->scan_source_case()) {
       case v1::DetectRequest::kScan: {
@@ -103,6 +119,8 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
 
   grpc::Status Trigger(grpc::ServerContext* ctx, const v1::TriggerRequest* req,
                        v1::DetectResult* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     JobRequest job;
     job.parameter_set = req->parameter_set();
     job.overrides = wire::Assignments(req->overrides());
@@ -112,6 +130,8 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
 
   grpc::Status UploadScan(grpc::ServerContext* ctx, grpc::ServerReader<v1::ScanChunk>* reader,
                           v1::UploadScanResponse* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     wire::ScanLimits limits;
     limits.max_points = static_cast<size_t>(engine_->config()->server.max_points);
     wire::ScanAssembler assembler(limits);
@@ -157,6 +177,8 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
 
   grpc::Status GetResult(grpc::ServerContext*, const v1::GetResultRequest* req,
                          v1::DetectResult* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     auto r = engine_->GetResult(req->result_id());
     if (!r.ok()) return ToGrpc(r.status());
     *resp = *r.value().message;
@@ -165,6 +187,8 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
 
   grpc::Status ListSegmenters(grpc::ServerContext*, const v1::ListSegmentersRequest*,
                               v1::ListSegmentersResponse* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     for (const SegmenterInfo& info : stevedore::ListSegmenters()) {
       v1::SegmenterInfo* out = resp->add_segmenters();
       out->set_name(info.name);
@@ -182,6 +206,8 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
 
   grpc::Status Segment(grpc::ServerContext*, const v1::SegmentRequest* req,
                        v1::SegmentResponse* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     auto info = FindSegmenter(req->method());
     if (!info.ok()) return Invalid("method: " + info.status().message());
     ParamOverrides overrides;
@@ -218,12 +244,16 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
 
   grpc::Status GetConfig(grpc::ServerContext*, const v1::GetConfigRequest*,
                          v1::GetConfigResponse* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     FillConfig(*engine_->config(), engine_->config_revision(), resp);
     return grpc::Status::OK;
   }
 
   grpc::Status ValidateConfig(grpc::ServerContext*, const v1::ConfigChange* req,
                               v1::ValidateConfigResponse* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     CellConfig next;
     std::vector<FieldError> errors = Change(*req, next);
     resp->set_valid(errors.empty());
@@ -237,6 +267,8 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
 
   grpc::Status GetStatus(grpc::ServerContext*, const v1::GetStatusRequest*,
                          v1::ServiceStatus* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     const EngineStats st = engine_->stats();
     resp->set_version(STEVEDORE_VERSION);
     resp->set_started_unix_us(started_unix_us_);
@@ -259,10 +291,14 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
 
   grpc::Status SetConfig(grpc::ServerContext* ctx, const v1::ConfigChange* req,
                          v1::GetConfigResponse* resp) override {
+    CallGuard guard(this);
+    if (!guard.admitted()) return guard.refused();
     CellConfig next;
     std::vector<FieldError> errors = Change(*req, next);
     if (!errors.empty()) return Invalid(errors.front().message);
     if (Status s = engine_->SetConfig(next); !s.ok()) return ToGrpc(s);
+    LogLevel level = LogLevel::kInfo;
+    if (ParseLogLevel(next.log_level, level)) SetLogLevel(level);
     Log(LogLevel::kInfo, "config_set", {F("peer", ctx->peer()), F("revision", static_cast<unsigned long long>(engine_->config_revision()))});
     FillConfig(*engine_->config(), engine_->config_revision(), resp);
     return grpc::Status::OK;
@@ -334,8 +370,35 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
     return CheckConfig(next);
   }
 
+  // Counts the unary and upload calls running, for Drain().
+  class CallGuard {
+   public:
+    explicit CallGuard(StevedoreServiceImpl* s) : s_(s) {
+      std::lock_guard lock(s_->calls_mutex_);
+      admitted_ = !s_->draining_;
+      if (admitted_) ++s_->in_flight_;
+    }
+    ~CallGuard() {
+      if (!admitted_) return;
+      std::lock_guard lock(s_->calls_mutex_);
+      if (--s_->in_flight_ == 0) s_->calls_cv_.notify_all();
+    }
+    bool admitted() const { return admitted_; }
+    grpc::Status refused() const {
+      return {grpc::StatusCode::UNAVAILABLE, "stevedored is shutting down"};
+    }
+
+   private:
+    StevedoreServiceImpl* s_;
+    bool admitted_ = false;
+  };
+
   Engine* engine_;
   std::atomic<int> segmenting_{0};
+  mutable std::mutex calls_mutex_;
+  std::condition_variable calls_cv_;
+  int in_flight_ = 0;
+  bool draining_ = false;
   const int64_t started_unix_us_ = std::chrono::duration_cast<std::chrono::microseconds>(
                                        std::chrono::system_clock::now().time_since_epoch())
                                        .count();
@@ -398,7 +461,13 @@ void GrpcServer::Shutdown(std::chrono::milliseconds grace) {
   if (shut_down_ || !server_) return;
   shut_down_ = true;
   server_->GetHealthCheckService()->SetServingStatus(false);
-  server_->Shutdown(std::chrono::system_clock::now() + grace);
+  // gRPC's Shutdown(deadline) waits for every client connection to go away, not only for the
+  // calls in flight, so an idle connected client would hold it for the whole grace period.
+  // Drain our own calls instead, then shut down at once.
+  const bool drained = service_->Drain(grace);
+  Log(drained ? LogLevel::kInfo : LogLevel::kWarning, "drained",
+      {F("in_flight", service_->in_flight())});
+  server_->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(100));
   server_->Wait();
 }
 

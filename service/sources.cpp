@@ -3,6 +3,12 @@
 #include <algorithm>
 #include <filesystem>
 
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+
+#include "sensors/lms4000/driver.hpp"
+#include "sensors/lms4000/sweep.hpp"
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "vision/io/scan_io.hpp"
@@ -43,6 +49,83 @@ class ReplaySource final : public ScanSource {
   size_t next_ = 0;
 };
 
+// The live sensor: the driver streams from construction on (reconnecting by itself), the
+// assembler turns profiles into sweeps, and Acquire waits for the next complete sweep that
+// *starts* after the call, so a trigger never gets a scan of the pile as it was before.
+class Lms4000Source final : public ScanSource {
+ public:
+  Lms4000Source(std::string spec, const sensors::lms4000::Lms4000DriverParams& driver,
+                const sensors::lms4000::SweepParams& sweep)
+      : spec_(std::move(spec)),
+        assembler_(sweep),
+        driver_(
+            driver,
+            [this](const sensors::lms4000::LmdScanData& t, int64_t host_us) { OnProfile(t, host_us); },
+            [this](const Status& why) { OnInterrupt(why); }) {}
+  ~Lms4000Source() override { driver_.Stop(); }
+
+  Status Start() { return driver_.Start(); }
+
+  Expected<Scan> Acquire(int timeout_s) override {
+    std::unique_lock lock(mutex_);
+    const uint64_t sweeps_started_before = sweeps_started_;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(timeout_s);
+    // Sweeps are numbered as they start; one counts if its number is above the count at the
+    // call (the sweep in progress at the call does not).
+    auto ready = [&] { return latest_ && latest_started_ > sweeps_started_before; };
+    if (!cv_.wait_until(lock, deadline, ready)) {
+      const auto h = driver_.health();
+      return Status(StatusCode::kDeadlineExceeded,
+                    "no complete sweep within " + std::to_string(timeout_s) + " s (streaming: " +
+                        (h.streaming ? "yes" : "no") + ", profiles: " + std::to_string(h.profiles) +
+                        ", failed sweeps: " + std::to_string(failed_) +
+                        (last_error_.ok() ? "" : ", last error: " + last_error_.ToString()) +
+                        (h.last_error.ok() ? "" : ", driver: " + h.last_error.ToString()) + ")");
+    }
+    return *latest_;
+  }
+
+  std::string Name() const override { return spec_; }
+  bool Healthy() const override { return driver_.health().streaming; }
+
+ private:
+  void OnProfile(const sensors::lms4000::LmdScanData& telegram, int64_t host_us) {
+    std::lock_guard lock(mutex_);
+    const bool was_in_sweep = assembler_.in_sweep();
+    auto out = assembler_.Add(telegram, host_us);
+    if (!was_in_sweep && assembler_.in_sweep()) {
+      ++sweeps_started_;
+      current_started_ = sweeps_started_;
+    }
+    if (!out) return;
+    if (!out->ok()) {
+      ++failed_;
+      last_error_ = out->status();
+      return;
+    }
+    latest_ = std::make_shared<Scan>(std::move(out->value()));
+    latest_started_ = current_started_;
+    cv_.notify_all();
+  }
+  void OnInterrupt(const Status& why) {
+    std::lock_guard lock(mutex_);
+    if (auto failed = assembler_.Interrupt(why)) {
+      ++failed_;
+      last_error_ = *failed;
+    }
+  }
+
+  std::string spec_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  sensors::lms4000::SweepAssembler assembler_;
+  std::shared_ptr<Scan> latest_;
+  uint64_t sweeps_started_ = 0, current_started_ = 0, latest_started_ = 0;
+  uint64_t failed_ = 0;
+  Status last_error_;
+  sensors::lms4000::Lms4000Driver driver_;  // last: its thread calls into the members above
+};
+
 }  // namespace
 
 Expected<std::unique_ptr<ScanSource>> MakeSource(const SourceConfig& config) {
@@ -70,8 +153,18 @@ Expected<std::unique_ptr<ScanSource>> MakeSource(const SourceConfig& config) {
     std::sort(files.begin(), files.end());
     return std::unique_ptr<ScanSource>(new ReplaySource(arg, std::move(files)));
   }
-  return FailedPrecondition("source.spec = '" + config.spec +
-                            "': the live LMS4000 source is not wired into stevedored yet");
+  // lms4000:HOST:PORT (validated above)
+  std::string host;
+  int port = 0;
+  if (Status st = ParseHostPort(arg, "source.spec", host, port); !st.ok()) return st;
+  sensors::lms4000::Lms4000DriverParams driver = config.driver;
+  driver.host = host;
+  driver.port = static_cast<uint16_t>(port);
+  auto source = std::make_unique<Lms4000Source>(config.spec, driver, config.sweep);
+  if (Status st = source->Start(); !st.ok()) {
+    return Status(st.code(), "source.spec = '" + config.spec + "': " + st.message());
+  }
+  return std::unique_ptr<ScanSource>(std::move(source));
 }
 
 }  // namespace stevedore::service

@@ -119,8 +119,10 @@ int main(int argc, char** argv) {
   int sig = 0;
   sigwait(&signals, &sig);
   Log(LogLevel::kInfo, "shutdown", {F("signal", sig == SIGTERM ? "SIGTERM" : "SIGINT")});
-  server.value()->Shutdown(std::chrono::seconds(5));
+  server.value()->Shutdown(std::chrono::seconds(config.server.shutdown_grace_s));
+  Log(LogLevel::kDebug, "grpc_stopped");
   engine.Shutdown();
+  Log(LogLevel::kDebug, "engine_stopped");
   const EngineStats st = engine.stats();
   Log(LogLevel::kInfo, "stopped", {F("completed", static_cast<unsigned long long>(st.completed)),
                                    F("failed", static_cast<unsigned long long>(st.failed)),

@@ -674,9 +674,8 @@ TEST(ServiceLimits, OversizeInlineMessageIsRefusedAndServiceSurvives) {
   EXPECT_EQ(d.Stop(), 0);
 }
 
-TEST(ServiceLifecycle, SigtermLetsAnInFlightRequestFinish) {
-  Daemon d({});
-  ASSERT_TRUE(d.running()) << d.Log();
+// Starts a Trigger, waits until it runs, sends SIGTERM; returns the call's status.
+grpc::Status TriggerThenSigterm(Daemon& d, int& exit_code, int& boxes) {
   auto stub = d.Stub();
   auto call = std::async(std::launch::async, [&] {
     grpc::ClientContext ctx;
@@ -684,17 +683,40 @@ TEST(ServiceLifecycle, SigtermLetsAnInFlightRequestFinish) {
     grpc::Status s = stub->Trigger(&ctx, v1::TriggerRequest(), &r);
     return std::make_pair(s, r.boxes_size());
   });
-  for (int i = 0; i < 1000; ++i) {
+  for (int i = 0; i < 2000; ++i) {
     v1::ServiceStatus st;
-    ASSERT_TRUE(Status(*stub, st).ok());
-    if (st.running() == 1) break;
+    if (Status(*stub, st).ok() && st.running() == 1) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  EXPECT_EQ(d.Stop(SIGTERM), 0);
-  auto [s, boxes] = call.get();
+  exit_code = d.Stop(SIGTERM);
+  auto [s, n] = call.get();
+  boxes = n;
+  return s;
+}
+
+TEST(ServiceLifecycle, SigtermLetsAnInFlightRequestFinish) {
+  // A grace far longer than any detection, so the in-flight request always completes.
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_grace";
+  Daemon d({"--config", WriteConfig(dir, "cell.yaml", "server:\n  shutdown_grace_s: 120\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  int code = -1, boxes = 0;
+  grpc::Status s = TriggerThenSigterm(d, code, boxes);
+  EXPECT_EQ(code, 0);
   EXPECT_TRUE(s.ok()) << s.error_message();
   EXPECT_GT(boxes, 30);
   EXPECT_THAT(d.Log(), HasSubstr("\"event\":\"shutdown\""));
+  EXPECT_THAT(d.Log(), HasSubstr("\"event\":\"drained\",\"in_flight\":0"));
+}
+
+TEST(ServiceLifecycle, SigtermWithoutGraceCancelsCleanly) {
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_nograce";
+  Daemon d({"--config", WriteConfig(dir, "cell.yaml", "server:\n  shutdown_grace_s: 0\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  int code = -1, boxes = 0;
+  grpc::Status s = TriggerThenSigterm(d, code, boxes);
+  EXPECT_EQ(code, 0) << d.Log();  // a clean exit, not a crash
+  EXPECT_FALSE(s.ok());
+  EXPECT_THAT(d.Log(), HasSubstr("\"event\":\"stopped\""));
 }
 
 TEST(ServiceLifecycle, BadConfigurationExitsWithCodeTwoAndOneLine) {
