@@ -15,6 +15,7 @@
 #include "sim/simulator.hpp"
 #include "tests/service/daemon.hpp"
 #include "vision/detect.hpp"
+#include "vision/io/scan_io.hpp"
 
 namespace stevedore {
 namespace {
@@ -672,6 +673,41 @@ TEST(ServiceLimits, OversizeInlineMessageIsRefusedAndServiceSurvives) {
   v1::DetectResult r;
   EXPECT_TRUE(stub->Detect(&ctx, req, &r).ok());
   EXPECT_EQ(d.Stop(), 0);
+}
+
+TEST(ServiceSources, ReplayDirectoryCyclesThroughItsScansInNameOrder) {
+  const auto dir = std::filesystem::temp_directory_path() / ("stevedored_replay_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  ASSERT_TRUE(WriteScan(SimScan("standard", 31, 250), (dir / "a.ply").string()).ok());
+  ASSERT_TRUE(WriteScan(SimScan("mixed_sizes", 32, 300), (dir / "b.pcd").string()).ok());
+  std::ofstream(dir / "notes.txt") << "not a scan\n";
+  Daemon d({"--source", "replay:" + dir.string()});
+  ASSERT_TRUE(d.running()) << d.Log();
+  auto stub = d.Stub();
+  std::vector<uint32_t> rows;
+  std::vector<v1::DetectResult> results;
+  for (int i = 0; i < 3; ++i) {
+    grpc::ClientContext ctx;
+    v1::DetectResult r;
+    grpc::Status s = stub->Trigger(&ctx, v1::TriggerRequest(), &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_EQ(r.source(), "trigger:replay:" + dir.string());
+    rows.push_back(r.rows());
+    results.push_back(r);
+  }
+  EXPECT_EQ(rows, (std::vector<uint32_t>{250, 300, 250}));
+  EXPECT_EQ(Comparable(results[0]).SerializeAsString(), Comparable(results[2]).SerializeAsString());
+  EXPECT_EQ(d.Stop(), 0);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ServiceSources, EmptyReplayDirectoryIsAStartupError) {
+  const auto dir = std::filesystem::temp_directory_path() / ("stevedored_replay_empty_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  Daemon d({"--source", "replay:" + dir.string()});
+  EXPECT_EQ(d.Wait(), 2);
+  EXPECT_THAT(d.Log(), HasSubstr("no .ply or .pcd scans"));
+  std::filesystem::remove_all(dir);
 }
 
 // Starts a Trigger, waits until it runs, sends SIGTERM; returns the call's status.
