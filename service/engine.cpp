@@ -341,6 +341,16 @@ void Engine::DropCancelled() {
   }
 }
 
+std::map<std::string, double> Engine::SourceCounters() const {
+  std::lock_guard lock(source_mutex_);
+  return source_ ? source_->Counters() : std::map<std::string, double>{};
+}
+
+std::string Engine::SourceLastError() const {
+  std::lock_guard lock(source_mutex_);
+  return source_ ? source_->LastError() : "";
+}
+
 EngineStats Engine::stats() const {
   std::lock_guard lock(mutex_);
   EngineStats s = stats_;

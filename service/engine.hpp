@@ -114,6 +114,8 @@ class Engine {
   void DropCancelled();
 
   bool SourceHealthy() const;
+  std::map<std::string, double> SourceCounters() const;
+  std::string SourceLastError() const;
   EngineStats stats() const;
   /// Stops taking jobs, cancels queued ones, waits for running ones, closes subscriptions.
   void Shutdown();

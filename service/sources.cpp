@@ -87,6 +87,27 @@ class Lms4000Source final : public ScanSource {
 
   std::string Name() const override { return spec_; }
   bool Healthy() const override { return driver_.health().streaming; }
+  std::map<std::string, double> Counters() const override {
+    const auto h = driver_.health();
+    std::lock_guard lock(mutex_);
+    return {{"connects", double(h.connects)},
+            {"connect_failures", double(h.connect_failures)},
+            {"disconnects", double(h.disconnects)},
+            {"timeouts", double(h.timeouts)},
+            {"profiles", double(h.profiles)},
+            {"dropped_telegrams", double(h.dropped_telegrams)},
+            {"checksum_errors", double(h.checksum_errors)},
+            {"parse_errors", double(h.parse_errors)},
+            {"sweeps_completed", double(completed_)},
+            {"sweeps_failed", double(failed_)},
+            {"last_sweep_profile_rate_hz", last_rate_hz_}};
+  }
+  std::string LastError() const override {
+    const auto h = driver_.health();
+    std::lock_guard lock(mutex_);
+    if (!last_error_.ok()) return last_error_.ToString();
+    return h.last_error.ok() ? "" : h.last_error.ToString();
+  }
 
  private:
   void OnProfile(const sensors::lms4000::LmdScanData& telegram, int64_t host_us) {
@@ -104,6 +125,12 @@ class Lms4000Source final : public ScanSource {
       return;
     }
     latest_ = std::make_shared<Scan>(std::move(out->value()));
+    ++completed_;
+    const auto& prof = latest_->profiles;
+    if (prof.size() > 1 && prof.back().host_time_us > prof.front().host_time_us) {
+      last_rate_hz_ = 1e6 * static_cast<double>(prof.size() - 1) /
+                      static_cast<double>(prof.back().host_time_us - prof.front().host_time_us);
+    }
     latest_started_ = current_started_;
     cv_.notify_all();
   }
@@ -121,7 +148,8 @@ class Lms4000Source final : public ScanSource {
   sensors::lms4000::SweepAssembler assembler_;
   std::shared_ptr<Scan> latest_;
   uint64_t sweeps_started_ = 0, current_started_ = 0, latest_started_ = 0;
-  uint64_t failed_ = 0;
+  uint64_t failed_ = 0, completed_ = 0;
+  double last_rate_hz_ = 0;
   Status last_error_;
   sensors::lms4000::Lms4000Driver driver_;  // last: its thread calls into the members above
 };

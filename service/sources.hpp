@@ -2,6 +2,7 @@
 // Where Trigger gets its scans (SourceConfig::spec): the simulator, a directory of recorded
 // scans, or a live LMS4000.
 
+#include <map>
 #include <memory>
 #include <string>
 
@@ -20,6 +21,11 @@ class ScanSource {
   virtual std::string Name() const = 0;
   /// False when the sensor is known to be unreachable (reported to the PLC).
   virtual bool Healthy() const { return true; }
+  /// Counters for monitoring (GetStatus): the live sensor's driver health, sweeps completed
+  /// and failed, the profile rate of the last sweep. Empty for sources without any.
+  virtual std::map<std::string, double> Counters() const { return {}; }
+  /// The most recent acquisition problem, "" if none.
+  virtual std::string LastError() const { return ""; }
 };
 
 /// The source of a spec; INVALID_ARGUMENT/NOT_FOUND naming source.spec when it cannot work

@@ -56,6 +56,11 @@ TEST(Lms4000Source, TriggerAssemblesAFreshSweepAndDetects) {
   v1::ServiceStatus st;
   ASSERT_TRUE(stub->GetStatus(&ctx, v1::GetStatusRequest(), &st).ok());
   EXPECT_TRUE(st.source_healthy());
+  EXPECT_GE(st.source_counters().at("sweeps_completed"), 2.0);
+  EXPECT_GE(st.source_counters().at("profiles"), 600.0);
+  EXPECT_EQ(st.source_counters().at("checksum_errors"), 0.0);
+  // The emulator streams at 600 profiles/s.
+  EXPECT_NEAR(st.source_counters().at("last_sweep_profile_rate_hz"), 600.0, 60.0);
   EXPECT_EQ(d.Stop(), 0);
 }
 
@@ -75,6 +80,8 @@ TEST(Lms4000Source, UnreachableSensorTimesOutAndTheServiceStaysUp) {
   v1::ServiceStatus st;
   ASSERT_TRUE(stub->GetStatus(&ctx2, v1::GetStatusRequest(), &st).ok());
   EXPECT_FALSE(st.source_healthy());
+  EXPECT_GE(st.source_counters().at("connect_failures"), 1.0);
+  EXPECT_FALSE(st.source_last_error().empty());
   EXPECT_EQ(st.failed(), 1u);
   EXPECT_EQ(d.Stop(), 0);
 }
