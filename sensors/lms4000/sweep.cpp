@@ -153,6 +153,7 @@ Scan SweepAssembler::Publish() {
 std::optional<Expected<Scan>> SweepAssembler::Add(const LmdScanData& telegram,
                                                   int64_t host_time_us) {
   auto row = ConvertProfile(telegram, host_time_us, params_);
+  if (row.ok()) row->info.device_time_us = UnwrapDeviceTime(telegram.time_since_startup_us);
   if (!row.ok()) {
     if (in_sweep_) return Expected<Scan>(Fail(row.status().message()));
     return std::nullopt;  // outside a sweep a bad telegram costs nothing
@@ -193,7 +194,19 @@ std::optional<Expected<Scan>> SweepAssembler::Add(const LmdScanData& telegram,
   return outcome;
 }
 
+int64_t SweepAssembler::UnwrapDeviceTime(uint32_t raw) {
+  constexpr uint32_t kHalf = 1u << 31;
+  if (have_device_time_ && raw < last_device_time_ && last_device_time_ - raw > kHalf) {
+    ++device_time_wraps_;
+  }
+  have_device_time_ = true;
+  last_device_time_ = raw;
+  return device_time_wraps_ * (int64_t{1} << 32) + raw;
+}
+
 std::optional<Status> SweepAssembler::Interrupt(const Status& why) {
+  have_device_time_ = false;
+  device_time_wraps_ = 0;
   if (!in_sweep_) return std::nullopt;
   Status s = Fail("interrupted: " + why.ToString());
   return Status(why.code() == StatusCode::kOk ? StatusCode::kDataLoss : why.code(), s.message());

@@ -85,7 +85,16 @@ class SweepAssembler {
   Status Fail(std::string message);
   Scan Publish();
 
+  /// The device clock (time_since_startup_us) is 32-bit and wraps every 2^32 us (71.6 min):
+  /// the assembler unwraps it into ProfileInfo::device_time_us, so device times increase
+  /// across a wrap, also inside one sweep. A step back by more than half the range counts as a
+  /// wrap; Interrupt() (a lost connection, possibly a device restart) resets the unwrapping.
+  int64_t UnwrapDeviceTime(uint32_t raw);
+
   SweepParams params_;
+  bool have_device_time_ = false;
+  uint32_t last_device_time_ = 0;
+  int64_t device_time_wraps_ = 0;
   bool in_sweep_ = false;
   double last_progress_ = 0;
   std::vector<ProfileRow> rows_;

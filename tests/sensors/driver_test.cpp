@@ -340,6 +340,39 @@ TEST(SweepAssembler, AReversingAxisFailsTheSweepAndInterruptOutsideASweepIsSilen
   EXPECT_EQ(a.failed(), 1u);
 }
 
+TEST(SweepAssembler, DeviceClockIsUnwrappedAcrossItsThirtyTwoBitWrap) {
+  SweepParams p;
+  p.start = 0;
+  p.end = 10;
+  p.tolerance = 0.5;
+  SweepAssembler a(p);
+  auto telegram = [](double deg, uint32_t device_us) {
+    LmdScanData t;
+    t.encoders.push_back({static_cast<uint32_t>(static_cast<int32_t>(deg * 10000)), 0});
+    t.channels16.push_back({"DIST1", 0.1F, 0.0F, 550000, 833, {10000}});
+    t.time_since_startup_us = device_us;
+    return t;
+  };
+  // 71.6 min after start-up the 32-bit microsecond clock wraps in the middle of a sweep.
+  EXPECT_FALSE(a.Add(telegram(0, 4294966000u), 0).has_value());
+  EXPECT_FALSE(a.Add(telegram(5, 4294967000u), 0).has_value());
+  auto done = a.Add(telegram(10, 704u), 0);
+  ASSERT_TRUE(done.has_value() && done->ok());
+  const auto& prof = done->value().profiles;
+  ASSERT_EQ(prof.size(), 3u);
+  EXPECT_EQ(prof[0].device_time_us, 4294966000);
+  EXPECT_EQ(prof[1].device_time_us, 4294967000);
+  EXPECT_EQ(prof[2].device_time_us, 4294967296 + 704);
+  EXPECT_GT(prof[2].device_time_us, prof[1].device_time_us);
+  // A lost connection (maybe a device restart) starts the unwrapping afresh.
+  a.Interrupt(Status(StatusCode::kUnavailable, "closed"));
+  EXPECT_FALSE(a.Add(telegram(0, 100u), 0).has_value());
+  EXPECT_FALSE(a.Add(telegram(5, 2000u), 0).has_value());
+  done = a.Add(telegram(10, 3000u), 0);
+  ASSERT_TRUE(done.has_value() && done->ok());
+  EXPECT_EQ(done->value().profiles.front().device_time_us, 100);
+}
+
 TEST(SweepAssembler, LinearAxisAndAShortSweepFails) {
   SweepParams p;
   p.axis = SweepParams::Axis::kLinear;
