@@ -63,6 +63,8 @@ source:
     end: 38
     # how near start/end a profile opens/closes a sweep, and the allowed backlash [deg or m]
     tolerance: 0.5
+    # 0 = axis position from the encoder; else constant axis speed [deg/s or m/s], start to end
+    speed: 0
     # profiles a complete sweep must have; 0 = any
     expected_profiles: 0
     # a longer sweep fails (bounds memory)

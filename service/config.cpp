@@ -154,6 +154,8 @@ const std::vector<CellField>& CellFields() {
       D_("source.sweep.end", source.sweep.end, "last axis position of a sweep [deg or m]"),
       D_("source.sweep.tolerance", source.sweep.tolerance,
          "how near start/end a profile opens/closes a sweep, and the allowed backlash [deg or m]"),
+      D_("source.sweep.speed", source.sweep.speed,
+         "0 = axis position from the encoder; else constant axis speed [deg/s or m/s], start to end"),
       I_("source.sweep.expected_profiles", source.sweep.expected_profiles,
          "profiles a complete sweep must have; 0 = any"),
       I_("source.sweep.max_profiles", source.sweep.max_profiles,

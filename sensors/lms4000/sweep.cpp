@@ -31,6 +31,9 @@ Status SweepParams::Validate() const {
   if (!(tolerance > 0) || !(tolerance < half_span))
     return InvalidArgument("sweep.tolerance = " + Num(tolerance) + ", must be in (0, " +
                            Num(half_span) + ")");
+  if (!std::isfinite(speed) || (speed != 0 && (speed > 0) != (end > start)))
+    return InvalidArgument("sweep.speed = " + Num(speed) +
+                           ", must be 0 (encoder) or point from sweep.start to sweep.end");
   if (expected_profiles < 0)
     return InvalidArgument("sweep.expected_profiles = " + std::to_string(expected_profiles) +
                            ", must be >= 0");
@@ -49,7 +52,8 @@ Status SweepParams::Validate() const {
 
 Expected<ProfileRow> ConvertProfile(const LmdScanData& telegram,
                                     int64_t host_time_us,
-                                    const SweepParams& params) {
+                                    const SweepParams& params,
+                                    double axis_given) {
   const LmdChannel16* dist = telegram.FindChannel16("DIST");
   if (!dist)
     return DataLoss("LMDscandata telegram " + std::to_string(telegram.telegram_counter) +
@@ -60,17 +64,20 @@ Expected<ProfileRow> ConvertProfile(const LmdScanData& telegram,
   if ((rssi16 && rssi16->data.size() != n) || (rssi8 && rssi8->data.size() != n))
     return DataLoss("LMDscandata telegram " + std::to_string(telegram.telegram_counter) + ": " +
                     std::to_string(n) + " distances but a different number of RSSI values");
-  if (telegram.encoders.empty())
+  const bool from_encoder = params.speed == 0;
+  if (from_encoder && telegram.encoders.empty())
     return DataLoss("LMDscandata telegram " + std::to_string(telegram.telegram_counter) +
-                    " carries no encoder; a sweep needs the axis position");
+                    " carries no encoder; a sweep needs the axis position (or sweep.speed)");
 
   ProfileRow row;
   // The encoder field is u32 on the wire; the axis counts through 0, so read it as signed.
-  const int32_t ticks = static_cast<int32_t>(telegram.encoders[0].position_ticks);
+  const int32_t ticks =
+      telegram.encoders.empty() ? 0 : static_cast<int32_t>(telegram.encoders[0].position_ticks);
   row.info.encoder_ticks = ticks;
   row.info.device_time_us = telegram.time_since_startup_us;
   row.info.host_time_us = host_time_us;
-  const double axis = ticks / params.ticks_per_unit;
+  const double axis = from_encoder ? ticks / params.ticks_per_unit : axis_given;
+  row.axis = axis;
   const bool tilt = params.axis == SweepParams::Axis::kTilt;
   if (tilt)
     row.info.sweep_angle_rad = axis * kDeg;
@@ -114,8 +121,7 @@ SweepAssembler::SweepAssembler(const SweepParams& params) : params_(params) {
 }
 
 double SweepAssembler::Progress(const ProfileRow& row) const {
-  const double axis = row.info.encoder_ticks / params_.ticks_per_unit;
-  return params_.end > params_.start ? axis - params_.start : params_.start - axis;
+  return params_.end > params_.start ? row.axis - params_.start : params_.start - row.axis;
 }
 
 Status SweepAssembler::Fail(std::string message) {
@@ -152,8 +158,15 @@ Scan SweepAssembler::Publish() {
 
 std::optional<Expected<Scan>> SweepAssembler::Add(const LmdScanData& telegram,
                                                   int64_t host_time_us) {
-  auto row = ConvertProfile(telegram, host_time_us, params_);
-  if (row.ok()) row->info.device_time_us = UnwrapDeviceTime(telegram.time_since_startup_us);
+  const int64_t device_us = UnwrapDeviceTime(telegram.time_since_startup_us);
+  double axis = 0;
+  if (params_.speed != 0) {
+    // Constant speed: a profile outside a sweep opens the next one at `start`.
+    if (!in_sweep_) sweep_start_device_us_ = device_us;
+    axis = params_.start + params_.speed * static_cast<double>(device_us - sweep_start_device_us_) / 1e6;
+  }
+  auto row = ConvertProfile(telegram, host_time_us, params_, axis);
+  if (row.ok()) row->info.device_time_us = device_us;
   if (!row.ok()) {
     if (in_sweep_) return Expected<Scan>(Fail(row.status().message()));
     return std::nullopt;  // outside a sweep a bad telegram costs nothing

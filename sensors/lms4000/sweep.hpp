@@ -40,6 +40,11 @@ struct SweepParams {
   /// axis may move backwards inside a sweep [deg or m]; > 0 and < |end - start| / 2. Must exceed
   /// half the axis step between profiles (62 deg / 1200 profiles = 0.05 deg).
   double tolerance = 0.5;
+  /// 0: the axis position comes from the encoder in each telegram. Otherwise the axis moves at
+  /// this constant speed [deg/s or m/s], its sign pointing from start to end, and no encoder is
+  /// needed: a sweep starts at `start` with the first profile after the previous sweep ended
+  /// (sweeps back to back) and the position is start + speed x (device time since then).
+  double speed = 0;
   int expected_profiles = 0;  ///< profiles a complete sweep must have; 0 = any count; >= 0
   int max_profiles = 20000;   ///< a longer sweep fails (bounds memory: 20000 x 841 cells); >= 1
   double min_range_m = 0.0;   ///< shorter ranges -> kOutOfRange [m]; >= 0
@@ -51,14 +56,18 @@ struct SweepParams {
 /// The cells of one profile, converted (no sweep logic); used by SweepAssembler and by tests.
 /// Errors: no DIST channel, an RSSI channel of a different length, no encoder.
 struct ProfileRow {
+  double axis = 0;                    ///< axis position [deg or m]
   std::vector<pcl::PointXYZ> points;  ///< NaN for invalid cells
   std::vector<float> intensity;       ///< RSSI, 0 for invalid cells (0 everywhere without RSSI)
   std::vector<ReturnStatus> status;
   ProfileInfo info;
 };
+/// With params.speed != 0 the caller gives the axis position (`axis`, deg or m); otherwise
+/// it is read from the telegram's first encoder (an error without one).
 Expected<ProfileRow> ConvertProfile(const LmdScanData& telegram,
                                     int64_t host_time_us,
-                                    const SweepParams& params);
+                                    const SweepParams& params,
+                                    double axis = 0);
 
 /// Collects profiles into sweeps (state lives across calls, hence a class).
 class SweepAssembler {
@@ -92,6 +101,7 @@ class SweepAssembler {
   int64_t UnwrapDeviceTime(uint32_t raw);
 
   SweepParams params_;
+  int64_t sweep_start_device_us_ = 0;  ///< constant speed: device time of the sweep's start
   bool have_device_time_ = false;
   uint32_t last_device_time_ = 0;
   int64_t device_time_wraps_ = 0;

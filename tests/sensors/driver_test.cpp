@@ -373,6 +373,41 @@ TEST(SweepAssembler, DeviceClockIsUnwrappedAcrossItsThirtyTwoBitWrap) {
   EXPECT_EQ(done->value().profiles.front().device_time_us, 100);
 }
 
+TEST(SweepAssembler, ConstantSpeedAxisNeedsNoEncoder) {
+  SweepParams p;
+  p.start = -24;
+  p.end = 38;
+  p.speed = 31;  // deg/s: 62 deg in 2 s, 1200 profiles at 600 Hz
+  p.tolerance = 0.04;
+  ASSERT_TRUE(p.Validate().ok());
+  SweepAssembler a(p);
+  auto telegram = [](uint32_t device_us) {
+    LmdScanData t;  // no encoder block
+    t.channels16.push_back({"DIST1", 0.1F, 0.0F, 550000, 833, {10000}});
+    t.time_since_startup_us = device_us;
+    return t;
+  };
+  std::optional<Expected<Scan>> done;
+  int k = 0;
+  for (; k < 1300 && !done; ++k) {
+    done = a.Add(telegram(1'000'000 + static_cast<uint32_t>(std::lround(k * 1e6 / 600))), 0);
+  }
+  ASSERT_TRUE(done.has_value());
+  ASSERT_TRUE(done->ok()) << done->status().ToString();
+  const Scan& scan = done->value();
+  EXPECT_EQ(k, scan.rows());
+  EXPECT_NEAR(scan.rows(), 1200, 1);
+  EXPECT_NEAR(scan.profiles.front().sweep_angle_rad, -24 * M_PI / 180, 1e-9);
+  EXPECT_NEAR(scan.profiles[600].sweep_angle_rad, (-24 + 31.0) * M_PI / 180, 1e-4);
+  EXPECT_EQ(scan.profiles[600].encoder_ticks, 0);
+  // The next profile opens the next sweep at `start` again.
+  EXPECT_FALSE(a.Add(telegram(3'100'000), 0).has_value());
+  EXPECT_TRUE(a.in_sweep());
+  // A speed pointing away from `end` is refused.
+  p.speed = -31;
+  EXPECT_FALSE(p.Validate().ok());
+}
+
 TEST(SweepAssembler, LinearAxisAndAShortSweepFails) {
   SweepParams p;
   p.axis = SweepParams::Axis::kLinear;
