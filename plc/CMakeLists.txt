@@ -1,0 +1,13 @@
+# The PLC bridge (issue 7): register map, codec, handshake and the Modbus TCP server/client.
+# An adapter layer: depends on vision (status, pose conventions) and libmodbus, never on gRPC.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+add_library(stevedore_plc STATIC
+  register_map.cpp
+  codec.cpp
+  handshake.cpp
+)
+target_include_directories(stevedore_plc PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(stevedore_plc PUBLIC stevedore_pose Eigen3::Eigen PkgConfig::MODBUS
+  Threads::Threads)
+stevedore_set_warnings(stevedore_plc)
