@@ -6,6 +6,7 @@ add_library(stevedore_plc STATIC
   register_map.cpp
   codec.cpp
   handshake.cpp
+  modbus_server.cpp
 )
 target_include_directories(stevedore_plc PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stevedore_plc PUBLIC stevedore_pose Eigen3::Eigen PkgConfig::MODBUS

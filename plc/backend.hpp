@@ -14,21 +14,21 @@ namespace stevedore::plc {
 
 /// One pick target as the PLC sees it.
 struct PlcObject {
-  int rank = 0;         ///< pick order, 1 = first; 0 = the bridge numbers objects by position
-  int label = 0;        ///< class label, 0..65535 (0 = carton)
-  double score = 0;     ///< confidence, 0..1 (clamped on the wire)
-  uint16_t flags = 0;   ///< object_flag bits set by the backend (the bridge adds its own)
+  int rank = 0;        ///< pick order, 1 = first; 0 = the bridge numbers objects by position
+  int label = 0;       ///< class label, 0..65535 (0 = carton)
+  double score = 0;    ///< confidence, 0..1 (clamped on the wire)
+  uint16_t flags = 0;  ///< object_flag bits set by the backend (the bridge adds its own)
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  ///< T_frame_object [m]
-  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();        ///< width, height, depth [m], 0 = unknown
+  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();  ///< width, height, depth [m], 0 = unknown
 };
 
 /// A finished command as the PLC sees it. Defaults to "not run" (code kNone).
 struct PlcResult {
   ResultCode code = ResultCode::kNone;
-  uint32_t id = 0;              ///< the service's result id (gRPC), mirrored in result_id
+  uint32_t id = 0;                 ///< the service's result id (gRPC), mirrored in result_id
   std::vector<PlcObject> objects;  ///< in pick order
-  double processing_ms = 0;     ///< capture + detection time [ms]
-  int parameter_set = 0;        ///< parameter set the result was made with
+  double processing_ms = 0;        ///< capture + detection time [ms]
+  int parameter_set = 0;           ///< parameter set the result was made with
 };
 
 class PlcBackend {

@@ -46,7 +46,8 @@ int32_t ScaleToInt32(double value, double scale, bool* clamped = nullptr);
 using PoseSlots = std::array<int32_t, 7>;
 
 /// The 7 int32 of a pose (metres, rotation) in a convention; see the header comment.
-PoseSlots EncodePose(const Eigen::Isometry3d& pose, EulerConvention convention,
+PoseSlots EncodePose(const Eigen::Isometry3d& pose,
+                     EulerConvention convention,
                      bool* clamped = nullptr);
 /// Inverse of EncodePose (up to the resolution); INVALID_ARGUMENT for a zero quaternion.
 Expected<Eigen::Isometry3d> DecodePose(const PoseSlots& slots, EulerConvention convention);

@@ -166,7 +166,7 @@ void Handshake::Done(uint16_t seq, ResultCode code) {
 }
 
 void Handshake::SetResult(PlcResult result, Clock::time_point now) {
-  if (result_valid_) overrun_ = true;  // the PLC never acked the one we replace
+  if (result_valid_) overrun_ = true;               // the PLC never acked the one we replace
   if (++result_counter_ == 0) result_counter_ = 1;  // 0 means "no result"
   result_seq_ = result_counter_;
   result_ = std::move(result);
@@ -256,10 +256,10 @@ void Handshake::WriteHeader() {
   at(reg::kFrame) = static_cast<uint16_t>(config_.frame);
   at(reg::kActiveParameterSet) = static_cast<uint16_t>(std::clamp(active_parameter_set_, 0, 65535));
   at(reg::kPageSize) = static_cast<uint16_t>(config_.objects_per_page);
-  const auto age_ms = result_seq_ == 0 ? 0
-                                       : std::chrono::duration_cast<std::chrono::milliseconds>(
-                                             now_ - result_time_)
-                                             .count();
+  const auto age_ms =
+      result_seq_ == 0
+          ? 0
+          : std::chrono::duration_cast<std::chrono::milliseconds>(now_ - result_time_).count();
   PutU32(static_cast<uint32_t>(std::clamp<long long>(age_ms, 0, 0xFFFFFFFFll)), wo,
          &at(reg::kResultAgeMs));
   const double us = result_seq_ == 0 ? 0.0 : result_.processing_ms * 1000.0;

@@ -35,9 +35,9 @@ namespace stevedore::plc {
 struct HandshakeConfig {
   WordOrder word_order = WordOrder::kAbcd;  ///< 32-bit word order on the wire (abcd / cdab)
   EulerConvention orientation = EulerConvention::kZyxKukaAbc;  ///< orientation in the pose slots
-  Frame frame = Frame::kRobotBase;  ///< frame the backend's poses are in (shown in `frame`)
+  Frame frame = Frame::kRobotBase;      ///< frame the backend's poses are in (shown in `frame`)
   int objects_per_page = kObjectSlots;  ///< objects per page, 1..4 (1 = Pickit-style next object)
-  int watchdog_ms = 3000;  ///< plc_heartbeat timeout [ms], 0 = watchdog off; 100..600000
+  int watchdog_ms = 3000;         ///< plc_heartbeat timeout [ms], 0 = watchdog off; 100..600000
   int heartbeat_period_ms = 500;  ///< vision_heartbeat increment period [ms], 10..1000 (>= 1 Hz)
   /// "handshake.objects_per_page = 0, must be in 1..4" for the first bad field.
   Status Validate() const;

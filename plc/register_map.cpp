@@ -22,12 +22,18 @@ int RegisterCount(RegType type) {
 
 const char* RegTypeName(RegType type) {
   switch (type) {
-    case RegType::kU16: return "u16";
-    case RegType::kI16: return "i16";
-    case RegType::kU32: return "u32";
-    case RegType::kI32: return "i32";
-    case RegType::kPose7: return "pose7";
-    case RegType::kSize3: return "size3";
+    case RegType::kU16:
+      return "u16";
+    case RegType::kI16:
+      return "i16";
+    case RegType::kU32:
+      return "u32";
+    case RegType::kI32:
+      return "i32";
+    case RegType::kPose7:
+      return "pose7";
+    case RegType::kSize3:
+      return "size3";
   }
   return "?";
 }
@@ -36,36 +42,54 @@ const char* AccessName(Access access) { return access == Access::kReadWrite ? "r
 
 const char* ResultCodeName(ResultCode code) {
   switch (code) {
-    case ResultCode::kNone: return "none";
-    case ResultCode::kOk: return "ok";
-    case ResultCode::kNoObjects: return "no_objects";
-    case ResultCode::kCaptureFailed: return "capture_failed";
-    case ResultCode::kBusy: return "busy";
-    case ResultCode::kUnknownCommand: return "unknown_command";
-    case ResultCode::kBadParameter: return "bad_parameter";
-    case ResultCode::kNotCalibrated: return "not_calibrated";
-    case ResultCode::kInternalError: return "internal_error";
+    case ResultCode::kNone:
+      return "none";
+    case ResultCode::kOk:
+      return "ok";
+    case ResultCode::kNoObjects:
+      return "no_objects";
+    case ResultCode::kCaptureFailed:
+      return "capture_failed";
+    case ResultCode::kBusy:
+      return "busy";
+    case ResultCode::kUnknownCommand:
+      return "unknown_command";
+    case ResultCode::kBadParameter:
+      return "bad_parameter";
+    case ResultCode::kNotCalibrated:
+      return "not_calibrated";
+    case ResultCode::kInternalError:
+      return "internal_error";
   }
   return "?";
 }
 
 const char* StateName(State state) {
   switch (state) {
-    case State::kStarting: return "starting";
-    case State::kReady: return "ready";
-    case State::kBusy: return "busy";
-    case State::kDoneOk: return "done_ok";
-    case State::kDoneNotOk: return "done_not_ok";
-    case State::kError: return "error";
+    case State::kStarting:
+      return "starting";
+    case State::kReady:
+      return "ready";
+    case State::kBusy:
+      return "busy";
+    case State::kDoneOk:
+      return "done_ok";
+    case State::kDoneNotOk:
+      return "done_not_ok";
+    case State::kError:
+      return "error";
   }
   return "?";
 }
 
 const char* FrameName(Frame frame) {
   switch (frame) {
-    case Frame::kSensor: return "sensor";
-    case Frame::kRobotBase: return "robot_base";
-    case Frame::kContainer: return "container";
+    case Frame::kSensor:
+      return "sensor";
+    case Frame::kRobotBase:
+      return "robot_base";
+    case Frame::kContainer:
+      return "container";
   }
   return "?";
 }

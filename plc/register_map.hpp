@@ -43,11 +43,11 @@ const char* RegTypeName(RegType type);
 const char* AccessName(Access access);
 
 struct RegisterEntry {
-  int address = 0;             ///< first register, 0-based (40001 = 0)
-  std::string name;            ///< stable tag name, e.g. "command_seq", "obj0_pose"
+  int address = 0;   ///< first register, 0-based (40001 = 0)
+  std::string name;  ///< stable tag name, e.g. "command_seq", "obj0_pose"
   RegType type = RegType::kU16;
-  std::string unit;            ///< "" for codes and counters, "um", "mdeg|1e-6", "ms", ...
-  double scale = 1.0;          ///< register value = physical value * scale (1 for codes)
+  std::string unit;    ///< "" for codes and counters, "um", "mdeg|1e-6", "ms", ...
+  double scale = 1.0;  ///< register value = physical value * scale (1 for codes)
   Access access = Access::kReadOnly;
   std::string description;
 };
@@ -116,10 +116,10 @@ enum class State : uint16_t {
 
 /// Bits of register `status_bits`.
 namespace status_bit {
-inline constexpr uint16_t kReady = 1u << 0;         ///< accepts a command now (not busy)
-inline constexpr uint16_t kAck = 1u << 1;           ///< command ack_seq was accepted
-inline constexpr uint16_t kNack = 1u << 2;          ///< command ack_seq was rejected (see result_code)
-inline constexpr uint16_t kBusy = 1u << 3;          ///< a command is running
+inline constexpr uint16_t kReady = 1u << 0;  ///< accepts a command now (not busy)
+inline constexpr uint16_t kAck = 1u << 1;    ///< command ack_seq was accepted
+inline constexpr uint16_t kNack = 1u << 2;   ///< command ack_seq was rejected (see result_code)
+inline constexpr uint16_t kBusy = 1u << 3;   ///< a command is running
 inline constexpr uint16_t kResultValid = 1u << 4;   ///< a result is present and not yet acked
 inline constexpr uint16_t kError = 1u << 5;         ///< the last finished command failed
 inline constexpr uint16_t kWatchdogLost = 1u << 6;  ///< plc_heartbeat stopped changing

@@ -40,3 +40,4 @@ stevedore_add_test(sensors_emulator_test SOURCES sensors/emulator_test.cpp LIBS 
 stevedore_add_test(sensors_driver_test SOURCES sensors/driver_test.cpp LIBS stevedore_sensors_emulator stevedore_sim)
 stevedore_add_test(plc_codec_test SOURCES plc/codec_test.cpp LIBS stevedore_plc)
 stevedore_add_test(plc_handshake_test SOURCES plc/handshake_test.cpp LIBS stevedore_plc)
+stevedore_add_test(plc_modbus_server_test SOURCES plc/modbus_server_test.cpp LIBS stevedore_plc)

@@ -43,7 +43,7 @@ TEST(Codec, NegativeI32IsTwosComplement) {
 }
 
 TEST(Codec, RoundingIsHalfAwayFromZeroAndSaturates) {
-  EXPECT_EQ(ScaleToInt32(0.0000005, 1e6), 1);   // 0.5 um -> 1
+  EXPECT_EQ(ScaleToInt32(0.0000005, 1e6), 1);  // 0.5 um -> 1
   EXPECT_EQ(ScaleToInt32(-0.0000005, 1e6), -1);
   EXPECT_EQ(ScaleToInt32(0.00000049, 1e6), 0);
   EXPECT_EQ(ScaleToInt32(1.2345674, 1e6), 1234567);
@@ -98,8 +98,8 @@ TEST(Codec, PoseRegistersAbcdAndCdab) {
 TEST(Codec, RandomPosesRoundTripWithinResolution) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> pos(-5.0, 5.0), ang(-kPi, kPi);
-  for (EulerConvention conv : {EulerConvention::kZyxKukaAbc, EulerConvention::kXyzFixed,
-                               EulerConvention::kQuaternion}) {
+  for (EulerConvention conv :
+       {EulerConvention::kZyxKukaAbc, EulerConvention::kXyzFixed, EulerConvention::kQuaternion}) {
     for (int i = 0; i < 500; ++i) {
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.linear() = RotationFromZyx(ang(rng), ang(rng) / 2, ang(rng));

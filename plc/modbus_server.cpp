@@ -1,0 +1,398 @@
+#include "plc/modbus_server.hpp"
+
+#include <arpa/inet.h>
+#include <modbus/modbus.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/eventfd.h>
+#include <sys/select.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <vector>
+
+namespace stevedore::plc {
+
+namespace {
+
+constexpr int kMbapSize = 7;  // transaction id, protocol id, length, unit id
+
+Status RangeError(const std::string& field, long long value, const std::string& bound) {
+  return OutOfRange("modbus." + field + " = " + std::to_string(value) + ", must be " + bound);
+}
+
+uint16_t Be16(const uint8_t* p) { return static_cast<uint16_t>((p[0] << 8) | p[1]); }
+
+/// The exception code for a request whose counts are out of the Modbus limits, 0 if none.
+/// libmodbus 3.1.6 finds these too, but answers them after sleeping the response timeout and
+/// flushing the socket, which would stall every other client on the single Modbus thread.
+int BadCountException(const uint8_t* req, int length) {
+  const uint8_t* pdu = req + kMbapSize;
+  const int pdu_len = length - kMbapSize;
+  if (pdu_len < 5) return 0;
+  const int n = Be16(pdu + 3);
+  switch (pdu[0]) {
+    case MODBUS_FC_READ_HOLDING_REGISTERS:
+    case MODBUS_FC_READ_INPUT_REGISTERS:
+      return n < 1 || n > MODBUS_MAX_READ_REGISTERS ? MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE : 0;
+    case MODBUS_FC_READ_COILS:
+    case MODBUS_FC_READ_DISCRETE_INPUTS:
+      return n < 1 || n > MODBUS_MAX_READ_BITS ? MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE : 0;
+    case MODBUS_FC_WRITE_MULTIPLE_REGISTERS:
+      return n < 1 || n > MODBUS_MAX_WRITE_REGISTERS || pdu_len < 6 || pdu[5] != 2 * n
+                 ? MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE
+                 : 0;
+    case MODBUS_FC_WRITE_MULTIPLE_COILS:
+      return n < 1 || n > MODBUS_MAX_WRITE_BITS ? MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE : 0;
+    case MODBUS_FC_WRITE_AND_READ_REGISTERS: {
+      if (pdu_len < 10) return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
+      const int nw = Be16(pdu + 7);
+      return n < 1 || n > MODBUS_MAX_WR_READ_REGISTERS || nw < 1 ||
+                     nw > MODBUS_MAX_WR_WRITE_REGISTERS || pdu[9] != 2 * nw
+                 ? MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE
+                 : 0;
+    }
+    default:
+      return 0;
+  }
+}
+
+/// The register range a write request touches, if it is a write with a plausible count (libmodbus
+/// itself answers exception 03 to implausible counts).
+struct WriteRange {
+  int address = 0;
+  int count = 0;
+};
+std::optional<WriteRange> WriteRangeOf(const uint8_t* req, int length) {
+  const uint8_t* pdu = req + kMbapSize;
+  const int pdu_len = length - kMbapSize;
+  if (pdu_len < 5) return std::nullopt;
+  switch (pdu[0]) {
+    case MODBUS_FC_WRITE_SINGLE_REGISTER:
+    case MODBUS_FC_MASK_WRITE_REGISTER:
+      return WriteRange{Be16(pdu + 1), 1};
+    case MODBUS_FC_WRITE_MULTIPLE_REGISTERS: {
+      const int n = Be16(pdu + 3);
+      if (n < 1 || n > MODBUS_MAX_WRITE_REGISTERS) return std::nullopt;
+      return WriteRange{Be16(pdu + 1), n};
+    }
+    case MODBUS_FC_WRITE_AND_READ_REGISTERS: {
+      if (pdu_len < 9) return std::nullopt;
+      const int n = Be16(pdu + 7);
+      if (n < 1 || n > MODBUS_MAX_WR_WRITE_REGISTERS) return std::nullopt;
+      return WriteRange{Be16(pdu + 5), n};
+    }
+    default:
+      return std::nullopt;
+  }
+}
+
+}  // namespace
+
+Status ModbusServerConfig::Validate() const {
+  in_addr addr{};
+  if (inet_pton(AF_INET, listen_host.c_str(), &addr) != 1)
+    return InvalidArgument("modbus.listen_host = '" + listen_host +
+                           "', must be an IPv4 address such as 0.0.0.0 or 127.0.0.1");
+  if (listen_port < 0 || listen_port > 65535)
+    return RangeError("listen_port", listen_port, "in 0..65535");
+  if (max_connections < 1 || max_connections > 64)
+    return RangeError("max_connections", max_connections, "in 1..64");
+  if (byte_timeout_ms < 1 || byte_timeout_ms > 10000)
+    return RangeError("byte_timeout_ms", byte_timeout_ms, "in 1..10000");
+  if (idle_timeout_ms != 0 && idle_timeout_ms < 100)
+    return RangeError("idle_timeout_ms", idle_timeout_ms, "0 (never) or >= 100");
+  if (sensor_poll_ms < 10 || sensor_poll_ms > 60000)
+    return RangeError("sensor_poll_ms", sensor_poll_ms, "in 10..60000");
+  return handshake.Validate();
+}
+
+struct ModbusServer::Impl {
+  using Clock = Handshake::Clock;
+  struct Client {
+    int fd = -1;
+    Clock::time_point last_request;
+  };
+
+  Impl(const ModbusServerConfig& c, PlcBackend* b)
+      : config(c), backend(b), handshake(c.handshake, Clock::now()) {}
+  ~Impl() {
+    for (const Client& c : clients) ::close(c.fd);
+    if (listen_fd >= 0) ::close(listen_fd);
+    if (wake_fd >= 0) ::close(wake_fd);
+    if (mapping) modbus_mapping_free(mapping);
+    if (ctx) modbus_free(ctx);
+  }
+
+  ModbusServerConfig config;
+  PlcBackend* backend;
+  int listen_fd = -1;
+  int wake_fd = -1;
+  modbus_t* ctx = nullptr;
+  modbus_mapping_t* mapping = nullptr;
+  std::vector<Client> clients;  // Modbus thread only
+
+  mutable std::mutex mu;  // guards handshake, pending, stats, stop
+  std::condition_variable work_cv;
+  Handshake handshake;
+  std::optional<Work> pending;
+  ModbusServerStats stats;
+  bool stop = false;
+  std::atomic<bool> stop_flag{false};
+};
+
+Expected<std::unique_ptr<ModbusServer>> ModbusServer::Start(const ModbusServerConfig& config,
+                                                            PlcBackend* backend) {
+  if (Status s = config.Validate(); !s.ok()) return s;
+  if (!backend) return InvalidArgument("ModbusServer::Start: backend is null");
+  auto impl = std::make_unique<Impl>(config, backend);
+  impl->handshake.SetSensorOk(backend->SensorOk());
+
+  impl->listen_fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (impl->listen_fd < 0)
+    return Status(StatusCode::kUnavailable, std::string("socket: ") + std::strerror(errno));
+  const int one = 1;
+  ::setsockopt(impl->listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(config.listen_port));
+  inet_pton(AF_INET, config.listen_host.c_str(), &addr.sin_addr);
+  if (::bind(impl->listen_fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 ||
+      ::listen(impl->listen_fd, 16) != 0)
+    return Status(StatusCode::kUnavailable, "modbus: cannot listen on " + config.listen_host + ":" +
+                                                std::to_string(config.listen_port) + ": " +
+                                                std::strerror(errno));
+  socklen_t len = sizeof(addr);
+  ::getsockname(impl->listen_fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  const uint16_t port = ntohs(addr.sin_port);
+
+  impl->wake_fd = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+  // The context only frames requests and replies; its sockets are set per request.
+  impl->ctx = modbus_new_tcp("127.0.0.1", port);
+  impl->mapping = modbus_mapping_new_start_address(0, 0, 0, 0, 0, kRegisterCount, 0, 0);
+  if (impl->wake_fd < 0 || !impl->ctx || !impl->mapping)
+    return Internal("modbus: cannot allocate the context, mapping or eventfd");
+  const uint32_t bt_s = static_cast<uint32_t>(config.byte_timeout_ms / 1000);
+  const uint32_t bt_us = static_cast<uint32_t>((config.byte_timeout_ms % 1000) * 1000);
+  modbus_set_byte_timeout(impl->ctx, bt_s, bt_us);
+  // select() said the socket is readable, so the first byte is there or the peer closed; the
+  // indication timeout only bounds a wake-up without data.
+  modbus_set_indication_timeout(impl->ctx, bt_s, bt_us);
+  // libmodbus sleeps this long before some exception replies; keep it negligible (see
+  // BadCountException for the cases we answer ourselves).
+  modbus_set_response_timeout(impl->ctx, 0, 1000);
+
+  std::unique_ptr<ModbusServer> server(new ModbusServer(std::move(impl)));
+  server->port_ = port;
+  server->modbus_thread_ = std::thread([s = server.get()] { s->ModbusLoop(); });
+  server->worker_thread_ = std::thread([s = server.get()] { s->WorkerLoop(); });
+  return server;
+}
+
+ModbusServer::ModbusServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+ModbusServer::~ModbusServer() { Stop(); }
+
+void ModbusServer::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    impl_->stop = true;
+  }
+  impl_->stop_flag = true;
+  const uint64_t one = 1;
+  if (impl_->wake_fd >= 0) (void)!::write(impl_->wake_fd, &one, sizeof(one));
+  impl_->work_cv.notify_all();
+  if (modbus_thread_.joinable()) modbus_thread_.join();
+  if (worker_thread_.joinable()) worker_thread_.join();
+}
+
+void ModbusServer::PublishResult(PlcResult result) {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->handshake.Publish(std::move(result), Impl::Clock::now());
+}
+
+ModbusServerStats ModbusServer::stats() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->stats;
+}
+
+Handshake::VisionBlock ModbusServer::VisionBlock() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->handshake.vision();
+}
+
+std::optional<PoseSlots> ModbusServer::LatchedRobotPose() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->handshake.latched_robot_pose();
+}
+
+void ModbusServer::ModbusLoop() {
+  Impl& s = *impl_;
+  using Clock = Impl::Clock;
+  // Serves one request of `fd`; false when the connection must close (`dropped`: our decision).
+  auto serve = [&s](int fd, bool* dropped) {
+    uint8_t req[MODBUS_TCP_MAX_ADU_LENGTH];
+    modbus_set_socket(s.ctx, fd);
+    const int n = modbus_receive(s.ctx, req);
+    if (n < 0) {
+      *dropped = errno != ECONNRESET;  // libmodbus reports a peer close as ECONNRESET
+      return false;
+    }
+    if (n < kMbapSize + 1 || Be16(req + 2) != 0 || Be16(req + 4) != n - 6) {
+      *dropped = true;  // not Modbus TCP, or a frame we cannot delimit: resync is impossible
+      return false;
+    }
+    if (const int exc = BadCountException(req, n)) {
+      {
+        std::lock_guard<std::mutex> lock(s.mu);
+        ++s.stats.requests;
+      }
+      return modbus_reply_exception(s.ctx, req, exc) >= 0;
+    }
+    const std::optional<WriteRange> write = WriteRangeOf(req, n);
+    if (write && write->address + write->count > kPlcBlockStart + kPlcBlockSize) {
+      {
+        std::lock_guard<std::mutex> lock(s.mu);
+        ++s.stats.read_only_rejections;
+        ++s.stats.requests;
+      }
+      return modbus_reply_exception(s.ctx, req, MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS) >= 0;
+    }
+    {
+      // One locked copy: whatever this request reads comes from one handshake state.
+      std::lock_guard<std::mutex> lock(s.mu);
+      s.handshake.Tick(Clock::now());
+      std::copy(s.handshake.vision().begin(), s.handshake.vision().end(),
+                s.mapping->tab_registers + kVisionBlockStart);
+      ++s.stats.requests;
+    }
+    if (modbus_reply(s.ctx, req, n, s.mapping) < 0) {
+      *dropped = errno != ECONNRESET && errno != EPIPE;
+      return false;
+    }
+    if (write) {
+      std::lock_guard<std::mutex> lock(s.mu);
+      std::optional<Work> work = s.handshake.OnPlcBlock(s.mapping->tab_registers, Clock::now());
+      if (work) {
+        s.pending = *work;
+        s.work_cv.notify_one();
+      }
+    }
+    return true;
+  };
+
+  while (!s.stop_flag) {
+    fd_set rd;
+    FD_ZERO(&rd);
+    FD_SET(s.listen_fd, &rd);
+    FD_SET(s.wake_fd, &rd);
+    int max_fd = std::max(s.listen_fd, s.wake_fd);
+    for (const auto& c : s.clients) {
+      FD_SET(c.fd, &rd);
+      max_fd = std::max(max_fd, c.fd);
+    }
+    // Wake at least every 20 ms: heartbeat and watchdog advance without any request.
+    timeval tv{0, 20000};
+    const int ready = ::select(max_fd + 1, &rd, nullptr, nullptr, &tv);
+    if (ready < 0 && errno != EINTR) break;
+    const Clock::time_point now = Clock::now();
+    {
+      std::lock_guard<std::mutex> lock(s.mu);
+      s.handshake.Tick(now);
+    }
+    if (ready <= 0) FD_ZERO(&rd);
+    if (FD_ISSET(s.wake_fd, &rd)) break;
+    for (size_t i = 0; i < s.clients.size();) {
+      Impl::Client& c = s.clients[i];
+      bool close_it = false;
+      bool dropped = false;
+      if (FD_ISSET(c.fd, &rd)) {
+        close_it = !serve(c.fd, &dropped);
+        c.last_request = Clock::now();
+      } else if (s.config.idle_timeout_ms > 0 &&
+                 now - c.last_request > std::chrono::milliseconds(s.config.idle_timeout_ms)) {
+        close_it = dropped = true;
+      }
+      if (close_it) {
+        ::close(c.fd);
+        {
+          std::lock_guard<std::mutex> lock(s.mu);
+          ++(dropped ? s.stats.connections_dropped : s.stats.connections_closed);
+        }
+        s.clients.erase(s.clients.begin() + static_cast<long>(i));
+      } else {
+        ++i;
+      }
+    }
+    // Accept after serving, so a slot freed by a close in this round is free for a newcomer.
+    if (FD_ISSET(s.listen_fd, &rd)) {
+      const int fd = ::accept4(s.listen_fd, nullptr, nullptr, SOCK_CLOEXEC);
+      if (fd >= 0) {
+        std::lock_guard<std::mutex> lock(s.mu);
+        if (static_cast<int>(s.clients.size()) >= s.config.max_connections) {
+          ::close(fd);
+          ++s.stats.connections_refused;
+        } else {
+          const int one = 1;
+          ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
+          s.clients.push_back({fd, now});
+          ++s.stats.connections_accepted;
+        }
+      }
+    }
+    std::lock_guard<std::mutex> lock(s.mu);
+    s.stats.open_connections = static_cast<int>(s.clients.size());
+  }
+}
+
+void ModbusServer::WorkerLoop() {
+  Impl& s = *impl_;
+  std::unique_lock<std::mutex> lock(s.mu);
+  while (!s.stop) {
+    s.work_cv.wait_for(lock, std::chrono::milliseconds(s.config.sensor_poll_ms),
+                       [&s] { return s.stop || s.pending.has_value(); });
+    if (s.stop) break;
+    std::optional<Work> work = std::move(s.pending);
+    s.pending.reset();
+    lock.unlock();
+    PlcResult result;
+    bool sensor_ok = false;
+    // The backend must not throw; if it does anyway, the PLC sees internal_error, not a dead
+    // server.
+    try {
+      if (work) {
+        switch (work->command) {
+          case Command::kCaptureDetect:
+            result = s.backend->CaptureAndDetect(work->parameter_set);
+            break;
+          case Command::kDetectLast:
+            result = s.backend->DetectLast(work->parameter_set);
+            break;
+          case Command::kSelectParameterSet: {
+            const Status st = s.backend->SelectParameterSet(work->parameter_set);
+            result.code = st.ok() ? ResultCode::kOk : ResultCode::kBadParameter;
+            break;
+          }
+          default:
+            result.code = ResultCode::kInternalError;
+        }
+      }
+      sensor_ok = s.backend->SensorOk();
+    } catch (...) {
+      result = PlcResult{};
+      result.code = ResultCode::kInternalError;
+    }
+    lock.lock();
+    const auto now = Impl::Clock::now();
+    if (work) {
+      s.handshake.OnWorkDone(*work, std::move(result), now);
+      ++s.stats.commands_run;
+    }
+    s.handshake.SetSensorOk(sensor_ok);
+  }
+}
+
+}  // namespace stevedore::plc

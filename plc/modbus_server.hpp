@@ -1,0 +1,91 @@
+#pragma once
+// Stevedore as the Modbus TCP server the PLC polls (issue 7).
+//
+// Threads: one Modbus thread owns the libmodbus context, the listening socket and every client
+// socket (select() over all of them, one request answered at a time); one worker thread runs the
+// backend's blocking commands. The Handshake sits under a mutex shared by both and by
+// PublishResult. Before each request the Modbus thread copies the vision block out of the
+// Handshake in one locked step, so a single read of 100..219 always returns one result's status
+// and page, never a mix (the torn-block guarantee).
+//
+// Requests: FC03 reads anywhere in 0..219 (addresses 32..99 are reserved and read 0); FC06/16/
+// 22/23 writes only into 0..31, anything touching 32..219 gets exception 02 (illegal data
+// address) and changes nothing. libmodbus answers the rest (count > 125: exception 03, unknown
+// function: 01, coils/inputs: 02). A frame whose MBAP header is inconsistent (protocol id != 0,
+// length field != bytes received) or that stalls longer than byte_timeout_ms mid-frame closes
+// that connection only.
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "plc/backend.hpp"
+#include "plc/handshake.hpp"
+
+namespace stevedore::plc {
+
+struct ModbusServerConfig {
+  std::string listen_host = "0.0.0.0";  ///< IPv4 address to bind ("127.0.0.1": loopback only)
+  int listen_port = 502;                ///< TCP port, 0..65535; 0 = ephemeral (tests: port())
+  int max_connections = 4;    ///< simultaneous PLC connections, 1..64; more are accepted and closed
+  int byte_timeout_ms = 100;  ///< longest gap inside one request [ms], 1..10000; then: dropped
+  int idle_timeout_ms = 60000;  ///< close a connection silent this long [ms] (a PLC that lost
+                                ///< power leaves a half-open socket); 0 = never, else >= 100
+  int sensor_poll_ms = 500;     ///< how often the idle worker asks the backend SensorOk() [ms],
+                                ///< 10..60000
+  HandshakeConfig handshake;    ///< word order, orientation, frame, page size, watchdog
+  /// "modbus.listen_port = 70000, must be in 0..65535" for the first bad field.
+  Status Validate() const;
+};
+
+struct ModbusServerStats {
+  uint64_t connections_accepted = 0;
+  uint64_t connections_refused = 0;   ///< over max_connections
+  uint64_t connections_dropped = 0;   ///< malformed frame, timeout mid-frame or idle timeout
+  uint64_t connections_closed = 0;    ///< closed by the peer
+  uint64_t requests = 0;              ///< well-formed requests answered
+  uint64_t read_only_rejections = 0;  ///< writes into the read-only block (exception 02)
+  uint64_t commands_run = 0;          ///< backend commands finished by the worker
+  int open_connections = 0;
+};
+
+class ModbusServer {
+ public:
+  /// Validates `config`, binds and starts both threads; `backend` must outlive the server.
+  /// UNAVAILABLE when the address cannot be bound.
+  static Expected<std::unique_ptr<ModbusServer>> Start(const ModbusServerConfig& config,
+                                                       PlcBackend* backend);
+  ~ModbusServer();
+  ModbusServer(const ModbusServer&) = delete;
+  ModbusServer& operator=(const ModbusServer&) = delete;
+
+  /// The bound port (the ephemeral one when listen_port was 0).
+  uint16_t port() const { return port_; }
+  /// Shows `result` to the PLC as a new result (see Handshake::Publish). Thread-safe.
+  void PublishResult(PlcResult result);
+  ModbusServerStats stats() const;
+  /// A copy of the vision block as the next read would see it. Thread-safe.
+  Handshake::VisionBlock VisionBlock() const;
+  /// The robot pose the PLC latched with the last capture command, if it sent one.
+  std::optional<PoseSlots> LatchedRobotPose() const;
+  /// Stops both threads and closes every socket; waits for a running backend call. Idempotent.
+  void Stop();
+
+ private:
+  struct Impl;
+  explicit ModbusServer(std::unique_ptr<Impl> impl);
+  void ModbusLoop();
+  void WorkerLoop();
+
+  std::unique_ptr<Impl> impl_;
+  uint16_t port_ = 0;
+  std::thread modbus_thread_;
+  std::thread worker_thread_;
+};
+
+}  // namespace stevedore::plc

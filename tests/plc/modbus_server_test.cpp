@@ -1,0 +1,369 @@
+// The real ModbusServer on a loopback port, driven by a libmodbus client (the PLC) and by raw
+// sockets where the exact bytes on the wire matter.
+#include "plc/modbus_server.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "plc/codec.hpp"
+#include "tests/plc/fake_backend.hpp"
+#include "tests/plc/modbus_test_client.hpp"
+
+namespace stevedore::plc {
+namespace {
+
+using testing::At;
+using testing::FakeBackend;
+using testing::PlcClient;
+using testing::RawSocket;
+using testing::ReadRequest;
+
+ModbusServerConfig LoopbackConfig() {
+  ModbusServerConfig c;
+  c.listen_host = "127.0.0.1";
+  c.listen_port = 0;
+  return c;
+}
+
+std::unique_ptr<ModbusServer> StartServer(PlcBackend* backend,
+                                          ModbusServerConfig config = LoopbackConfig()) {
+  auto s = ModbusServer::Start(config, backend);
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return s.ok() ? std::move(*s) : nullptr;
+}
+
+/// The pose slots an independent encoder would write: round half away from zero of um / mdeg.
+PoseSlots ExpectedSlots(const Eigen::Isometry3d& T) {
+  const Eigen::Vector3d abc = ZyxFromRotation(T.linear()) * (180000.0 / M_PI);
+  const Eigen::Vector3d t = T.translation() * 1e6;
+  return {static_cast<int32_t>(std::llround(t.x())),
+          static_cast<int32_t>(std::llround(t.y())),
+          static_cast<int32_t>(std::llround(t.z())),
+          static_cast<int32_t>(std::llround(abc[0])),
+          static_cast<int32_t>(std::llround(abc[1])),
+          static_cast<int32_t>(std::llround(abc[2])),
+          0};
+}
+
+TEST(ModbusServerConfigTest, DefaultsValidateAndErrorsNameTheField) {
+  EXPECT_TRUE(ModbusServerConfig{}.Validate().ok());
+  ModbusServerConfig c;
+  c.listen_port = 70000;
+  EXPECT_NE(c.Validate().message().find("modbus.listen_port = 70000"), std::string::npos);
+  c = {};
+  c.listen_host = "plc.local";
+  EXPECT_NE(c.Validate().message().find("listen_host"), std::string::npos);
+  c = {};
+  c.max_connections = 0;
+  EXPECT_NE(c.Validate().message().find("max_connections"), std::string::npos);
+  c = {};
+  c.handshake.objects_per_page = 0;
+  EXPECT_NE(c.Validate().message().find("objects_per_page"), std::string::npos);
+}
+
+TEST(ModbusServerTest, BusyPortIsUnavailable) {
+  FakeBackend backend;
+  auto first = StartServer(&backend);
+  ModbusServerConfig c = LoopbackConfig();
+  c.listen_port = first->port();
+  auto second = ModbusServer::Start(c, &backend);
+  ASSERT_FALSE(second.ok());
+  EXPECT_EQ(second.status().code(), StatusCode::kUnavailable);
+}
+
+TEST(ModbusServerTest, FullHandshakeCycleAndPosesToTheMicrometre) {
+  FakeBackend backend(6);
+  auto server = StartServer(&backend);
+  PlcClient plc(server->port());
+  ASSERT_TRUE(plc.connected());
+  backend.Hold();
+  ASSERT_TRUE(plc.Command(Command::kCaptureDetect, 1, 2));
+  auto v = plc.PollUntil([](const auto& b) { return At(b, reg::kAckSeq) == 1; });
+  EXPECT_TRUE(At(v, reg::kStatusBits) & status_bit::kAck);
+  EXPECT_TRUE(At(v, reg::kStatusBits) & status_bit::kBusy);
+  EXPECT_EQ(At(v, reg::kState), static_cast<uint16_t>(State::kBusy));
+  EXPECT_EQ(At(v, reg::kDoneSeq), 0);
+  backend.Release();
+  v = plc.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 1; });
+  EXPECT_EQ(At(v, reg::kState), static_cast<uint16_t>(State::kDoneOk));
+  EXPECT_EQ(At(v, reg::kResultCode), static_cast<uint16_t>(ResultCode::kOk));
+  EXPECT_TRUE(At(v, reg::kStatusBits) & status_bit::kResultValid);
+  EXPECT_EQ(At(v, reg::kObjectCount), 6);
+  EXPECT_EQ(At(v, reg::kObjectsInPage), 4);
+  EXPECT_EQ(At(v, reg::kActiveParameterSet), 2);
+
+  const std::vector<PlcResult> sent = backend.results();
+  ASSERT_EQ(sent.size(), 1u);
+  EXPECT_EQ(GetU32(&v[reg::kResultId - kVisionBlockStart], WordOrder::kAbcd), sent[0].id);
+  auto check_page = [&](const std::vector<uint16_t>& b, int first, int count) {
+    for (int slot = 0; slot < count; ++slot) {
+      const PlcObject& o = sent[0].objects[first + slot];
+      EXPECT_EQ(At(b, ObjectAddress(slot, reg::kObjRank)), o.rank);
+      EXPECT_EQ(At(b, ObjectAddress(slot, reg::kObjScore)), std::lround(o.score * 1e4));
+      const PoseSlots got =
+          GetPose(&b[ObjectAddress(slot, reg::kObjPose) - kVisionBlockStart], WordOrder::kAbcd);
+      EXPECT_EQ(got, ExpectedSlots(o.pose)) << "object " << first + slot;
+      EXPECT_EQ(
+          GetI32(&b[ObjectAddress(slot, reg::kObjSize) - kVisionBlockStart], WordOrder::kAbcd),
+          std::llround(o.size_m.x() * 1e6));
+    }
+  };
+  check_page(v, 0, 4);
+
+  ASSERT_TRUE(plc.Command(Command::kNextPage, 2));
+  v = plc.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 2; });
+  EXPECT_EQ(At(v, reg::kPageIndex), 1);
+  EXPECT_EQ(At(v, reg::kObjectsInPage), 2);
+  EXPECT_EQ(At(v, reg::kObjectsRemaining), 0);
+  check_page(v, 4, 2);
+  EXPECT_EQ(At(v, ObjectAddress(2, reg::kObjRank)), 0);
+
+  ASSERT_TRUE(plc.Write(reg::kResultAckSeq, {At(v, reg::kResultSeq)}));
+  v = plc.PollUntil(
+      [](const auto& b) { return !(At(b, reg::kStatusBits) & status_bit::kResultValid); });
+  EXPECT_EQ(At(v, reg::kState), static_cast<uint16_t>(State::kReady));
+}
+
+TEST(ModbusServerTest, WireBytesOfA32BitValueAbcdAndCdab) {
+  for (WordOrder order : {WordOrder::kAbcd, WordOrder::kCdab}) {
+    FakeBackend backend;
+    ModbusServerConfig c = LoopbackConfig();
+    c.handshake.word_order = order;
+    auto server = StartServer(&backend, c);
+    PlcResult r;
+    r.code = ResultCode::kOk;
+    r.id = 0x12345678;
+    PlcObject o;
+    o.pose.translation() = Eigen::Vector3d(-0.000002, 0, 0);  // -2 um = 0xFFFFFFFE
+    r.objects.push_back(o);
+    server->PublishResult(r);
+    RawSocket sock(server->port());
+    ASSERT_TRUE(sock.connected());
+    ASSERT_TRUE(sock.Send(ReadRequest(0x0102, reg::kResultId, 2)));
+    const std::vector<uint8_t> want_abcd = {0x01, 0x02, 0,    0,    0,    7,   1,
+                                            0x03, 4,    0x12, 0x34, 0x56, 0x78};
+    const std::vector<uint8_t> want_cdab = {0x01, 0x02, 0,    0,    0,    7,   1,
+                                            0x03, 4,    0x56, 0x78, 0x12, 0x34};
+    EXPECT_EQ(sock.Recv(13), order == WordOrder::kAbcd ? want_abcd : want_cdab);
+    ASSERT_TRUE(sock.Send(ReadRequest(0x0103, ObjectAddress(0, reg::kObjPose), 2)));
+    const std::vector<uint8_t> want_x = {0x01, 0x03, 0,    0,    0,    7,   1,
+                                         0x03, 4,    0xFF, 0xFF, 0xFF, 0xFE};
+    const std::vector<uint8_t> want_x_cdab = {0x01, 0x03, 0,    0,    0,    7,   1,
+                                              0x03, 4,    0xFF, 0xFE, 0xFF, 0xFF};
+    EXPECT_EQ(sock.Recv(13), order == WordOrder::kAbcd ? want_x : want_x_cdab);
+  }
+}
+
+TEST(ModbusServerTest, WriteToReadOnlyBlockIsException02AndChangesNothing) {
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  PlcClient plc(server->port());
+  ASSERT_TRUE(plc.connected());
+  uint16_t one = 1;
+  EXPECT_EQ(modbus_write_register(plc.ctx(), reg::kState, 1), -1);
+  EXPECT_EQ(errno, EMBXILADD);
+  ASSERT_TRUE(plc.Write(30, {7, 8}));
+  // A write straddling the boundary 31/32 is refused as a whole.
+  const uint16_t vals[3] = {1, 2, 3};
+  EXPECT_EQ(modbus_write_registers(plc.ctx(), 30, 3, vals), -1);
+  EXPECT_EQ(errno, EMBXILADD);
+  EXPECT_EQ(plc.Read(30, 2), (std::vector<uint16_t>{7, 8}));
+  EXPECT_EQ(modbus_write_registers(plc.ctx(), 219, 1, &one), -1);
+  EXPECT_EQ(errno, EMBXILADD);
+  // Read/write FC23 whose write part hits the read-only block.
+  uint16_t out[2];
+  EXPECT_EQ(modbus_write_and_read_registers(plc.ctx(), 100, 1, &one, 0, 2, out), -1);
+  EXPECT_EQ(errno, EMBXILADD);
+  // Past the map: also 02; and the connection still serves.
+  EXPECT_TRUE(plc.Read(220, 1).empty());
+  EXPECT_EQ(errno, EMBXILADD);
+  EXPECT_EQ(At(plc.ReadVision(), reg::kInterfaceVersionReg), kInterfaceVersion);
+  EXPECT_EQ(server->stats().read_only_rejections, 4u);
+}
+
+TEST(ModbusServerTest, OversizeReadIsException03OnTheWire) {
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  RawSocket sock(server->port());
+  ASSERT_TRUE(sock.Send(ReadRequest(9, 100, 126)));
+  EXPECT_EQ(sock.Recv(9), (std::vector<uint8_t>{0, 9, 0, 0, 0, 3, 1, 0x83, 0x03}));
+  ASSERT_TRUE(sock.Send(ReadRequest(10, 100, 0)));
+  EXPECT_EQ(sock.Recv(9), (std::vector<uint8_t>{0, 10, 0, 0, 0, 3, 1, 0x83, 0x03}));
+  ASSERT_TRUE(sock.Send(ReadRequest(11, 100, 120)));  // the whole block: fine
+  const auto ok = sock.Recv(9 + 240);
+  ASSERT_EQ(ok.size(), 249u);
+  EXPECT_EQ(ok[8], 240);
+  EXPECT_EQ(ok[9] << 8 | ok[10], kInterfaceVersion);
+}
+
+TEST(ModbusServerTest, GarbageDropsThatConnectionOnlyAndTruncatedFramesTimeOut) {
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  PlcClient good(server->port());
+  ASSERT_TRUE(good.connected());
+  {
+    RawSocket bad(server->port());
+    ASSERT_TRUE(bad.Send({'G', 'E', 'T', ' ', '/', ' ', 'H', 'T', 'T', 'P', '/', '1', '.', '1',
+                          '\r', '\n', '\r', '\n'}));
+    EXPECT_TRUE(bad.ClosedByPeer());
+  }
+  {
+    // MBAP length field lying about the PDU size.
+    RawSocket bad(server->port());
+    std::vector<uint8_t> req = ReadRequest(1, 100, 1);
+    req[5] = 60;
+    ASSERT_TRUE(bad.Send(req));
+    EXPECT_TRUE(bad.ClosedByPeer());
+  }
+  {
+    RawSocket stalled(server->port());
+    ASSERT_TRUE(stalled.Send({0, 1, 0, 0, 0, 6, 1, 0x03}));  // then nothing
+    EXPECT_TRUE(stalled.ClosedByPeer());
+  }
+  EXPECT_EQ(At(good.ReadVision(), reg::kInterfaceVersionReg), kInterfaceVersion);
+  EXPECT_EQ(server->stats().connections_dropped, 3u);
+}
+
+TEST(ModbusServerTest, UnknownCommandIsNackedWithResultCodeNotAFault) {
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  PlcClient plc(server->port());
+  ASSERT_TRUE(plc.Command(static_cast<Command>(77), 5));
+  auto v = plc.PollUntil([](const auto& b) { return At(b, reg::kAckSeq) == 5; });
+  EXPECT_TRUE(At(v, reg::kStatusBits) & status_bit::kNack);
+  EXPECT_EQ(At(v, reg::kResultCode), static_cast<uint16_t>(ResultCode::kUnknownCommand));
+  // Still serves commands.
+  ASSERT_TRUE(plc.Command(Command::kCaptureDetect, 6));
+  v = plc.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 6; });
+  EXPECT_EQ(At(v, reg::kResultCode), static_cast<uint16_t>(ResultCode::kOk));
+}
+
+TEST(ModbusServerTest, CommandWhileBusyIsNackedBusy) {
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  PlcClient plc(server->port());
+  backend.Hold();
+  ASSERT_TRUE(plc.Command(Command::kCaptureDetect, 1));
+  plc.PollUntil([](const auto& b) { return At(b, reg::kAckSeq) == 1; });
+  ASSERT_TRUE(plc.Command(Command::kCaptureDetect, 2));
+  auto v = plc.PollUntil([](const auto& b) { return At(b, reg::kAckSeq) == 2; });
+  EXPECT_TRUE(At(v, reg::kStatusBits) & status_bit::kNack);
+  EXPECT_TRUE(At(v, reg::kStatusBits) & status_bit::kOverrun);
+  EXPECT_EQ(At(v, reg::kResultCode), static_cast<uint16_t>(ResultCode::kBusy));
+  backend.Release();
+  v = plc.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 1; });
+  EXPECT_EQ(backend.results().size(), 1u);
+}
+
+TEST(ModbusServerTest, SeqWrapsAt65535OverTheWire) {
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  PlcClient plc(server->port());
+  ASSERT_TRUE(plc.Command(Command::kCaptureDetect, 65535));
+  plc.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 65535; });
+  ASSERT_TRUE(plc.Command(Command::kCaptureDetect, 0));
+  auto v = plc.PollUntil(
+      [](const auto& b) { return At(b, reg::kDoneSeq) == 0 && At(b, reg::kResultSeq) == 2; });
+  EXPECT_EQ(At(v, reg::kAckSeq), 0);
+  EXPECT_EQ(backend.results().size(), 2u);
+}
+
+TEST(ModbusServerTest, PlcDisappearingMidCommandFindsTheResultOnReconnect) {
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  backend.Hold();
+  {
+    PlcClient plc(server->port());
+    ASSERT_TRUE(plc.Command(Command::kCaptureDetect, 9));
+    plc.PollUntil([](const auto& b) { return At(b, reg::kAckSeq) == 9; });
+  }  // the PLC is gone while the capture runs
+  backend.Release();
+  PlcClient again(server->port());
+  ASSERT_TRUE(again.connected());
+  auto v = again.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 9; });
+  EXPECT_EQ(At(v, reg::kObjectCount), 6);
+  EXPECT_EQ(GetU32(&v[reg::kResultId - kVisionBlockStart], WordOrder::kAbcd),
+            backend.results().at(0).id);
+}
+
+/// Reconnects until one read succeeds (a PLC's reconnect loop), for up to 10 s.
+bool ConnectAndRead(modbus_t* ctx) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  uint16_t v = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    modbus_close(ctx);
+    if (modbus_connect(ctx) == 0 &&
+        modbus_read_registers(ctx, reg::kInterfaceVersionReg, 1, &v) == 1)
+      return v == kInterfaceVersion;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));  // the PLC's retry period
+  }
+  return false;
+}
+
+TEST(ModbusServerTest, ReconnectAfterDropAndConnectionCap) {
+  FakeBackend backend;
+  ModbusServerConfig c = LoopbackConfig();
+  c.max_connections = 2;
+  auto server = StartServer(&backend, c);
+  auto a = std::make_unique<PlcClient>(server->port());
+  PlcClient b(server->port());
+  ASSERT_FALSE(a->ReadVision().empty());
+  ASSERT_FALSE(b.ReadVision().empty());
+  {
+    RawSocket third(server->port());  // over the cap: accepted, then closed
+    EXPECT_TRUE(third.ClosedByPeer());
+  }
+  EXPECT_EQ(server->stats().connections_refused, 1u);
+  a->Close();  // the slot frees once the server sees the close
+  PlcClient c2(server->port());
+  ASSERT_TRUE(ConnectAndRead(c2.ctx()));
+  EXPECT_GE(server->stats().connections_accepted, 3u);
+  ASSERT_EQ(modbus_connect(a->ctx()), 0);  // the same client reconnects
+  EXPECT_TRUE(a->ReadVision().empty()) << "cap is 2: b and c2 hold the slots";
+  b.Close();
+  EXPECT_TRUE(ConnectAndRead(a->ctx())) << "a retry gets the freed slot";
+}
+
+TEST(ModbusServerTest, WatchdogFlagRisesAndClearsServerKeepsServing) {
+  FakeBackend backend;
+  ModbusServerConfig c = LoopbackConfig();
+  c.handshake.watchdog_ms = 100;
+  auto server = StartServer(&backend, c);
+  PlcClient plc(server->port());
+  plc.PollUntil(
+      [](const auto& b) { return (At(b, reg::kStatusBits) & status_bit::kWatchdogLost) != 0; });
+  ASSERT_TRUE(plc.Write(reg::kPlcHeartbeat, {1}));
+  auto v = plc.ReadVision();
+  EXPECT_FALSE(At(v, reg::kStatusBits) & status_bit::kWatchdogLost);
+  ASSERT_TRUE(plc.Command(Command::kCaptureDetect, 1));
+  plc.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 1; });
+}
+
+TEST(ModbusServerTest, VisionHeartbeatAdvances) {
+  FakeBackend backend;
+  ModbusServerConfig c = LoopbackConfig();
+  c.handshake.heartbeat_period_ms = 10;
+  auto server = StartServer(&backend, c);
+  PlcClient plc(server->port());
+  const uint16_t h0 = At(plc.ReadVision(), reg::kVisionHeartbeat);
+  plc.PollUntil([h0](const auto& b) { return At(b, reg::kVisionHeartbeat) != h0; });
+}
+
+TEST(ModbusServerTest, RobotPoseIsLatchedWithTheCapture) {
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  PlcClient plc(server->port());
+  std::vector<uint16_t> pose(14);
+  PutPose(PoseSlots{100, -200, 300, 1000, 2000, -3000, 0}, WordOrder::kAbcd, pose.data());
+  std::vector<uint16_t> block = {1};
+  block.insert(block.end(), pose.begin(), pose.end());
+  ASSERT_TRUE(plc.Write(reg::kRobotPoseValid, block));
+  ASSERT_TRUE(plc.Command(Command::kCaptureDetect, 1));
+  plc.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 1; });
+  ASSERT_TRUE(server->LatchedRobotPose().has_value());
+  EXPECT_EQ(*server->LatchedRobotPose(), (PoseSlots{100, -200, 300, 1000, 2000, -3000, 0}));
+}
+
+}  // namespace
+}  // namespace stevedore::plc
