@@ -16,3 +16,6 @@ target_link_libraries(stevedore PRIVATE stevedore_sim stevedore_vision nlohmann_
 target_link_libraries(stevedore PRIVATE stevedore_sensors stevedore_sensors_emulator)
 stevedore_set_warnings(stevedore)
 target_link_libraries(stevedore PRIVATE stevedore_segmenters)
+# The PLC bridge commands (issue 7): the register map and a PLC simulator for commissioning.
+target_sources(stevedore PRIVATE cmd_plc_map.cpp cmd_plc_sim.cpp)
+target_link_libraries(stevedore PRIVATE stevedore_plc)

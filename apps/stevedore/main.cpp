@@ -27,6 +27,8 @@ constexpr Command kCommands[] = {
     {"info", stevedore::cli::RunInfo, "load a PLY/PCD scan and print what it holds"},
     {"lms4000-decode", stevedore::cli::RunLms4000Decode, "decode LMDscandata of a capture"},
     {"lms4000-emulator", stevedore::cli::RunLms4000Emulator, "serve a simulated LMS4000 on TCP"},
+    {"plc-map", stevedore::cli::RunPlcMap, "print the PLC Modbus register map (--json, --markdown)"},
+    {"plc-sim", stevedore::cli::RunPlcSim, "act as the PLC: trigger, wait, page through results"},
 };
 
 void PrintUsage(std::FILE* out) {
