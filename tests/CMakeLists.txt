@@ -47,3 +47,7 @@ target_include_directories(plc_test_server PRIVATE ${PROJECT_SOURCE_DIR})
 stevedore_set_warnings(plc_test_server)
 stevedore_add_test(plc_cli_test SOURCES plc/plc_cli_test.cpp LIBS stevedore_plc nlohmann_json::nlohmann_json)
 add_dependencies(plc_cli_test stevedore plc_test_server)
+# Debian's python3-pymodbus as the PLC against the real server (/usr/bin/python3 has it).
+add_test(NAME plc_pymodbus_test
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plc/pymodbus_plc_test.py $<TARGET_FILE:plc_test_server>)
+set_tests_properties(plc_pymodbus_test PROPERTIES TIMEOUT 120)
