@@ -14,3 +14,8 @@ add_executable(bench_segmenters segmenters_bench.cpp)
 target_link_libraries(bench_segmenters PRIVATE stevedore_segmenters stevedore_sim stevedore_pcl
   pcl_features pcl_filters pcl_segmentation pcl_sample_consensus pcl_search pcl_kdtree pcl_octree)
 stevedore_set_warnings(bench_segmenters)
+# PLC poll latency / throughput of the Modbus server against a bare libmodbus server.
+add_executable(bench_plc plc_bench.cpp)
+target_link_libraries(bench_plc PRIVATE stevedore_plc)
+target_include_directories(bench_plc PRIVATE ${PROJECT_SOURCE_DIR})
+stevedore_set_warnings(bench_plc)
