@@ -6,6 +6,7 @@ add_library(stevedore_plc STATIC
   register_map.cpp
   codec.cpp
   handshake.cpp
+  backend_worker.cpp
   modbus_server.cpp
 )
 target_include_directories(stevedore_plc PUBLIC ${PROJECT_SOURCE_DIR})

@@ -14,6 +14,8 @@
 #include <cstring>
 #include <vector>
 
+#include "plc/backend_worker.hpp"
+
 namespace stevedore::plc {
 
 namespace {
@@ -135,13 +137,11 @@ struct ModbusServer::Impl {
   modbus_mapping_t* mapping = nullptr;
   std::vector<Client> clients;  // Modbus thread only
 
-  mutable std::mutex mu;  // guards handshake, pending, stats, stop
-  std::condition_variable work_cv;
+  mutable std::mutex mu;  // guards handshake, stats
   Handshake handshake;
-  std::optional<Work> pending;
   ModbusServerStats stats;
-  bool stop = false;
   std::atomic<bool> stop_flag{false};
+  std::unique_ptr<BackendWorker> worker;
 };
 
 Expected<std::unique_ptr<ModbusServer>> ModbusServer::Start(const ModbusServerConfig& config,
@@ -187,8 +187,11 @@ Expected<std::unique_ptr<ModbusServer>> ModbusServer::Start(const ModbusServerCo
 
   std::unique_ptr<ModbusServer> server(new ModbusServer(std::move(impl)));
   server->port_ = port;
+  Impl& i = *server->impl_;
+  // The worker first: the Modbus thread submits to it from its first request on.
+  i.worker =
+      std::make_unique<BackendWorker>(i.backend, &i.mu, &i.handshake, i.config.sensor_poll_ms);
   server->modbus_thread_ = std::thread([s = server.get()] { s->ModbusLoop(); });
-  server->worker_thread_ = std::thread([s = server.get()] { s->WorkerLoop(); });
   return server;
 }
 
@@ -197,16 +200,11 @@ ModbusServer::ModbusServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) 
 ModbusServer::~ModbusServer() { Stop(); }
 
 void ModbusServer::Stop() {
-  {
-    std::lock_guard<std::mutex> lock(impl_->mu);
-    impl_->stop = true;
-  }
   impl_->stop_flag = true;
   const uint64_t one = 1;
   if (impl_->wake_fd >= 0) (void)!::write(impl_->wake_fd, &one, sizeof(one));
-  impl_->work_cv.notify_all();
   if (modbus_thread_.joinable()) modbus_thread_.join();
-  if (worker_thread_.joinable()) worker_thread_.join();
+  if (impl_->worker) impl_->worker->Stop();
 }
 
 void ModbusServer::PublishResult(PlcResult result) {
@@ -216,7 +214,9 @@ void ModbusServer::PublishResult(PlcResult result) {
 
 ModbusServerStats ModbusServer::stats() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  return impl_->stats;
+  ModbusServerStats st = impl_->stats;
+  st.commands_run = impl_->worker ? impl_->worker->commands_run() : 0;
+  return st;
 }
 
 Handshake::VisionBlock ModbusServer::VisionBlock() const {
@@ -277,8 +277,7 @@ void ModbusServer::ModbusLoop() {
       std::lock_guard<std::mutex> lock(s.mu);
       std::optional<Work> work = s.handshake.OnPlcBlock(s.mapping->tab_registers, Clock::now());
       if (work) {
-        s.pending = *work;
-        s.work_cv.notify_one();
+        s.worker->Submit(*work);
       }
     }
     return true;
@@ -345,53 +344,6 @@ void ModbusServer::ModbusLoop() {
     }
     std::lock_guard<std::mutex> lock(s.mu);
     s.stats.open_connections = static_cast<int>(s.clients.size());
-  }
-}
-
-void ModbusServer::WorkerLoop() {
-  Impl& s = *impl_;
-  std::unique_lock<std::mutex> lock(s.mu);
-  while (!s.stop) {
-    s.work_cv.wait_for(lock, std::chrono::milliseconds(s.config.sensor_poll_ms),
-                       [&s] { return s.stop || s.pending.has_value(); });
-    if (s.stop) break;
-    std::optional<Work> work = std::move(s.pending);
-    s.pending.reset();
-    lock.unlock();
-    PlcResult result;
-    bool sensor_ok = false;
-    // The backend must not throw; if it does anyway, the PLC sees internal_error, not a dead
-    // server.
-    try {
-      if (work) {
-        switch (work->command) {
-          case Command::kCaptureDetect:
-            result = s.backend->CaptureAndDetect(work->parameter_set);
-            break;
-          case Command::kDetectLast:
-            result = s.backend->DetectLast(work->parameter_set);
-            break;
-          case Command::kSelectParameterSet: {
-            const Status st = s.backend->SelectParameterSet(work->parameter_set);
-            result.code = st.ok() ? ResultCode::kOk : ResultCode::kBadParameter;
-            break;
-          }
-          default:
-            result.code = ResultCode::kInternalError;
-        }
-      }
-      sensor_ok = s.backend->SensorOk();
-    } catch (...) {
-      result = PlcResult{};
-      result.code = ResultCode::kInternalError;
-    }
-    lock.lock();
-    const auto now = Impl::Clock::now();
-    if (work) {
-      s.handshake.OnWorkDone(*work, std::move(result), now);
-      ++s.stats.commands_run;
-    }
-    s.handshake.SetSensorOk(sensor_ok);
   }
 }
 

@@ -80,12 +80,10 @@ class ModbusServer {
   struct Impl;
   explicit ModbusServer(std::unique_ptr<Impl> impl);
   void ModbusLoop();
-  void WorkerLoop();
 
   std::unique_ptr<Impl> impl_;
   uint16_t port_ = 0;
   std::thread modbus_thread_;
-  std::thread worker_thread_;
 };
 
 }  // namespace stevedore::plc
