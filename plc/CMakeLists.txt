@@ -8,6 +8,7 @@ add_library(stevedore_plc STATIC
   handshake.cpp
   backend_worker.cpp
   modbus_server.cpp
+  modbus_push_client.cpp
 )
 target_include_directories(stevedore_plc PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stevedore_plc PUBLIC stevedore_pose Eigen3::Eigen PkgConfig::MODBUS

@@ -52,3 +52,4 @@ add_test(NAME plc_pymodbus_test
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plc/pymodbus_plc_test.py $<TARGET_FILE:plc_test_server>)
 set_tests_properties(plc_pymodbus_test PROPERTIES TIMEOUT 120)
 stevedore_add_test(plc_torn_block_test SOURCES plc/torn_block_test.cpp LIBS stevedore_plc)
+stevedore_add_test(plc_modbus_push_test SOURCES plc/modbus_push_test.cpp LIBS stevedore_plc)
