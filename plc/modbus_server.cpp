@@ -112,6 +112,19 @@ Status ModbusServerConfig::Validate() const {
   return handshake.Validate();
 }
 
+Status SetListenAddress(std::string_view host_port, ModbusServerConfig* config) {
+  const size_t colon = host_port.rfind(':');
+  const std::string text(host_port);
+  if (colon == std::string_view::npos || colon == 0 || colon + 1 == host_port.size())
+    return InvalidArgument("listen address '" + text + "', must be HOST:PORT, e.g. 0.0.0.0:502");
+  const std::string port = text.substr(colon + 1);
+  if (port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos)
+    return InvalidArgument("listen address '" + text + "': port '" + port + "' is not a number");
+  config->listen_host = text.substr(0, colon);
+  config->listen_port = std::stoi(port);
+  return Status::Ok();
+}
+
 struct ModbusServer::Impl {
   using Clock = Handshake::Clock;
   struct Client {

@@ -22,6 +22,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 
 #include "plc/backend.hpp"
@@ -42,6 +43,11 @@ struct ModbusServerConfig {
   /// "modbus.listen_port = 70000, must be in 0..65535" for the first bad field.
   Status Validate() const;
 };
+
+/// Sets listen_host and listen_port from "HOST:PORT" (the service's --modbus-listen), e.g.
+/// "0.0.0.0:502", "127.0.0.1:0"; INVALID_ARGUMENT naming the text otherwise. Validate() checks
+/// the values.
+Status SetListenAddress(std::string_view host_port, ModbusServerConfig* config);
 
 struct ModbusServerStats {
   uint64_t connections_accepted = 0;

@@ -94,6 +94,13 @@ const char* FrameName(Frame frame) {
   return "?";
 }
 
+Expected<Frame> ParseFrame(std::string_view name) {
+  for (Frame f : {Frame::kSensor, Frame::kRobotBase, Frame::kContainer})
+    if (name == FrameName(f)) return f;
+  return InvalidArgument("frame '" + std::string(name) +
+                         "', must be sensor, robot_base or container");
+}
+
 namespace {
 
 constexpr const char* kPoseUnit = "um; mdeg or 1e-6";

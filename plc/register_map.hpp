@@ -14,7 +14,10 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
+
+#include "vision/status.hpp"
 
 namespace stevedore::plc {
 
@@ -150,6 +153,8 @@ enum class Frame : uint16_t {
   kContainer = 2,  ///< container frame C
 };
 const char* FrameName(Frame frame);
+/// "sensor", "robot_base", "container" (config files); INVALID_ARGUMENT otherwise.
+Expected<Frame> ParseFrame(std::string_view name);
 
 /// Object flags (register obj<N>_flags).
 namespace object_flag {

@@ -62,6 +62,24 @@ TEST(ModbusServerConfigTest, DefaultsValidateAndErrorsNameTheField) {
   EXPECT_NE(c.Validate().message().find("objects_per_page"), std::string::npos);
 }
 
+TEST(ModbusServerConfigTest, ListenAddressFromHostPort) {
+  ModbusServerConfig c;
+  ASSERT_TRUE(SetListenAddress("127.0.0.1:1502", &c).ok());
+  EXPECT_EQ(c.listen_host, "127.0.0.1");
+  EXPECT_EQ(c.listen_port, 1502);
+  EXPECT_TRUE(c.Validate().ok());
+  ASSERT_TRUE(SetListenAddress("0.0.0.0:99999", &c).ok());
+  EXPECT_FALSE(c.Validate().ok()) << "port range is Validate's job";
+  for (const char* bad : {"", "502", ":502", "host:", "127.0.0.1:x", "127.0.0.1:-1"})
+    EXPECT_FALSE(SetListenAddress(bad, &c).ok()) << bad;
+}
+
+TEST(ModbusServerConfigTest, FrameNamesRoundTrip) {
+  for (Frame f : {Frame::kSensor, Frame::kRobotBase, Frame::kContainer})
+    EXPECT_EQ(*ParseFrame(FrameName(f)), f);
+  EXPECT_FALSE(ParseFrame("world").ok());
+}
+
 TEST(ModbusServerTest, BusyPortIsUnavailable) {
   FakeBackend backend;
   auto first = StartServer(&backend);
