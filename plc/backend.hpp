@@ -35,7 +35,8 @@ class PlcBackend {
  public:
   virtual ~PlcBackend() = default;
   /// Capture a scan and detect; blocking. Runs on the bridge's worker thread, never on the Modbus
-  /// thread, one call at a time. Must not throw.
+  /// thread, one call at a time. Must not throw. For a robot-mounted sensor the flange pose the
+  /// PLC sent with this command is ModbusServer::LatchedRobotPose() (latched before this call).
   virtual PlcResult CaptureAndDetect(int parameter_set) = 0;
   /// Detect again on the last capture; same rules.
   virtual PlcResult DetectLast(int parameter_set) = 0;

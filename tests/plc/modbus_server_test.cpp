@@ -343,6 +343,23 @@ TEST(ModbusServerTest, ReconnectAfterDropAndConnectionCap) {
   EXPECT_TRUE(ConnectAndRead(a->ctx())) << "a retry gets the freed slot";
 }
 
+TEST(ModbusServerTest, SilentConnectionIsClosedAfterTheIdleTimeout) {
+  // A PLC that lost power leaves a half-open socket; it must not hold a slot forever.
+  FakeBackend backend;
+  ModbusServerConfig c = LoopbackConfig();
+  c.idle_timeout_ms = 100;
+  c.max_connections = 1;
+  auto server = StartServer(&backend, c);
+  {
+    RawSocket silent(server->port());
+    ASSERT_TRUE(silent.connected());
+    EXPECT_TRUE(silent.ClosedByPeer());
+  }
+  EXPECT_EQ(server->stats().connections_dropped, 1u);
+  PlcClient plc(server->port());
+  EXPECT_FALSE(plc.ReadVision().empty()) << "the slot is free again";
+}
+
 TEST(ModbusServerTest, WatchdogFlagRisesAndClearsServerKeepsServing) {
   FakeBackend backend;
   ModbusServerConfig c = LoopbackConfig();
