@@ -329,11 +329,12 @@ void ModbusServer::ModbusLoop() {
         close_it = dropped = true;
       }
       if (close_it) {
-        ::close(c.fd);
         {
+          // Counted before the close, so a peer that sees the close also sees the count.
           std::lock_guard<std::mutex> lock(s.mu);
           ++(dropped ? s.stats.connections_dropped : s.stats.connections_closed);
         }
+        ::close(c.fd);
         s.clients.erase(s.clients.begin() + static_cast<long>(i));
       } else {
         ++i;
