@@ -208,11 +208,36 @@ TEST(ModbusServerTest, OversizeReadIsException03OnTheWire) {
   EXPECT_EQ(sock.Recv(9), (std::vector<uint8_t>{0, 9, 0, 0, 0, 3, 1, 0x83, 0x03}));
   ASSERT_TRUE(sock.Send(ReadRequest(10, 100, 0)));
   EXPECT_EQ(sock.Recv(9), (std::vector<uint8_t>{0, 10, 0, 0, 0, 3, 1, 0x83, 0x03}));
+  // Write of 124 registers (limit 123) in a legal-size frame (byte count 246): 03, answered
+  // before libmodbus would sleep and flush.
+  std::vector<uint8_t> big = {0, 12, 0, 0, 0, 0, 1, 0x10, 0, 0, 0, 124, 246};
+  big.resize(big.size() + 246, 0);
+  big[4] = static_cast<uint8_t>((big.size() - 6) >> 8);
+  big[5] = static_cast<uint8_t>(big.size() - 6);
+  ASSERT_TRUE(sock.Send(big));
+  EXPECT_EQ(sock.Recv(9), (std::vector<uint8_t>{0, 12, 0, 0, 0, 3, 1, 0x90, 0x03}));
+  // A function code nobody implements: 01.
+  ASSERT_TRUE(sock.Send({0, 13, 0, 0, 0, 2, 1, 0x41}));
+  EXPECT_EQ(sock.Recv(9), (std::vector<uint8_t>{0, 13, 0, 0, 0, 3, 1, 0xC1, 0x01}));
   ASSERT_TRUE(sock.Send(ReadRequest(11, 100, 120)));  // the whole block: fine
   const auto ok = sock.Recv(9 + 240);
   ASSERT_EQ(ok.size(), 249u);
   EXPECT_EQ(ok[8], 240);
   EXPECT_EQ(ok[9] << 8 | ok[10], kInterfaceVersion);
+}
+
+TEST(ModbusServerTest, FrameLongerThanTheModbusTcpMaximumClosesTheConnection) {
+  // 124 registers with byte count 248: a 261-byte ADU, over Modbus TCP's 260.
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  RawSocket sock(server->port());
+  std::vector<uint8_t> big = {0, 1, 0, 0, 0x00, 0xFF, 1, 0x10, 0, 0, 0, 124, 248};
+  big.resize(big.size() + 248, 0);
+  ASSERT_TRUE(sock.Send(big));
+  EXPECT_TRUE(sock.ClosedByPeer());
+  EXPECT_EQ(server->stats().connections_dropped, 1u);
+  PlcClient plc(server->port());
+  EXPECT_FALSE(plc.ReadVision().empty());
 }
 
 TEST(ModbusServerTest, GarbageDropsThatConnectionOnlyAndTruncatedFramesTimeOut) {
