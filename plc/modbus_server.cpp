@@ -188,6 +188,9 @@ Expected<std::unique_ptr<ModbusServer>> ModbusServer::Start(const ModbusServerCo
   impl->mapping = modbus_mapping_new_start_address(0, 0, 0, 0, 0, kRegisterCount, 0, 0);
   if (impl->wake_fd < 0 || !impl->ctx || !impl->mapping)
     return Internal("modbus: cannot allocate the context, mapping or eventfd");
+  if (impl->listen_fd >= FD_SETSIZE || impl->wake_fd >= FD_SETSIZE)
+    return ResourceExhausted("modbus: descriptors above FD_SETSIZE (" + std::to_string(FD_SETSIZE) +
+                             "), select() cannot watch them");
   const uint32_t bt_s = static_cast<uint32_t>(config.byte_timeout_ms / 1000);
   const uint32_t bt_us = static_cast<uint32_t>((config.byte_timeout_ms % 1000) * 1000);
   modbus_set_byte_timeout(impl->ctx, bt_s, bt_us);
@@ -345,7 +348,9 @@ void ModbusServer::ModbusLoop() {
       const int fd = ::accept4(s.listen_fd, nullptr, nullptr, SOCK_CLOEXEC);
       if (fd >= 0) {
         std::lock_guard<std::mutex> lock(s.mu);
-        if (static_cast<int>(s.clients.size()) >= s.config.max_connections) {
+        // select() (ours and libmodbus's own inside modbus_receive) cannot watch an fd at or
+        // above FD_SETSIZE; in a process with many open files such a connection is refused.
+        if (static_cast<int>(s.clients.size()) >= s.config.max_connections || fd >= FD_SETSIZE) {
           ::close(fd);
           ++s.stats.connections_refused;
         } else {

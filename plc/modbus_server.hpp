@@ -13,7 +13,8 @@
 // address) and changes nothing. libmodbus answers the rest (count > 125: exception 03, unknown
 // function: 01, coils/inputs: 02). A frame whose MBAP header is inconsistent (protocol id != 0,
 // length field != bytes received) or that stalls longer than byte_timeout_ms mid-frame closes
-// that connection only.
+// that connection only. select() is what libmodbus itself uses inside modbus_receive, so the
+// server refuses descriptors >= FD_SETSIZE (1024) rather than corrupting memory.
 
 #include <atomic>
 #include <condition_variable>

@@ -3,6 +3,7 @@
 #include "plc/modbus_server.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <cmath>
 
@@ -366,6 +367,35 @@ TEST(ModbusServerTest, ReconnectAfterDropAndConnectionCap) {
   EXPECT_TRUE(a->ReadVision().empty()) << "cap is 2: b and c2 hold the slots";
   b.Close();
   EXPECT_TRUE(ConnectAndRead(a->ctx())) << "a retry gets the freed slot";
+}
+
+TEST(ModbusServerTest, DescriptorAboveFdSetsizeIsRefusedNotCorrupting) {
+  // The service process may hold many descriptors; select() must never see fd >= FD_SETSIZE.
+  FakeBackend backend;
+  auto server = StartServer(&backend);
+  rlimit lim{};
+  ::getrlimit(RLIMIT_NOFILE, &lim);
+  if (lim.rlim_cur < FD_SETSIZE + 64 && lim.rlim_max >= FD_SETSIZE + 64) {
+    lim.rlim_cur = FD_SETSIZE + 64;
+    ::setrlimit(RLIMIT_NOFILE, &lim);
+  }
+  std::vector<int> filler;
+  while (true) {
+    const int fd = ::dup(0);
+    if (fd < 0) break;  // RLIMIT_NOFILE below FD_SETSIZE: the guard cannot be reached
+    filler.push_back(fd);
+    if (fd >= FD_SETSIZE + 4) break;
+  }
+  ASSERT_GE(filler.back(), FD_SETSIZE) << "need RLIMIT_NOFILE > " << FD_SETSIZE;
+  // Free nothing below FD_SETSIZE: the next accept gets a descriptor above it.
+  {
+    RawSocket sock(server->port());
+    EXPECT_TRUE(sock.ClosedByPeer());
+  }
+  EXPECT_EQ(server->stats().connections_refused, 1u);
+  for (int fd : filler) ::close(fd);
+  PlcClient plc(server->port());
+  EXPECT_FALSE(plc.ReadVision().empty());
 }
 
 TEST(ModbusServerTest, SilentConnectionIsClosedAfterTheIdleTimeout) {
