@@ -132,6 +132,26 @@ TEST_F(HandshakeTest, FullCycleTriggerAckBusyDonePagesAck) {
   EXPECT_EQ(R(reg::kObjectCount), 6);  // still readable after the ack
 }
 
+TEST(HandshakePageSize, PageSizeOneIsNextObject) {
+  // Pickit-style: one object per page, "next page" walks the objects in pick order.
+  HandshakeConfig c;
+  c.objects_per_page = 1;
+  Handshake hs(c, Handshake::Clock::now());
+  hs.Publish(ResultWith(3), {});
+  Plc plc;
+  for (uint16_t seq = 1; seq <= 3; ++seq) {
+    EXPECT_EQ(hs.Register(reg::kPageSize), 1);
+    EXPECT_EQ(hs.Register(reg::kObjectsInPage), 1);
+    EXPECT_EQ(hs.Register(ObjectAddress(0, reg::kObjRank)), seq);
+    EXPECT_EQ(hs.Register(ObjectAddress(1, reg::kObjRank)), 0) << "slots past the page size";
+    EXPECT_EQ(hs.Register(reg::kObjectsRemaining), 3 - seq);
+    plc.Command(Command::kNextPage, seq);
+    hs.OnPlcBlock(plc.regs.data(), {});
+  }
+  EXPECT_TRUE(hs.Register(reg::kStatusBits) & status_bit::kNack) << "no 4th object";
+  EXPECT_EQ(hs.Register(ObjectAddress(0, reg::kObjRank)), 3);
+}
+
 TEST_F(HandshakeTest, CommandWhileBusyIsNackedAndDoesNotDisturbTheRunningOne) {
   plc_.Command(Command::kCaptureDetect, 10);
   auto work = Write();
