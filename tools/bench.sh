@@ -2,6 +2,7 @@
 # Runs every benchmark of the Release build in build/ and prints medians.
 #   tools/bench.sh [FILTER]     FILTER: a Google Benchmark filter, e.g. Normals
 # bench_segmenters is its own program (a Markdown table per run): 3 repetitions, 300 profiles.
+# bench_plc too: PLC poll latency / throughput against a bare libmodbus server, 5 runs of 1 s.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${STEVEDORE_BUILD_DIR:-build}
@@ -9,6 +10,10 @@ cmake --build "$build" >/dev/null
 for b in "$build"/bench/bench_*; do
   [ -x "$b" ] || continue
   echo "== $(basename "$b")"
+  if [ "$(basename "$b")" = bench_plc ]; then  # its own program: a table of medians
+    [ -n "${1:-}" ] || "$b" --runs 5 --seconds 1
+    continue
+  fi
   if [ "$(basename "$b")" = bench_segmenters ]; then
     [ -n "${1:-}" ] || "$b" --reps 3 --profiles 300
     continue
