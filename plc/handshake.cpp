@@ -119,7 +119,8 @@ void Handshake::Publish(PlcResult result, Clock::time_point now) {
   if (result.code == ResultCode::kOk && result.objects.empty())
     result.code = ResultCode::kNoObjects;
   result_code_ = result.code;
-  if (result.code == ResultCode::kOk || result.code == ResultCode::kNoObjects)
+  error_ = !(result.code == ResultCode::kOk || result.code == ResultCode::kNoObjects);
+  if (!error_)
     SetResult(std::move(result), now);
   else
     ClearResult();

@@ -245,6 +245,19 @@ TEST_F(HandshakeTest, FailedCaptureLeavesNoResultEmptyOneIsValid) {
   EXPECT_FALSE(Bit(status_bit::kError));
 }
 
+TEST_F(HandshakeTest, PublishedFailureClearsTheResultAndSetsTheErrorBit) {
+  hs_.Publish(ResultWith(2), t0_);
+  PlcResult failed;
+  failed.code = ResultCode::kNotCalibrated;
+  hs_.Publish(failed, t0_);
+  EXPECT_EQ(R(reg::kResultSeq), 0);
+  EXPECT_EQ(Code(), ResultCode::kNotCalibrated);
+  EXPECT_TRUE(Bit(status_bit::kError));
+  hs_.Publish(ResultWith(1), t0_);
+  EXPECT_FALSE(Bit(status_bit::kError));
+  EXPECT_EQ(R(reg::kResultSeq), 2);
+}
+
 TEST_F(HandshakeTest, MaxObjectsTruncates) {
   plc_.Command(Command::kCaptureDetect, 1);
   plc_.regs[reg::kMaxObjects] = 2;
