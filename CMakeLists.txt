@@ -34,6 +34,7 @@ add_subdirectory(vision)
 add_subdirectory(vision/segmenters)
 find_package(Ceres 2.1 REQUIRED)
 add_subdirectory(vision/pose)
+add_subdirectory(plc)
 add_subdirectory(sim)
 add_subdirectory(sensors)
 # gRPC: the CONFIG package needs protobuf-compiler-grpc; protobuf itself is found in module mode.

@@ -20,3 +20,8 @@ target_link_libraries(bench_service_load PRIVATE stevedore_wire stevedore_sim st
 target_compile_definitions(bench_service_load PRIVATE STEVEDORE_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(bench_service_load stevedored)
 stevedore_set_warnings(bench_service_load)
+# PLC poll latency / throughput of the Modbus server against a bare libmodbus server.
+add_executable(bench_plc plc_bench.cpp)
+target_link_libraries(bench_plc PRIVATE stevedore_plc)
+target_include_directories(bench_plc PRIVATE ${PROJECT_SOURCE_DIR})
+stevedore_set_warnings(bench_plc)
