@@ -79,6 +79,26 @@ output:
 plc:
   # Modbus TCP server HOST:PORT for the PLC; empty = off
   listen: ""
+  # simultaneous PLC connections, 1..64; more are accepted and closed
+  max_connections: 4
+  # longest gap inside one Modbus request [ms]; then the connection is dropped
+  byte_timeout_ms: 100
+  # close a PLC connection silent this long [ms]; 0 = never
+  idle_timeout_ms: 60000
+  # how often the bridge asks whether the sensor is ok [ms]
+  sensor_poll_ms: 500
+  # 32-bit word order on the wire: abcd (high word first) | cdab
+  word_order: "abcd"
+  # orientation in the pose slots: zyx_kuka_abc | xyz_fixed | quaternion
+  orientation: "zyx_kuka_abc"
+  # frame of the poses: robot_base (needs detect.calibration) | sensor
+  frame: "robot_base"
+  # objects per page, 1..4 (1 = one object per request, Pickit style)
+  objects_per_page: 4
+  # plc_heartbeat timeout [ms]: raises the watchdog flag, never stops the server; 0 = off
+  watchdog_ms: 3000
+  # vision_heartbeat increment period [ms], 10..1000
+  heartbeat_period_ms: 500
 # Detection parameters (stage.field, as `stevedore detect --set`); docs/detection.md
 detect:
   normals:

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "vision/detect_params.hpp"
+#include "plc/codec.hpp"
 #include "vision/pose/orientation.hpp"
 
 namespace stevedore::service {
@@ -167,6 +168,48 @@ const std::vector<CellField>& CellFields() {
       S_("output.euler_convention", output.euler_convention,
          "Euler angles of picks: zyx_kuka_abc (A, B, C) | xyz_fixed (roll, pitch, yaw)"),
       S_("plc.listen", plc.listen, "Modbus TCP server HOST:PORT for the PLC; empty = off"),
+      I_("plc.max_connections", plc.server.max_connections,
+         "simultaneous PLC connections, 1..64; more are accepted and closed"),
+      I_("plc.byte_timeout_ms", plc.server.byte_timeout_ms,
+         "longest gap inside one Modbus request [ms]; then the connection is dropped"),
+      I_("plc.idle_timeout_ms", plc.server.idle_timeout_ms,
+         "close a PLC connection silent this long [ms]; 0 = never"),
+      I_("plc.sensor_poll_ms", plc.server.sensor_poll_ms,
+         "how often the bridge asks whether the sensor is ok [ms]"),
+      CellField{"plc.word_order", "32-bit word order on the wire: abcd (high word first) | cdab",
+                [](const CellConfig& c) { return std::string(plc::WordOrderName(c.plc.server.handshake.word_order)); },
+                [](CellConfig& c, const std::string& t) -> Status {
+                  auto v = plc::ParseWordOrder(t);
+                  if (!v.ok()) return InvalidArgument("plc.word_order = '" + t + "' is not one of abcd|cdab");
+                  c.plc.server.handshake.word_order = v.value();
+                  return {};
+                },
+                true},
+      CellField{"plc.orientation", "orientation in the pose slots: zyx_kuka_abc | xyz_fixed | quaternion",
+                [](const CellConfig& c) { return std::string(EulerConventionName(c.plc.server.handshake.orientation)); },
+                [](CellConfig& c, const std::string& t) -> Status {
+                  auto v = ParseEulerConvention(t);
+                  if (!v.ok()) return InvalidArgument("plc.orientation = '" + t + "' is not one of zyx_kuka_abc|xyz_fixed|quaternion");
+                  c.plc.server.handshake.orientation = v.value();
+                  return {};
+                },
+                true},
+      CellField{"plc.frame", "frame of the poses: robot_base (needs detect.calibration) | sensor",
+                [](const CellConfig& c) { return std::string(plc::FrameName(c.plc.server.handshake.frame)); },
+                [](CellConfig& c, const std::string& t) -> Status {
+                  auto v = plc::ParseFrame(t);
+                  if (!v.ok() || v.value() == plc::Frame::kContainer)
+                    return InvalidArgument("plc.frame = '" + t + "' is not one of robot_base|sensor");
+                  c.plc.server.handshake.frame = v.value();
+                  return {};
+                },
+                true},
+      I_("plc.objects_per_page", plc.server.handshake.objects_per_page,
+         "objects per page, 1..4 (1 = one object per request, Pickit style)"),
+      I_("plc.watchdog_ms", plc.server.handshake.watchdog_ms,
+         "plc_heartbeat timeout [ms]: raises the watchdog flag, never stops the server; 0 = off"),
+      I_("plc.heartbeat_period_ms", plc.server.handshake.heartbeat_period_ms,
+         "vision_heartbeat increment period [ms], 10..1000"),
       S_("log_level", log_level, "debug | info | warning | error"),
   };
   return fields;
@@ -324,9 +367,13 @@ std::vector<FieldError> CheckConfig(const CellConfig& c) {
                                        "' is not one of debug|info|warning|error"});
   }
   if (!c.plc.listen.empty()) {
-    std::string host;
-    int port = 0;
-    add("plc.listen", ParseHostPort(c.plc.listen, "plc.listen", host, port));
+    plc::ModbusServerConfig m = c.plc.server;
+    Status s = plc::SetListenAddress(c.plc.listen, &m);
+    if (s.ok()) s = m.Validate();
+    if (!s.ok()) {
+      // The bridge names its fields "modbus.x" / "handshake.x": ours are plc.x.
+      errors.push_back({"plc", "plc: " + s.message()});
+    }
   }
   if (Status s = c.detect.Validate(); !s.ok()) {
     const size_t end = s.message().find_first_of(" :'");

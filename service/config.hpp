@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "plc/modbus_server.hpp"
 #include "sensors/lms4000/driver.hpp"
 #include "sensors/lms4000/sweep.hpp"
 #include "vision/detect.hpp"
@@ -64,6 +65,11 @@ struct OutputConfig {
 
 struct PlcConfig {
   std::string listen;  ///< Modbus TCP server HOST:PORT; "" = no PLC bridge
+  /// Bridge settings (word order, orientation convention, frame, page size, watchdog,
+  /// connection limits); listen_host/listen_port come from `listen`. Poses go to the PLC in
+  /// `server.handshake.frame`: robot_base needs detect.calibration.enabled (else the PLC gets
+  /// result code "not calibrated"), sensor sends sensor-frame poses.
+  plc::ModbusServerConfig server;
 };
 
 struct CellConfig {
