@@ -41,6 +41,7 @@ find_package(Protobuf 3.21 REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 find_package(yaml-cpp REQUIRED)
 add_subdirectory(proto)
+add_subdirectory(record)
 add_subdirectory(service)
 add_subdirectory(apps)
 

@@ -5,6 +5,7 @@ set(stevedore_protos
   stevedore/v1/scan.proto
   stevedore/v1/detection.proto
   stevedore/v1/service.proto
+  stevedore/v1/recording.proto
   grpc/health/v1/health.proto)
 set(gen_cpp ${CMAKE_CURRENT_BINARY_DIR}/cpp)
 set(gen_py ${CMAKE_CURRENT_BINARY_DIR}/python)

@@ -41,10 +41,12 @@ Status ParseBool(const std::string& name, const std::string& text, bool& out) {
   return InvalidArgument(name + " = '" + text + "' is not true or false");
 }
 
+// Shortest text that parses back to the same double: recordings store parameters as text and
+// replay must apply exactly the values that ran (stream output keeps only 6 digits).
 std::string Text(double v) {
-  std::ostringstream o;
-  o << v;
-  return o.str();
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
 #define D(NAME, MEMBER)                                                                      \
