@@ -39,3 +39,5 @@ stevedore_add_test(vision_pose_rectangle_fit_test SOURCES vision/pose_rectangle_
 stevedore_add_test(sensors_emulator_test SOURCES sensors/emulator_test.cpp LIBS stevedore_sensors_emulator stevedore_sim)
 stevedore_add_test(sensors_driver_test SOURCES sensors/driver_test.cpp LIBS stevedore_sensors_emulator stevedore_sim)
 stevedore_add_test(record_recording_test SOURCES record/recording_test.cpp LIBS stevedore_record)
+stevedore_add_test(record_recorder_test SOURCES record/recorder_test.cpp LIBS stevedore_record)
+stevedore_add_test(record_crash_test SOURCES record/crash_test.cpp LIBS stevedore_record)
