@@ -41,3 +41,5 @@ stevedore_add_test(sensors_driver_test SOURCES sensors/driver_test.cpp LIBS stev
 stevedore_add_test(record_recording_test SOURCES record/recording_test.cpp LIBS stevedore_record)
 stevedore_add_test(record_recorder_test SOURCES record/recorder_test.cpp LIBS stevedore_record)
 stevedore_add_test(record_crash_test SOURCES record/crash_test.cpp LIBS stevedore_record)
+stevedore_add_test(apps_replay_cli_test SOURCES apps/replay_cli_test.cpp LIBS stevedore_record stevedore_sim nlohmann_json::nlohmann_json)
+add_dependencies(apps_replay_cli_test stevedore)

@@ -16,3 +16,5 @@ target_link_libraries(stevedore PRIVATE stevedore_sim stevedore_vision nlohmann_
 target_link_libraries(stevedore PRIVATE stevedore_sensors stevedore_sensors_emulator)
 stevedore_set_warnings(stevedore)
 target_link_libraries(stevedore PRIVATE stevedore_segmenters)
+target_sources(stevedore PRIVATE cmd_replay.cpp cmd_record_info.cpp)
+target_link_libraries(stevedore PRIVATE stevedore_record)

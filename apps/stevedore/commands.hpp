@@ -13,5 +13,7 @@ int RunEval(int argc, char** argv);
 int RunLms4000Decode(int argc, char** argv);
 int RunLms4000Emulator(int argc, char** argv);
 int RunSegment(int argc, char** argv);
+int RunReplay(int argc, char** argv);
+int RunRecordInfo(int argc, char** argv);
 
 }  // namespace stevedore::cli

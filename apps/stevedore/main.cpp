@@ -27,6 +27,9 @@ constexpr Command kCommands[] = {
     {"info", stevedore::cli::RunInfo, "load a PLY/PCD scan and print what it holds"},
     {"lms4000-decode", stevedore::cli::RunLms4000Decode, "decode LMDscandata of a capture"},
     {"lms4000-emulator", stevedore::cli::RunLms4000Emulator, "serve a simulated LMS4000 on TCP"},
+    {"replay", stevedore::cli::RunReplay,
+     "detect recordings and scans again: report, metrics, --compare to gate a change"},
+    {"record-info", stevedore::cli::RunRecordInfo, "check a recording and list its frames"},
 };
 
 void PrintUsage(std::FILE* out) {
