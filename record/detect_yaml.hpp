@@ -1,7 +1,7 @@
 #pragma once
 // The `detect:` mapping of a cell YAML, shared by `stevedore replay --config` and the service:
 //   detect:
-//     watershed: {footprint_px: 5}
+//     projection: {footprint_px: 5}
 //     normals: {k: 12}
 // Every `stage: {field: value}` goes through SetDetectParam (vision/detect_params.hpp), so the
 // names, types and choices come from the one table of parameter names.

@@ -43,3 +43,4 @@ stevedore_add_test(record_recorder_test SOURCES record/recorder_test.cpp LIBS st
 stevedore_add_test(record_crash_test SOURCES record/crash_test.cpp LIBS stevedore_record)
 stevedore_add_test(apps_replay_cli_test SOURCES apps/replay_cli_test.cpp LIBS stevedore_record stevedore_sim nlohmann_json::nlohmann_json)
 add_dependencies(apps_replay_cli_test stevedore)
+stevedore_add_test(record_detect_yaml_test SOURCES record/detect_yaml_test.cpp LIBS stevedore_record)

@@ -182,10 +182,10 @@ TEST(Replay, BadInputIsOneLineAndExitTwo) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(testing::CountLines(r.out), 1) << r.out;
   EXPECT_NE(r.out.find("watershed.nope"), std::string::npos) << r.out;
-  std::ofstream(dir.File("cell.yaml")) << "detect:\n  watershed: {footprint_px: zero}\n";
+  std::ofstream(dir.File("cell.yaml")) << "detect:\n  projection: {footprint_px: zero}\n";
   r = RunStevedore("replay " + path + " --config " + dir.File("cell.yaml") + " --out " + dir.File("o"));
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.out.find("detect.watershed.footprint_px"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("detect.projection.footprint_px"), std::string::npos) << r.out;
 
   r = RunStevedore("record-info " + path);
   EXPECT_EQ(r.exit_code, 0) << r.out;

@@ -65,7 +65,7 @@ inline record::CycleRecord SmallCycle() {
   auto* t = c.raw.add_telegrams();
   t->set_host_time_us(123);
   t->set_data(std::string("\x02\x02\x02\x02\x00\x00\x00\x03sRA", 12));
-  c.config_yaml = "detect:\n  watershed: {footprint_px: 5}\n";
+  c.config_yaml = "detect:\n  projection: {footprint_px: 5}\n";
   for (const DetectParamInfo& p : ListDetectParams(DetectParams{}))
     c.detect_params.push_back(p.name + "=" + p.value);
   c.has_result = true;

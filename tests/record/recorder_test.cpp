@@ -2,6 +2,10 @@
 // by size and age, and write errors that pause recording without stopping the caller.
 #include "record/recorder.hpp"
 
+#include <fstream>
+
+#include "record/recording_source.hpp"
+
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/resource.h>
@@ -251,6 +255,43 @@ TEST(Recorder, AfterAFailureCyclesAreDroppedUntilTheRetryInterval) {
   EXPECT_EQ(o.written_after, 0u);
   EXPECT_FALSE(o.recording_at_end);
   EXPECT_EQ(ListRecordings(dir.path())->size(), 2u);
+}
+
+}  // namespace
+}  // namespace stevedore::record
+
+namespace stevedore::record {
+namespace {
+
+TEST(RecordingSource, ReplaysTheDirectoryOldestFirstAndLoops) {
+  testing::TempDir dir("recording_source");
+  EXPECT_EQ(RecordingSource::Open(dir.path()).status().code(), StatusCode::kFailedPrecondition);
+  for (uint64_t i = 1; i <= 3; ++i)
+    ASSERT_TRUE(WriteRecording(dir.File(RecordingFileName(kT0 + static_cast<int64_t>(i), i)),
+                               Cycle(i, kT0))
+                    .ok());
+  auto bytes = SerializeRecording(Cycle(4, kT0));
+  std::ofstream(dir.File(RecordingFileName(kT0 + 4, 4)), std::ios::binary)
+      << bytes->substr(0, bytes->size() / 2);
+  for (const auto& [name, t] : std::vector<std::pair<std::string, time_t>>{
+           {RecordingFileName(kT0 + 1, 1), 1000}, {RecordingFileName(kT0 + 2, 2), 2000},
+           {RecordingFileName(kT0 + 3, 3), 3000}, {RecordingFileName(kT0 + 4, 4), 4000}}) {
+    const timespec times[2] = {{t, 0}, {t, 0}};
+    ASSERT_EQ(::utimensat(AT_FDCWD, dir.File(name).c_str(), times, 0), 0);
+  }
+  auto once = RecordingSource::Open(dir.path(), /*loop=*/false);
+  ASSERT_TRUE(once.ok());
+  EXPECT_EQ(once->size(), 4u);
+  for (uint64_t i = 1; i <= 3; ++i) EXPECT_EQ(once->Next()->header.sequence(), i);
+  auto damaged = once->Next();
+  EXPECT_EQ(damaged.status().code(), StatusCode::kDataLoss);
+  EXPECT_EQ(once->last_path(), dir.File(RecordingFileName(kT0 + 4, 4)));
+  EXPECT_EQ(once->Next().status().code(), StatusCode::kOutOfRange);
+
+  auto looping = RecordingSource::Open(dir.path());
+  ASSERT_TRUE(looping.ok());
+  for (int k = 0; k < 4; ++k) (void)looping->Next();
+  EXPECT_EQ(looping->Next()->header.sequence(), 1u);  // wrapped around
 }
 
 }  // namespace
