@@ -2,12 +2,15 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <opencv2/imgcodecs.hpp>
 
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
 #include "apps/stevedore/detect_common.hpp"
 #include "apps/stevedore/detect_json.hpp"
+#include "proto/convert.hpp"
+#include "record/recording.hpp"
 #include "vision/detect.hpp"
 #include "vision/detect_params.hpp"
 #include "vision/io/scan_io.hpp"
@@ -46,17 +49,42 @@ void PrintTable(const Detection& det) {
   std::printf("\n");
 }
 
+/// The scan, parameters and result as a recording (docs/recording-format.md), with the
+/// simulator's ground_truth.json when one lies beside the scan.
+Status WriteDetectRecording(const std::string& out,
+                            const std::string& input,
+                            const Scan& scan,
+                            const DetectParams& params,
+                            const Detection& det) {
+  record::CycleRecord cycle;
+  cycle.header.set_source("cli:detect " + input);
+  wire::ScanToProto(scan, &cycle.scan);
+  for (const DetectParamInfo& p : ListDetectParams(params))
+    cycle.detect_params.push_back(p.name + "=" + p.value);
+  cycle.has_result = true;
+  wire::DetectionToProto(det, scan, {}, &cycle.result);
+  cycle.result.set_source(cycle.header.source());
+  const auto truth = std::filesystem::path(input).parent_path() / "ground_truth.json";
+  if (std::filesystem::exists(truth)) {
+    std::ifstream in(truth, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    cycle.ground_truth_json = text.str();
+  }
+  return record::WriteRecording(out, cycle);
+}
+
 int RunDetect(int argc, char** argv) {
   const std::string cmd = "detect";
   Args args(argc, argv, {"help"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "json", "debug-dir", "params", "threads", "set"});
+  if (Status s = args.CheckKnown({"help", "json", "debug-dir", "params", "threads", "set", "record"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
     std::printf(
         "usage: stevedore detect SCAN [--json OUT|-] [--debug-dir DIR] [--params default|thesis]\n"
-        "       [--set STAGE.FIELD=VALUE ...]\n"
+        "       [--set STAGE.FIELD=VALUE ...] [--record FILE.stvrec]\n"
         "                        [--threads N]\n");
     return kExitOk;
   }
@@ -90,6 +118,9 @@ int RunDetect(int argc, char** argv) {
   }
   if (auto dir = args.Get("debug-dir"))
     if (Status s = WriteDebug(*scan, det, *dir); !s.ok()) return Fail(cmd, s);
+  if (auto rec = args.Get("record"))
+    if (Status s = WriteDetectRecording(*rec, path, *scan, *params, det); !s.ok())
+      return Fail(cmd, s);
   return kExitOk;
 }
 

@@ -17,6 +17,12 @@ Expected<DetectParams> ParamsByName(const std::string& name);
 Status WriteDebug(const Scan& scan, const Detection& det, const std::string& dir);
 /// One line per box, then the counts and the stage timings.
 void PrintTable(const Detection& det);
+/// `stevedore detect --record`: the cycle as a recording (cmd_detect.cpp).
+Status WriteDetectRecording(const std::string& out,
+                            const std::string& input,
+                            const Scan& scan,
+                            const DetectParams& params,
+                            const Detection& det);
 /// The detected boxes as face rectangles for EvaluateBoxes.
 std::vector<FaceRectangle> Faces(const Detection& det);
 

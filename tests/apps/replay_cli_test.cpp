@@ -155,6 +155,15 @@ TEST(Replay, ADirectoryOfSimulatorScansGivesAReportAndCompareCatchesAChange) {
                                    dir.File("cell.yaml"));
   EXPECT_EQ(yaml.exit_code, 0) << yaml.out;
   EXPECT_NE(yaml.out.find("3 bit-identical"), std::string::npos) << yaml.out;
+  // `detect --record` makes a recording (with the ground truth beside the scan) that replays
+  // to the same boxes, bit for bit.
+  const CliRun rec = RunStevedore("detect " + scans + "/seed2/scan.ply --record " + dir.File("seed2.stvrec"));
+  ASSERT_EQ(rec.exit_code, 0) << rec.out;
+  const CliRun replayed = RunStevedore("replay " + dir.File("seed2.stvrec") + " --no-pictures --compare "
+                                       "--tolerance-mm 0 --tolerance-deg 0 --out " + dir.File("rec"));
+  EXPECT_EQ(replayed.exit_code, 0) << replayed.out;
+  EXPECT_NE(replayed.out.find("1 bit-identical"), std::string::npos) << replayed.out;
+  EXPECT_NE(replayed.out.find("ground truth on 1 scans"), std::string::npos) << replayed.out;
   // A tolerance that admits the change passes the gate.
   const CliRun tolerant = RunStevedore("replay " + scans + " --no-pictures --out " + dir.File("tol") +
                                        " --compare-to " + dir.File("base") +
