@@ -14,3 +14,7 @@ add_executable(bench_segmenters segmenters_bench.cpp)
 target_link_libraries(bench_segmenters PRIVATE stevedore_segmenters stevedore_sim stevedore_pcl
   pcl_features pcl_filters pcl_segmentation pcl_sample_consensus pcl_search pcl_kdtree pcl_octree)
 stevedore_set_warnings(bench_segmenters)
+# Recordings: write/read of a full sweep against binary PLY; CRC-32C slicing-by-8 vs byte table.
+add_executable(bench_recording recording_bench.cpp)
+target_link_libraries(bench_recording PRIVATE stevedore_record stevedore_sim benchmark::benchmark)
+stevedore_set_warnings(bench_recording)
