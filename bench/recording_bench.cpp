@@ -7,15 +7,14 @@
 //   bench_recording --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 
 #include <benchmark/benchmark.h>
-
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
-#include <tuple>
 #include <filesystem>
 #include <map>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "proto/convert.hpp"
@@ -43,7 +42,8 @@ struct Fixture {
     scan = std::move(sim->scan);
     const Detection det = DetectBoxes(scan);
     wire::ScanToProto(scan, &cycle.scan);
-    for (const auto& p : ListDetectParams(DetectParams{})) cycle.detect_params.push_back(p.name + "=" + p.value);
+    for (const auto& p : ListDetectParams(DetectParams{}))
+      cycle.detect_params.push_back(p.name + "=" + p.value);
     cycle.has_result = true;
     wire::DetectionToProto(det, scan, {}, &cycle.result);
     bytes = *record::SerializeRecording(cycle);
@@ -126,7 +126,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
     std::printf("\nmedian real time, same run (ratio = reference / ours, > 1: ours faster)\n");
     for (const auto& [what, ours, ref] :
          {std::tuple<const char*, const char*, const char*>{"CRC-32C of the file", "BM_Crc32c_Ours",
-                                                             "BM_Crc32c_Bytewise"},
+                                                            "BM_Crc32c_Bytewise"},
           {"write (recording vs PLY)", "BM_Write_Recording", "BM_Write_Ply"},
           {"read (recording vs PLY)", "BM_Read_Recording", "BM_Read_Ply"}}) {
       const double o = Median(ours), r = Median(ref);

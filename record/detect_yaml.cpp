@@ -4,7 +4,8 @@
 
 namespace stevedore::record {
 
-Status ApplyDetectYaml(const YAML::Node& detect, DetectParams& params,
+Status ApplyDetectYaml(const YAML::Node& detect,
+                       DetectParams& params,
                        const std::string& path_prefix) {
   if (!detect || detect.IsNull()) return {};
   if (!detect.IsMap())

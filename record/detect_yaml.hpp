@@ -6,9 +6,9 @@
 // Every `stage: {field: value}` goes through SetDetectParam (vision/detect_params.hpp), so the
 // names, types and choices come from the one table of parameter names.
 
-#include <string>
-
 #include <yaml-cpp/yaml.h>
+
+#include <string>
 
 #include "vision/detect.hpp"
 #include "vision/status.hpp"
@@ -18,7 +18,8 @@ namespace stevedore::record {
 /// Applies `detect` (the node under the `detect:` key; a null node changes nothing) to
 /// `params`. Errors name the field with `path_prefix` ("detect" gives "detect.watershed.x:
 /// ..."). Does not validate ranges: call params.Validate() after the last change.
-Status ApplyDetectYaml(const YAML::Node& detect, DetectParams& params,
+Status ApplyDetectYaml(const YAML::Node& detect,
+                       DetectParams& params,
                        const std::string& path_prefix = "detect");
 
 /// Reads a cell YAML file and applies its `detect:` mapping (absent: nothing changes), then

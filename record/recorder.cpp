@@ -150,9 +150,10 @@ void Recorder::ApplyRetention(const std::string& keep) {
     if (::stat(p.c_str(), &st) != 0) continue;
     const auto mtime = std::chrono::system_clock::time_point(
         std::chrono::duration_cast<std::chrono::system_clock::duration>(
-            std::chrono::seconds(st.st_mtim.tv_sec) + std::chrono::nanoseconds(st.st_mtim.tv_nsec)));
-    list.push_back({p, static_cast<uint64_t>(st.st_size),
-                    std::chrono::duration<double>(now - mtime).count()});
+            std::chrono::seconds(st.st_mtim.tv_sec) +
+            std::chrono::nanoseconds(st.st_mtim.tv_nsec)));
+    list.push_back(
+        {p, static_cast<uint64_t>(st.st_size), std::chrono::duration<double>(now - mtime).count()});
     total += static_cast<uint64_t>(st.st_size);
   }
   uint64_t removed = 0;

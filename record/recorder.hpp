@@ -22,8 +22,8 @@
 namespace stevedore::record {
 
 struct RecorderParams {
-  std::string dir;        ///< created if missing; must not be shared with another Recorder
-  size_t max_queue = 4;   ///< cycles waiting for the disk (~20 MB each at 1 M points); >= 1
+  std::string dir;       ///< created if missing; must not be shared with another Recorder
+  size_t max_queue = 4;  ///< cycles waiting for the disk (~20 MB each at 1 M points); >= 1
   /// Retention: while the recordings in `dir` (all of them, also earlier runs') hold more bytes,
   /// the oldest are removed; the newest file is always kept. 0 = no limit.
   uint64_t max_total_bytes = 20ull << 30;
@@ -36,8 +36,8 @@ struct RecorderParams {
 };
 
 struct RecorderStats {
-  uint64_t submitted = 0;             ///< Submit calls
-  uint64_t written = 0;               ///< complete recordings written
+  uint64_t submitted = 0;  ///< Submit calls
+  uint64_t written = 0;    ///< complete recordings written
   uint64_t bytes_written = 0;
   uint64_t dropped_queue_full = 0;    ///< refused by Submit: the queue was full
   uint64_t dropped_while_failed = 0;  ///< not tried: within retry_interval_s of a failed write

@@ -1,6 +1,7 @@
 #include "record/recording.hpp"
 
 #include <fcntl.h>
+#include <google/protobuf/stubs/common.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -12,7 +13,6 @@
 #include <ctime>
 #include <filesystem>
 #include <functional>
-#include <google/protobuf/stubs/common.h>
 
 #include "proto/convert.hpp"
 #include "record/crc32c.hpp"
@@ -148,8 +148,7 @@ Status WriteFrames(const CycleRecord& cycle, Sink sink) {
   FrameWriter w(std::move(sink));
   if (Status s = w.FileHeader(); !s.ok()) return s;
   if (Status s = w.Frame(FrameType::kHeader, header.SerializeAsString()); !s.ok()) return s;
-  if (!cycle.config_yaml.empty() || !cycle.detect_params.empty() ||
-      !cycle.parameter_set.empty()) {
+  if (!cycle.config_yaml.empty() || !cycle.detect_params.empty() || !cycle.parameter_set.empty()) {
     v1::RecordingConfig config;
     config.set_cell_yaml(cycle.config_yaml);
     for (const std::string& p : cycle.detect_params) config.add_detect_params(p);
@@ -159,8 +158,7 @@ Status WriteFrames(const CycleRecord& cycle, Sink sink) {
   if (!cycle.ground_truth_json.empty()) {
     v1::RecordingGroundTruth truth;
     truth.set_json(cycle.ground_truth_json);
-    if (Status s = w.Frame(FrameType::kGroundTruth, truth.SerializeAsString()); !s.ok())
-      return s;
+    if (Status s = w.Frame(FrameType::kGroundTruth, truth.SerializeAsString()); !s.ok()) return s;
   }
   if (cycle.has_raw)
     if (Status s = w.Frame(FrameType::kRawTelegrams, cycle.raw.SerializeAsString()); !s.ok())
@@ -173,8 +171,7 @@ Status WriteFrames(const CycleRecord& cycle, Sink sink) {
     if (Status s = w.Frame(FrameType::kScan, msg.SerializeAsString()); !s.ok()) return s;
   }
   if (cycle.has_result)
-    if (Status s = w.Frame(FrameType::kResult, cycle.result.SerializeAsString()); !s.ok())
-      return s;
+    if (Status s = w.Frame(FrameType::kResult, cycle.result.SerializeAsString()); !s.ok()) return s;
   return w.End();
 }
 
@@ -299,8 +296,8 @@ Expected<CycleRecord> ParseRecording(const std::string& bytes,
     const std::string frame = "frame " + std::to_string(k + 1);
     if (remain == 0)
       return loss("truncated: no end frame after " +
-                  (k == 0 ? std::string("the file header") :
-                            "frame " + std::to_string(k) + " (" + last + ")"));
+                  (k == 0 ? std::string("the file header")
+                          : "frame " + std::to_string(k) + " (" + last + ")"));
     if (remain < kFrameHeaderBytes)
       return loss("truncated: " + frame + " header needs 8 bytes, " + std::to_string(remain) +
                   " remain");
@@ -369,8 +366,8 @@ Expected<CycleRecord> ParseRecording(const std::string& bytes,
         const uint32_t file_crc = GetU32(payload + 4);
         const uint64_t offset = GetU64(payload + 8);
         if (frames != k)
-          return loss(where + " counts " + std::to_string(frames) + " frames before it, the file has " +
-                      std::to_string(k));
+          return loss(where + " counts " + std::to_string(frames) +
+                      " frames before it, the file has " + std::to_string(k));
         if (offset != pos)
           return loss(where + " says it starts at byte " + std::to_string(offset) +
                       ", it starts at " + std::to_string(pos));
@@ -379,8 +376,7 @@ Expected<CycleRecord> ParseRecording(const std::string& bytes,
           return loss("file checksum mismatch: end frame stores " + Hex32(file_crc) +
                       ", the bytes before it give " + Hex32(computed_file));
         const size_t after = pos + kFrameHeaderBytes + length + kCrcBytes;
-        if (after != size)
-          return loss(std::to_string(size - after) + " bytes after the end frame");
+        if (after != size) return loss(std::to_string(size - after) + " bytes after the end frame");
         inf.file_crc = file_crc;
         if (!have_scan && !out.has_raw) return loss("no scan and no raw telegrams frame");
         return out;
@@ -432,7 +428,8 @@ Expected<Scan> ScanOf(const CycleRecord& cycle) {
 namespace {
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 }  // namespace
@@ -470,7 +467,8 @@ Expected<std::vector<std::string>> CleanTempFiles(const std::string& dir) {
   std::vector<std::string> removed;
   for (const fs::directory_entry& e : it) {
     const std::string name = e.path().filename().string();
-    if (name.size() > 1 && name[0] == '.' && EndsWith(name, std::string(kRecordingSuffix) + ".tmp")) {
+    if (name.size() > 1 && name[0] == '.' &&
+        EndsWith(name, std::string(kRecordingSuffix) + ".tmp")) {
       if (::unlink(e.path().c_str()) != 0 && errno != ENOENT)
         return IoError(e.path().string() + ": cannot remove", errno);
       removed.push_back(e.path().string());

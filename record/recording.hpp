@@ -28,13 +28,13 @@ inline constexpr const char* kRecordingSuffix = ".stvrec";
 
 /// Frame types (docs/recording-format.md, "Frames"). Values are part of the format.
 enum class FrameType : uint16_t {
-  kHeader = 1,       ///< v1.RecordingHeader; always frame 1
-  kScan = 2,         ///< v1.Scan: the cloud that was processed
-  kRawTelegrams = 3, ///< v1.RawTelegrams: the sensor's bytes, when live
-  kConfig = 4,       ///< v1.RecordingConfig: cell YAML and every detection parameter
-  kResult = 5,       ///< v1.DetectResult, with timings
-  kGroundTruth = 6,  ///< v1.RecordingGroundTruth: simulator scans
-  kEnd = 0xFFFF,     ///< frame count and checksum of everything before it; always last
+  kHeader = 1,        ///< v1.RecordingHeader; always frame 1
+  kScan = 2,          ///< v1.Scan: the cloud that was processed
+  kRawTelegrams = 3,  ///< v1.RawTelegrams: the sensor's bytes, when live
+  kConfig = 4,        ///< v1.RecordingConfig: cell YAML and every detection parameter
+  kResult = 5,        ///< v1.DetectResult, with timings
+  kGroundTruth = 6,   ///< v1.RecordingGroundTruth: simulator scans
+  kEnd = 0xFFFF,      ///< frame count and checksum of everything before it; always last
 };
 /// "header", "scan", ..., or "type 0x0007" for a type this reader does not know.
 std::string FrameTypeName(uint16_t type);

@@ -15,7 +15,8 @@ Expected<RecordingSource> RecordingSource::Open(const std::string& dir, bool loo
 
 Expected<CycleRecord> RecordingSource::Next() {
   if (next_ >= files_.size()) {
-    if (!loop_) return OutOfRange(dir_ + ": all " + std::to_string(files_.size()) + " recordings replayed");
+    if (!loop_)
+      return OutOfRange(dir_ + ": all " + std::to_string(files_.size()) + " recordings replayed");
     auto files = ListRecordings(dir_);
     if (!files) return files.status();
     if (files->empty()) return FailedPrecondition(dir_ + ": no recordings (*.stvrec)");

@@ -32,20 +32,24 @@ int RunRecordInfo(int argc, char** argv) {
                   static_cast<unsigned long long>(h.sequence()),
                   static_cast<unsigned long long>(h.result_id()));
       std::printf("  software '%s', host '%s'\n", h.software_version().c_str(), h.host().c_str());
-      for (const auto& [k, v] : h.versions()) std::printf("  version %s = %s\n", k.c_str(), v.c_str());
+      for (const auto& [k, v] : h.versions())
+        std::printf("  version %s = %s\n", k.c_str(), v.c_str());
     }
     std::printf("  frame  type            offset      bytes  crc32c\n");
     for (size_t i = 0; i < info.frames.size(); ++i) {
       const auto& f = info.frames[i];
-      std::printf("  %5zu  %-14s %7llu %10u  0x%08x\n", i + 1, record::FrameTypeName(f.type).c_str(),
-                  static_cast<unsigned long long>(f.offset), f.length, f.crc);
+      std::printf("  %5zu  %-14s %7llu %10u  0x%08x\n", i + 1,
+                  record::FrameTypeName(f.type).c_str(), static_cast<unsigned long long>(f.offset),
+                  f.length, f.crc);
     }
     if (!rec) return Fail(cmd, rec.status());
     std::printf("  scan %u x %u, %d detection parameters, result: %s, %d boxes%s%s\n",
                 rec->scan.rows(), rec->scan.cols(), static_cast<int>(rec->detect_params.size()),
                 rec->has_result ? rec->result.status_code().c_str() : "none",
                 rec->has_result ? rec->result.boxes_size() : 0,
-                rec->has_raw ? (", " + std::to_string(rec->raw.telegrams_size()) + " raw telegrams").c_str() : "",
+                rec->has_raw
+                    ? (", " + std::to_string(rec->raw.telegrams_size()) + " raw telegrams").c_str()
+                    : "",
                 rec->ground_truth_json.empty() ? "" : ", ground truth");
     std::printf("  checksums OK: %zu frames and the whole file (0x%08x)\n", info.frames.size(),
                 info.file_crc);

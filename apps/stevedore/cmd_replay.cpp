@@ -68,8 +68,7 @@ bool HasExtension(const fs::path& p, std::initializer_list<const char*> exts) {
 
 std::string Sanitise(std::string s) {
   for (char& c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.' || c == '_'))
-      c = '_';
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.' || c == '_')) c = '_';
   return s.empty() ? "scan" : s;
 }
 
@@ -102,15 +101,19 @@ Expected<std::vector<Item>> CollectInputs(const std::vector<std::string>& paths,
       if (!it->is_regular_file() || f.filename().string().front() == '.') continue;
       const bool sim_dir = fs::exists(f.parent_path() / "ground_truth.json");
       const bool rec = HasExtension(f, {".stvrec"});
-      const bool scan = HasExtension(f, {".ply", ".pcd"}) && (!sim_dir || f.filename() == "scan.ply");
+      const bool scan =
+          HasExtension(f, {".ply", ".pcd"}) && (!sim_dir || f.filename() == "scan.ply");
       if (!rec && !scan) continue;
       fs::path rel = fs::relative(f, p, ec);
-      std::string name = (sim_dir && scan) ? rel.parent_path().string() : (rel.parent_path() / rel.stem()).string();
-      if (name.empty() || name == ".") name = (sim_dir && scan) ? p.filename().string() : f.stem().string();
+      std::string name = (sim_dir && scan) ? rel.parent_path().string()
+                                           : (rel.parent_path() / rel.stem()).string();
+      if (name.empty() || name == ".")
+        name = (sim_dir && scan) ? p.filename().string() : f.stem().string();
       found.push_back({f.string(), Sanitise(name), rec});
     }
     if (ec) return NotFound(arg + ": cannot list: " + ec.message());
-    std::sort(found.begin(), found.end(), [](const Item& a, const Item& b) { return a.path < b.path; });
+    std::sort(found.begin(), found.end(),
+              [](const Item& a, const Item& b) { return a.path < b.path; });
     items.insert(items.end(), found.begin(), found.end());
   }
   std::map<std::string, int> seen;
@@ -167,18 +170,18 @@ CompareResult Compare(const std::vector<BoxPose>& before,
     if (used_i[p.i] || used_j[p.j]) continue;
     used_i[p.i] = used_j[p.j] = true;
     ++matched;
-    exact = exact && before[p.i].center == after[p.j].center &&
-            before[p.i].normal == after[p.j].normal;
+    exact =
+        exact && before[p.i].center == after[p.j].center && before[p.i].normal == after[p.j].normal;
     r.max_center_mm = std::max(r.max_center_mm, p.d * 1000);
-    const double c = std::clamp(before[p.i].normal.normalized().dot(after[p.j].normal.normalized()),
-                                -1.0, 1.0);
+    const double c =
+        std::clamp(before[p.i].normal.normalized().dot(after[p.j].normal.normalized()), -1.0, 1.0);
     r.max_normal_deg = std::max(r.max_normal_deg, std::acos(c) * 180 / M_PI);
   }
   r.added = r.after - matched;
   r.removed = r.before - matched;
   r.identical = exact && r.added == 0 && r.removed == 0;
-  r.exceeded = r.added + r.removed > tol.boxes || r.max_center_mm > tol.mm ||
-               r.max_normal_deg > tol.deg;
+  r.exceeded =
+      r.added + r.removed > tol.boxes || r.max_center_mm > tol.mm || r.max_normal_deg > tol.deg;
   return r;
 }
 
@@ -244,9 +247,10 @@ struct Options {
 };
 
 Expected<DetectParams> ParamsFor(const Options& opt, const record::CycleRecord* rec) {
-  DetectParams p = opt.base;
-  if (rec && !rec->detect_params.empty()) {
-    p = DetectParams{};
+  // A recording stores every parameter: they start from the code's defaults, not --params.
+  const bool stored = rec && !rec->detect_params.empty();
+  DetectParams p = stored ? DetectParams() : opt.base;
+  if (stored) {
     if (Status s = ApplyDetectOverrides(p, rec->detect_params); !s.ok())
       return Status(s.code(), "stored parameters: " + s.message());
   }
@@ -346,7 +350,8 @@ Status ReplayOne(const Item& item, const Options& opt, Row& row) {
       return before.status();
     }
   }
-  row.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  row.wall_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   row.done = true;
   return {};
 }
@@ -366,7 +371,8 @@ class Progress {
  public:
   explicit Progress(size_t total) : total_(total), tty_(::isatty(STDERR_FILENO) != 0) {}
   void Done(size_t done, const std::string& name) {
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
     const double per = elapsed / static_cast<double>(done);
     std::fprintf(stderr, "%s[%zu/%zu] %3.0f%% %.1f s/scan ETA %s  %s%s", tty_ ? "\r\033[K" : "",
                  done, total_, 100.0 * static_cast<double>(done) / static_cast<double>(total_), per,
@@ -415,11 +421,16 @@ std::string Markdown(const Table& t) {
 std::string HtmlEscape(const std::string& in) {
   std::string s;
   for (char c : in) {
-    if (c == '<') s += "&lt;";
-    else if (c == '>') s += "&gt;";
-    else if (c == '&') s += "&amp;";
-    else if (c == '"') s += "&quot;";
-    else s += c;
+    if (c == '<')
+      s += "&lt;";
+    else if (c == '>')
+      s += "&gt;";
+    else if (c == '&')
+      s += "&amp;";
+    else if (c == '"')
+      s += "&quot;";
+    else
+      s += c;
   }
   return s;
 }
@@ -455,10 +466,13 @@ Status WriteReport(const std::vector<Item>& items,
                    double wall_s,
                    int exceeded) {
   // Per-scan table.
-  Table scans{{"scan", "source", "points", "valid", "boxes", "rejected", "status", "detect ms"}, {}};
-  const bool any_truth = std::any_of(rows.begin(), rows.end(), [](const Row& r) { return r.has_truth; });
+  Table scans{{"scan", "source", "points", "valid", "boxes", "rejected", "status", "detect ms"},
+              {}};
+  const bool any_truth =
+      std::any_of(rows.begin(), rows.end(), [](const Row& r) { return r.has_truth; });
   if (any_truth)
-    for (const char* h : {"required", "P@0.8", "R@0.8", "F1@0.8", "F1@0.5", "centre mm", "normal deg"})
+    for (const char* h :
+         {"required", "P@0.8", "R@0.8", "F1@0.8", "F1@0.5", "centre mm", "normal deg"})
       scans.header.push_back(h);
   int total_boxes = 0, failures = 0;
   int tp = 0, fp = 0, fn = 0, tp5 = 0, fp5 = 0, fn5 = 0, truth_scans = 0;
@@ -469,9 +483,13 @@ Status WriteReport(const std::vector<Item>& items,
     total_boxes += r.boxes;
     failures += r.status != "ok";
     for (const auto& [stage, ms] : r.timing_ms) stage_ms[stage].push_back(ms);
-    std::vector<std::string> c = {items[i].name, r.source, std::to_string(r.points),
-                                  std::to_string(r.valid), std::to_string(r.boxes),
-                                  std::to_string(r.rejected), r.status,
+    std::vector<std::string> c = {items[i].name,
+                                  r.source,
+                                  std::to_string(r.points),
+                                  std::to_string(r.valid),
+                                  std::to_string(r.boxes),
+                                  std::to_string(r.rejected),
+                                  r.status,
                                   Fmt(0, r.timing_ms.count("total") ? r.timing_ms.at("total") : 0)};
     if (any_truth) {
       if (r.has_truth) {
@@ -514,34 +532,44 @@ Status WriteReport(const std::vector<Item>& items,
       return std::array<double, 3>{p, r, p + r > 0 ? 2 * p * r / (p + r) : 0};
     };
     const auto s = prf(tp, fp, fn), l = prf(tp5, fp5, fn5);
-    summary.push_back("ground truth on " + std::to_string(truth_scans) + " scans: overall (pooled) P@0.8 " +
-                      Fmt(3, s[0]) + ", R@0.8 " + Fmt(3, s[1]) + ", F1@0.8 " + Fmt(3, s[2]) +
-                      " (TP " + std::to_string(tp) + ", FP " + std::to_string(fp) + ", FN " +
-                      std::to_string(fn) + "); F1@0.5 " + Fmt(3, l[2]) + "; mean per-scan F1@0.8 " +
-                      Fmt(3, f1_sum / truth_scans));
-    overall = {{"scans", truth_scans}, {"tp", tp}, {"fp", fp}, {"fn", fn}, {"precision", s[0]},
-               {"recall", s[1]}, {"f1", s[2]}, {"f1_loose", l[2]}, {"mean_scan_f1", f1_sum / truth_scans}};
+    summary.push_back("ground truth on " + std::to_string(truth_scans) +
+                      " scans: overall (pooled) P@0.8 " + Fmt(3, s[0]) + ", R@0.8 " + Fmt(3, s[1]) +
+                      ", F1@0.8 " + Fmt(3, s[2]) + " (TP " + std::to_string(tp) + ", FP " +
+                      std::to_string(fp) + ", FN " + std::to_string(fn) + "); F1@0.5 " +
+                      Fmt(3, l[2]) + "; mean per-scan F1@0.8 " + Fmt(3, f1_sum / truth_scans));
+    overall = {{"scans", truth_scans},
+               {"tp", tp},
+               {"fp", fp},
+               {"fn", fn},
+               {"precision", s[0]},
+               {"recall", s[1]},
+               {"f1", s[2]},
+               {"f1_loose", l[2]},
+               {"mean_scan_f1", f1_sum / truth_scans}};
   }
   Table compare{{"scan", "boxes before", "after", "added", "removed", "max centre mm",
-                 "max normal deg", "verdict"}, {}};
+                 "max normal deg", "verdict"},
+                {}};
   if (opt.compare != Options::CompareMode::kNone) {
     int identical = 0;
     for (const Row& r : rows) identical += r.compare->identical;
     for (size_t i = 0; i < rows.size(); ++i) {
       const CompareResult& c = *rows[i].compare;
       if (!c.have_baseline) {
-        compare.rows.push_back({items[i].name, "-", std::to_string(rows[i].boxes), "-", "-", "-", "-",
-                                "CHANGED (" + c.baseline_note + ")"});
+        compare.rows.push_back({items[i].name, "-", std::to_string(rows[i].boxes), "-", "-", "-",
+                                "-", "CHANGED (" + c.baseline_note + ")"});
         continue;
       }
-      compare.rows.push_back({items[i].name, std::to_string(c.before), std::to_string(c.after),
-                              std::to_string(c.added), std::to_string(c.removed),
-                              Fmt(3, c.max_center_mm), Fmt(3, c.max_normal_deg),
-                              c.exceeded ? "CHANGED" : (c.identical ? "identical" : "within tolerance")});
+      compare.rows.push_back(
+          {items[i].name, std::to_string(c.before), std::to_string(c.after),
+           std::to_string(c.added), std::to_string(c.removed), Fmt(3, c.max_center_mm),
+           Fmt(3, c.max_normal_deg),
+           c.exceeded ? "CHANGED" : (c.identical ? "identical" : "within tolerance")});
     }
     summary.push_back("comparison against " +
-                      (opt.compare == Options::CompareMode::kStored ? std::string("the stored results")
-                                                                    : opt.compare_dir.string()) +
+                      (opt.compare == Options::CompareMode::kStored
+                           ? std::string("the stored results")
+                           : opt.compare_dir.string()) +
                       ": " + std::to_string(exceeded) + " of " + std::to_string(rows.size()) +
                       " scans beyond tolerance, " + std::to_string(identical) +
                       " bit-identical (tolerances: boxes " + std::to_string(opt.tol.boxes) + ", " +
@@ -555,7 +583,8 @@ Status WriteReport(const std::vector<Item>& items,
   std::string html =
       "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Stevedore replay</title>\n"
       "<style>body{font-family:sans-serif}table{border-collapse:collapse}td,th{border:1px solid "
-      "#999;padding:2px 6px}img{max-width:480px}</style></head><body>\n<h1>Stevedore replay</h1>\n<ul>\n";
+      "#999;padding:2px 6px}img{max-width:480px}</style></head><body>\n<h1>Stevedore "
+      "replay</h1>\n<ul>\n";
   for (const auto& l : summary) html += "<li>" + HtmlEscape(l) + "</li>\n";
   html += "</ul>\n<h2>Scans</h2>\n" + Html(scans) + "<h2>Stage timings</h2>\n" + Html(stages);
   if (opt.compare != Options::CompareMode::kNone) html += "<h2>Comparison</h2>\n" + Html(compare);
@@ -564,8 +593,8 @@ Status WriteReport(const std::vector<Item>& items,
     for (size_t i = 0; i < rows.size(); ++i)
       for (const auto& pic : rows[i].pictures)
         html += "<figure><img src=\"scans/" + HtmlEscape(items[i].name) + "/" + pic +
-                "\"><figcaption>" + HtmlEscape(items[i].name) + ": " + std::to_string(rows[i].boxes) +
-                " boxes</figcaption></figure>\n";
+                "\"><figcaption>" + HtmlEscape(items[i].name) + ": " +
+                std::to_string(rows[i].boxes) + " boxes</figcaption></figure>\n";
   }
   html += "</body></html>\n";
 
@@ -575,16 +604,23 @@ Status WriteReport(const std::vector<Item>& items,
   nlohmann::json list = nlohmann::json::array();
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
-    nlohmann::json s = {{"name", items[i].name}, {"input", items[i].path}, {"source", r.source},
-                        {"points", r.points}, {"boxes", r.boxes}, {"rejected", r.rejected},
-                        {"status", r.status}, {"timing_ms", r.timing_ms}};
+    nlohmann::json s = {{"name", items[i].name}, {"input", items[i].path},
+                        {"source", r.source},    {"points", r.points},
+                        {"boxes", r.boxes},      {"rejected", r.rejected},
+                        {"status", r.status},    {"timing_ms", r.timing_ms}};
     if (r.has_truth)
-      s["eval"] = {{"required", r.eval.required}, {"precision", r.eval.strict.precision},
-                   {"recall", r.eval.strict.recall}, {"f1", r.eval.strict.f1}, {"f1_loose", r.eval.loose.f1}};
+      s["eval"] = {{"required", r.eval.required},
+                   {"precision", r.eval.strict.precision},
+                   {"recall", r.eval.strict.recall},
+                   {"f1", r.eval.strict.f1},
+                   {"f1_loose", r.eval.loose.f1}};
     if (r.compare)
-      s["compare"] = {{"baseline", r.compare->have_baseline}, {"added", r.compare->added},
-                      {"removed", r.compare->removed}, {"max_center_mm", r.compare->max_center_mm},
-                      {"max_normal_deg", r.compare->max_normal_deg}, {"identical", r.compare->identical},
+      s["compare"] = {{"baseline", r.compare->have_baseline},
+                      {"added", r.compare->added},
+                      {"removed", r.compare->removed},
+                      {"max_center_mm", r.compare->max_center_mm},
+                      {"max_normal_deg", r.compare->max_normal_deg},
+                      {"identical", r.compare->identical},
                       {"exceeded", r.compare->exceeded}};
     list.push_back(s);
   }
@@ -662,7 +698,8 @@ int RunReplay(int argc, char** argv) {
   if (!items) return Fail(cmd, items.status());
   std::error_code ec;
   fs::create_directories(opt.out, ec);
-  if (ec) return Fail(cmd, NotFound(opt.out.string() + ": cannot create directory: " + ec.message()));
+  if (ec)
+    return Fail(cmd, NotFound(opt.out.string() + ": cannot create directory: " + ec.message()));
 
   std::vector<Row> rows(items->size());
   std::atomic<size_t> next{0};
@@ -693,7 +730,8 @@ int RunReplay(int argc, char** argv) {
   for (int k = 0; k < n; ++k) threads.emplace_back(worker);
   for (auto& t : threads) t.join();
   if (!first_error.ok()) return Fail(cmd, first_error);
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   int exceeded = 0;
   for (const Row& r : rows) exceeded += r.compare && r.compare->exceeded;
   if (Status s = WriteReport(*items, rows, opt, wall_s, exceeded); !s.ok()) return Fail(cmd, s);

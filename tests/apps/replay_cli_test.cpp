@@ -52,7 +52,8 @@ record::CycleRecord RecordedCycle(uint64_t seed, DetectParams* used) {
   c.header.set_source("trigger:simulator:standard");
   c.header.set_sequence(seed);
   wire::ScanToProto(sim->scan, &c.scan);
-  for (const DetectParamInfo& p : ListDetectParams(params)) c.detect_params.push_back(p.name + "=" + p.value);
+  for (const DetectParamInfo& p : ListDetectParams(params))
+    c.detect_params.push_back(p.name + "=" + p.value);
   c.config_yaml = "detect:\n  geometry: {max_plane_rmse_m: 0.0041}\n";
   c.has_result = true;
   wire::DetectionToProto(det, sim->scan, {}, &c.result);
@@ -85,18 +86,23 @@ TEST(Replay, ARecordedDetectionReplaysBitIdentically) {
   EXPECT_EQ(again.SerializeAsString(), stored.SerializeAsString());
 
   // Through the CLI, with zero tolerance.
-  const CliRun r = RunStevedore("replay " + path + " --compare --tolerance-mm 0 --tolerance-deg 0 "
-                                "--no-pictures --out " + dir.File("out"));
+  const CliRun r = RunStevedore("replay " + path +
+                                " --compare --tolerance-mm 0 --tolerance-deg 0 "
+                                "--no-pictures --out " +
+                                dir.File("out"));
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_NE(r.out.find("0 of 1 scans beyond tolerance, 1 bit-identical"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("0 of 1 scans beyond tolerance, 1 bit-identical"), std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("| cycle | recording |"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("ground truth on 1 scans"), std::string::npos) << r.out;
   const auto summary = nlohmann::json::parse(Slurp(dir.File("out/summary.json")));
   EXPECT_TRUE(summary.at("scans").at(0).at("compare").at("identical").get<bool>());
 
   // The same recording replayed with its parameter changed back to the default differs.
-  const CliRun changed = RunStevedore("replay " + path + " --compare --no-pictures --set "
-                                      "geometry.max_plane_rmse_m=0.002 --out " + dir.File("out2"));
+  const CliRun changed = RunStevedore("replay " + path +
+                                      " --compare --no-pictures --set "
+                                      "geometry.max_plane_rmse_m=0.002 --out " +
+                                      dir.File("out2"));
   EXPECT_EQ(changed.exit_code, 3) << changed.out;
   EXPECT_NE(changed.out.find("changed beyond tolerance: cycle"), std::string::npos) << changed.out;
 }
@@ -104,8 +110,9 @@ TEST(Replay, ARecordedDetectionReplaysBitIdentically) {
 TEST(Replay, ADirectoryOfSimulatorScansGivesAReportAndCompareCatchesAChange) {
   TempDir dir("replay_sim");
   for (int seed = 1; seed <= 3; ++seed) {
-    const CliRun s = RunStevedore("simulate --scene standard --profiles 300 --seed " +
-                                  std::to_string(seed) + " --out " + dir.File("scans/seed" + std::to_string(seed)));
+    const CliRun s =
+        RunStevedore("simulate --scene standard --profiles 300 --seed " + std::to_string(seed) +
+                     " --out " + dir.File("scans/seed" + std::to_string(seed)));
     ASSERT_EQ(s.exit_code, 0) << s.out;
   }
   const std::string scans = dir.File("scans");
@@ -130,12 +137,13 @@ TEST(Replay, ADirectoryOfSimulatorScansGivesAReportAndCompareCatchesAChange) {
   const CliRun same = RunStevedore("replay " + scans + " --no-pictures --out " + dir.File("same") +
                                    " --compare-to " + dir.File("base"));
   EXPECT_EQ(same.exit_code, 0) << same.out;
-  EXPECT_NE(same.out.find("0 of 3 scans beyond tolerance, 3 bit-identical"), std::string::npos) << same.out;
+  EXPECT_NE(same.out.find("0 of 3 scans beyond tolerance, 3 bit-identical"), std::string::npos)
+      << same.out;
 
   // A deliberately changed parameter: a flatter-face threshold rejects some boxes.
-  const CliRun changed = RunStevedore("replay " + scans + " --no-pictures --out " + dir.File("changed") +
-                                      " --compare-to " + dir.File("base") +
-                                      " --set geometry.max_plane_rmse_m=0.002");
+  const CliRun changed =
+      RunStevedore("replay " + scans + " --no-pictures --out " + dir.File("changed") +
+                   " --compare-to " + dir.File("base") + " --set geometry.max_plane_rmse_m=0.002");
   EXPECT_EQ(changed.exit_code, 3) << changed.out;
   const auto cs = nlohmann::json::parse(Slurp(dir.File("changed/summary.json")));
   std::string names;
@@ -147,27 +155,31 @@ TEST(Replay, ADirectoryOfSimulatorScansGivesAReportAndCompareCatchesAChange) {
     }
   ASSERT_FALSE(names.empty());
   EXPECT_GT(removed, 0);
-  EXPECT_NE(changed.out.find("changed beyond tolerance:" + names), std::string::npos) << changed.out;
+  EXPECT_NE(changed.out.find("changed beyond tolerance:" + names), std::string::npos)
+      << changed.out;
   // The same change through a cell YAML's detect: mapping gives the same results.
   std::ofstream(dir.File("cell.yaml")) << "detect:\n  geometry: {max_plane_rmse_m: 0.002}\n";
-  const CliRun yaml = RunStevedore("replay " + scans + " --no-pictures --out " + dir.File("yaml") +
-                                   " --compare-to " + dir.File("changed") + " --config " +
-                                   dir.File("cell.yaml"));
+  const CliRun yaml =
+      RunStevedore("replay " + scans + " --no-pictures --out " + dir.File("yaml") +
+                   " --compare-to " + dir.File("changed") + " --config " + dir.File("cell.yaml"));
   EXPECT_EQ(yaml.exit_code, 0) << yaml.out;
   EXPECT_NE(yaml.out.find("3 bit-identical"), std::string::npos) << yaml.out;
   // `detect --record` makes a recording (with the ground truth beside the scan) that replays
   // to the same boxes, bit for bit.
-  const CliRun rec = RunStevedore("detect " + scans + "/seed2/scan.ply --record " + dir.File("seed2.stvrec"));
+  const CliRun rec =
+      RunStevedore("detect " + scans + "/seed2/scan.ply --record " + dir.File("seed2.stvrec"));
   ASSERT_EQ(rec.exit_code, 0) << rec.out;
-  const CliRun replayed = RunStevedore("replay " + dir.File("seed2.stvrec") + " --no-pictures --compare "
-                                       "--tolerance-mm 0 --tolerance-deg 0 --out " + dir.File("rec"));
+  const CliRun replayed = RunStevedore("replay " + dir.File("seed2.stvrec") +
+                                       " --no-pictures --compare "
+                                       "--tolerance-mm 0 --tolerance-deg 0 --out " +
+                                       dir.File("rec"));
   EXPECT_EQ(replayed.exit_code, 0) << replayed.out;
   EXPECT_NE(replayed.out.find("1 bit-identical"), std::string::npos) << replayed.out;
   EXPECT_NE(replayed.out.find("ground truth on 1 scans"), std::string::npos) << replayed.out;
   // A tolerance that admits the change passes the gate.
-  const CliRun tolerant = RunStevedore("replay " + scans + " --no-pictures --out " + dir.File("tol") +
-                                       " --compare-to " + dir.File("base") +
-                                       " --set geometry.max_plane_rmse_m=0.002 --tolerance-boxes 100");
+  const CliRun tolerant = RunStevedore(
+      "replay " + scans + " --no-pictures --out " + dir.File("tol") + " --compare-to " +
+      dir.File("base") + " --set geometry.max_plane_rmse_m=0.002 --tolerance-boxes 100");
   EXPECT_EQ(tolerant.exit_code, 0) << tolerant.out;
 }
 
@@ -192,14 +204,16 @@ TEST(Replay, BadInputIsOneLineAndExitTwo) {
   EXPECT_EQ(testing::CountLines(r.out), 1) << r.out;
   EXPECT_NE(r.out.find("watershed.nope"), std::string::npos) << r.out;
   std::ofstream(dir.File("cell.yaml")) << "detect:\n  projection: {footprint_px: zero}\n";
-  r = RunStevedore("replay " + path + " --config " + dir.File("cell.yaml") + " --out " + dir.File("o"));
+  r = RunStevedore("replay " + path + " --config " + dir.File("cell.yaml") + " --out " +
+                   dir.File("o"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("detect.projection.footprint_px"), std::string::npos) << r.out;
 
   r = RunStevedore("record-info " + path);
   EXPECT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("checksums OK: 7 frames"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("source 'trigger:simulator:standard', sequence 42"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("source 'trigger:simulator:standard', sequence 42"), std::string::npos)
+      << r.out;
   std::string flipped = *bytes;
   flipped[flipped.size() / 2] ^= 0x10;
   std::ofstream(dir.File("flip.stvrec"), std::ios::binary) << flipped;

@@ -38,9 +38,8 @@ TEST(CrashSafety, KilledWritersLeaveOnlyCompleteRecordings) {
       ::close(fds[0]);
       for (uint64_t i = 1;; ++i) {
         cycle.header.set_sequence(sequence + i);
-        const std::string path =
-            dir.File(RecordingFileName(cycle.header.created_unix_us() + static_cast<int64_t>(i),
-                                       sequence + i));
+        const std::string path = dir.File(RecordingFileName(
+            cycle.header.created_unix_us() + static_cast<int64_t>(i), sequence + i));
         if (!WriteRecording(path, cycle).ok()) ::_exit(3);
         const char done = 'w';
         if (::write(fds[1], &done, 1) != 1) ::_exit(4);
@@ -74,8 +73,7 @@ TEST(CrashSafety, KilledWritersLeaveOnlyCompleteRecordings) {
       ++complete_temps;
     } else {
       EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
-      EXPECT_NE(r.status().message().find("truncated"), std::string::npos)
-          << r.status().ToString();
+      EXPECT_NE(r.status().message().find("truncated"), std::string::npos) << r.status().ToString();
     }
   }
   EXPECT_LE(temps, static_cast<size_t>(kRounds));
@@ -90,9 +88,10 @@ TEST(CrashSafety, KilledWritersLeaveOnlyCompleteRecordings) {
   auto removed = CleanTempFiles(dir.path());
   ASSERT_TRUE(removed.ok());
   EXPECT_EQ(removed->size(), temps);
-  std::printf("%zu complete recordings, %zu temp files of killed writes (%zu of them complete "
-              "but not yet renamed), removed\n",
-              files->size(), temps, complete_temps);
+  std::printf(
+      "%zu complete recordings, %zu temp files of killed writes (%zu of them complete "
+      "but not yet renamed), removed\n",
+      files->size(), temps, complete_temps);
   for (const auto& e : std::filesystem::directory_iterator(dir.path()))
     EXPECT_NE(e.path().filename().string().front(), '.') << e.path();
 }

@@ -38,7 +38,8 @@ TEST(DetectYaml, ErrorsNameTheField) {
 
 TEST(DetectYaml, CellFileIsReadAndValidated) {
   testing::TempDir dir("detect_yaml");
-  std::ofstream(dir.File("ok.yaml")) << "sensor: {host: 10.0.0.2}\ndetect:\n  projection: {footprint_px: 3}\n";
+  std::ofstream(dir.File("ok.yaml"))
+      << "sensor: {host: 10.0.0.2}\ndetect:\n  projection: {footprint_px: 3}\n";
   std::ofstream(dir.File("range.yaml")) << "detect:\n  projection: {footprint_px: 0}\n";
   std::ofstream(dir.File("broken.yaml")) << "detect: [unclosed\n";
   DetectParams p;

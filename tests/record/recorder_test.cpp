@@ -2,10 +2,6 @@
 // by size and age, and write errors that pause recording without stopping the caller.
 #include "record/recorder.hpp"
 
-#include <fstream>
-
-#include "record/recording_source.hpp"
-
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/resource.h>
@@ -15,8 +11,10 @@
 
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <thread>
 
+#include "record/recording_source.hpp"
 #include "tests/record/record_test_support.hpp"
 
 namespace stevedore::record {
@@ -200,13 +198,13 @@ DiskFullOutcome RunDiskFullChild(const std::string& dir, double retry_interval_s
     (*rec)->Flush();
     const RecorderStats end = (*rec)->stats();
     char buf[1024];
-    const int n = std::snprintf(
-        buf, sizeof buf, "%llu %llu %llu %llu %d %d %s",
-        static_cast<unsigned long long>(before.written),
-        static_cast<unsigned long long>(failed.failed_writes),
-        static_cast<unsigned long long>(end.dropped_while_failed),
-        static_cast<unsigned long long>(end.written - failed.written), failed.recording ? 1 : 0,
-        end.recording ? 1 : 0, failed.last_error.ToString().c_str());
+    const int n = std::snprintf(buf, sizeof buf, "%llu %llu %llu %llu %d %d %s",
+                                static_cast<unsigned long long>(before.written),
+                                static_cast<unsigned long long>(failed.failed_writes),
+                                static_cast<unsigned long long>(end.dropped_while_failed),
+                                static_cast<unsigned long long>(end.written - failed.written),
+                                failed.recording ? 1 : 0, end.recording ? 1 : 0,
+                                failed.last_error.ToString().c_str());
     if (::write(fds[1], buf, static_cast<size_t>(n)) != n) ::_exit(4);
     ::_exit(0);
   }
@@ -222,7 +220,8 @@ DiskFullOutcome RunDiskFullChild(const std::string& dir, double retry_interval_s
   DiskFullOutcome o;
   unsigned long long a, b, c, d;
   int e, f, used = 0;
-  if (std::sscanf(text.c_str(), "%llu %llu %llu %llu %d %d %n", &a, &b, &c, &d, &e, &f, &used) >= 6) {
+  if (std::sscanf(text.c_str(), "%llu %llu %llu %llu %d %d %n", &a, &b, &c, &d, &e, &f, &used) >=
+      6) {
     o = {a, b, c, d, e != 0, f != 0, text.substr(static_cast<size_t>(used))};
   } else {
     ADD_FAILURE() << "child said: " << text;
@@ -267,15 +266,17 @@ TEST(RecordingSource, ReplaysTheDirectoryOldestFirstAndLoops) {
   testing::TempDir dir("recording_source");
   EXPECT_EQ(RecordingSource::Open(dir.path()).status().code(), StatusCode::kFailedPrecondition);
   for (uint64_t i = 1; i <= 3; ++i)
-    ASSERT_TRUE(WriteRecording(dir.File(RecordingFileName(kT0 + static_cast<int64_t>(i), i)),
-                               Cycle(i, kT0))
-                    .ok());
+    ASSERT_TRUE(
+        WriteRecording(dir.File(RecordingFileName(kT0 + static_cast<int64_t>(i), i)), Cycle(i, kT0))
+            .ok());
   auto bytes = SerializeRecording(Cycle(4, kT0));
   std::ofstream(dir.File(RecordingFileName(kT0 + 4, 4)), std::ios::binary)
       << bytes->substr(0, bytes->size() / 2);
-  for (const auto& [name, t] : std::vector<std::pair<std::string, time_t>>{
-           {RecordingFileName(kT0 + 1, 1), 1000}, {RecordingFileName(kT0 + 2, 2), 2000},
-           {RecordingFileName(kT0 + 3, 3), 3000}, {RecordingFileName(kT0 + 4, 4), 4000}}) {
+  for (const auto& [name, t] :
+       std::vector<std::pair<std::string, time_t>>{{RecordingFileName(kT0 + 1, 1), 1000},
+                                                   {RecordingFileName(kT0 + 2, 2), 2000},
+                                                   {RecordingFileName(kT0 + 3, 3), 3000},
+                                                   {RecordingFileName(kT0 + 4, 4), 4000}}) {
     const timespec times[2] = {{t, 0}, {t, 0}};
     ASSERT_EQ(::utimensat(AT_FDCWD, dir.File(name).c_str(), times, 0), 0);
   }

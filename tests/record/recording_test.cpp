@@ -193,7 +193,10 @@ TEST(Recording, UnknownFrameTypesAreSkipped) {
   RecordingInfo info;
   ASSERT_TRUE(ParseRecording(bytes, "x.stvrec", &info).ok());
   const size_t end_at = info.frames.back().offset;
-  std::string frame("\x42\x00\x00\x00\x03\x00\x00\x00" "abc", 11);
+  std::string frame(
+      "\x42\x00\x00\x00\x03\x00\x00\x00"
+      "abc",
+      11);
   const uint32_t crc = Crc32c(frame.data(), frame.size());
   frame.resize(15);
   SetU32(frame, 11, crc);
@@ -215,7 +218,8 @@ TEST(Recording, UnknownFrameTypesAreSkipped) {
   // The old end frame's count no longer matches if the new frame is spliced in without it.
   std::string stale = bytes.substr(0, end_at) + frame + bytes.substr(end_at);
   r = ParseRecording(stale, "x.stvrec");
-  EXPECT_EQ(r.status().message(), "x.stvrec: frame 8 (end) counts 6 frames before it, the file has 7");
+  EXPECT_EQ(r.status().message(),
+            "x.stvrec: frame 8 (end) counts 6 frames before it, the file has 7");
 }
 
 TEST(Recording, ListingIgnoresTempFilesAndSortsOldestFirst) {
@@ -259,13 +263,15 @@ TEST(Recording, ParameterTextRoundTripsExactly) {
   p.geometry.max_plane_rmse_m = 0.1234567890123457;
   p.projection.pixel_size_m = 0.004 / 3.0;
   std::vector<std::string> text;
-  for (const DetectParamInfo& info : ListDetectParams(p)) text.push_back(info.name + "=" + info.value);
+  for (const DetectParamInfo& info : ListDetectParams(p))
+    text.push_back(info.name + "=" + info.value);
   DetectParams q;
   ASSERT_TRUE(ApplyDetectOverrides(q, text).ok()) << ApplyDetectOverrides(q, text).ToString();
   EXPECT_EQ(q.geometry.max_plane_rmse_m, p.geometry.max_plane_rmse_m);
   EXPECT_EQ(q.projection.pixel_size_m, p.projection.pixel_size_m);
   std::vector<std::string> again;
-  for (const DetectParamInfo& info : ListDetectParams(q)) again.push_back(info.name + "=" + info.value);
+  for (const DetectParamInfo& info : ListDetectParams(q))
+    again.push_back(info.name + "=" + info.value);
   EXPECT_EQ(again, text);
 }
 
