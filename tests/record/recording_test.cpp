@@ -277,3 +277,57 @@ TEST(Recording, ParameterTextRoundTripsExactly) {
 
 }  // namespace
 }  // namespace stevedore::record
+
+namespace stevedore::record {
+namespace {
+
+/// A file of the given frames with every checksum and the end frame right: what a buggy or
+/// malicious writer could produce. Damage the checksums cannot see must still be refused.
+std::string Build(const std::vector<std::pair<uint16_t, std::string>>& frames) {
+  std::string out = Serialized(SmallCycle()).substr(0, 16);  // the file header
+  auto put = [](std::string& s, uint64_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i) s.push_back(static_cast<char>((v >> (8 * i)) & 0xFF));
+  };
+  auto frame = [&](uint16_t type, const std::string& payload) {
+    std::string f;
+    put(f, type, 2);
+    put(f, 0, 2);
+    put(f, payload.size(), 4);
+    f += payload;
+    put(f, Crc32c(f.data(), f.size()), 4);
+    out += f;
+  };
+  for (const auto& [type, payload] : frames) frame(type, payload);
+  std::string end;
+  put(end, frames.size(), 4);
+  put(end, Crc32c(out.data(), out.size()), 4);
+  put(end, out.size(), 8);
+  frame(0xFFFF, end);
+  return out;
+}
+
+TEST(Recording, WellChecksummedNonsenseIsRefusedToo) {
+  const std::string header = SmallCycle().header.SerializeAsString();
+  const std::string scan = SmallCycle().scan.SerializeAsString();
+  ASSERT_TRUE(ParseRecording(Build({{1, header}, {2, scan}}), "b.stvrec").ok());
+  EXPECT_EQ(
+      ParseRecording(Build({{1, header}, {2, "\xff\xff\xff"}}), "b.stvrec").status().message(),
+      "b.stvrec: frame 2 (scan): payload is not a valid stevedore.v1.Scan");
+  EXPECT_EQ(
+      ParseRecording(Build({{1, header}, {2, scan}, {2, scan}}), "b.stvrec").status().message(),
+      "b.stvrec: frame 3 (scan): a second scan frame");
+  EXPECT_EQ(ParseRecording(Build({{2, scan}, {1, header}}), "b.stvrec").status().message(),
+            "b.stvrec: frame 1 (scan): the first frame must be the header");
+  EXPECT_EQ(ParseRecording(Build({{1, header}}), "b.stvrec").status().message(),
+            "b.stvrec: no scan and no raw telegrams frame");
+  // A frame whose length claims more than the file holds.
+  std::string huge = Build({{1, header}, {2, scan}});
+  SetU32(huge, 16 + 12 + header.size() + 4, 0xFFFFFFFFu);
+  EXPECT_EQ(ParseRecording(huge, "b.stvrec").status().message(),
+            "b.stvrec: truncated: frame 2 (scan) announces 4294967295 payload bytes + 4 checksum "
+            "bytes, " +
+                std::to_string(scan.size() + 4 + 28) + " remain");
+}
+
+}  // namespace
+}  // namespace stevedore::record
