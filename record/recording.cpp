@@ -16,6 +16,7 @@
 
 #include "proto/convert.hpp"
 #include "record/crc32c.hpp"
+#include "vision/detect_params.hpp"
 
 #ifndef STEVEDORE_VERSION
 #define STEVEDORE_VERSION "unknown"
@@ -208,6 +209,25 @@ std::string FrameTypeName(uint16_t type) {
 std::string SoftwareVersion() {
   return std::string("stevedore ") + STEVEDORE_VERSION + " (gcc " + __VERSION__ + ", protobuf " +
          google::protobuf::internal::VersionString(GOOGLE_PROTOBUF_VERSION) + ")";
+}
+
+CycleRecord MakeCycle(std::shared_ptr<const Scan> scan,
+                      const DetectParams& params,
+                      v1::DetectResult result,
+                      std::string config_yaml,
+                      std::string parameter_set) {
+  CycleRecord c;
+  c.header.set_source(result.source());
+  c.header.set_sequence(result.sequence());
+  c.header.set_result_id(result.result_id());
+  c.native_scan = std::move(scan);
+  for (const DetectParamInfo& p : ListDetectParams(params))
+    c.detect_params.push_back(p.name + "=" + p.value);
+  c.config_yaml = std::move(config_yaml);
+  c.parameter_set = parameter_set.empty() ? result.parameter_set() : std::move(parameter_set);
+  c.has_result = true;
+  c.result = std::move(result);
+  return c;
 }
 
 Expected<std::string> SerializeRecording(const CycleRecord& cycle) {

@@ -16,6 +16,7 @@
 #include "stevedore/v1/detection.pb.h"
 #include "stevedore/v1/recording.pb.h"
 #include "stevedore/v1/scan.pb.h"
+#include "vision/detect.hpp"
 #include "vision/scan.hpp"
 #include "vision/status.hpp"
 
@@ -60,6 +61,15 @@ struct CycleRecord {
 
   bool has_scan() const { return scan.rows() * scan.cols() > 0 || native_scan != nullptr; }
 };
+
+/// The cycle the service records after a detection: the header's source, sequence and
+/// result id from `result`, every parameter of `params` (ListDetectParams), the scan handed over
+/// as `native_scan` (converted on the recorder's thread, so the caller pays no copy).
+CycleRecord MakeCycle(std::shared_ptr<const Scan> scan,
+                      const DetectParams& params,
+                      v1::DetectResult result,
+                      std::string config_yaml = "",
+                      std::string parameter_set = "");
 
 /// The frames of a file, as `stevedore record-info` shows them.
 struct FrameInfo {

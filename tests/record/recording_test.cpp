@@ -95,6 +95,28 @@ TEST(Recording, NativeScanIsConvertedByTheWriter) {
   EXPECT_FALSE(out->has_result);
 }
 
+TEST(Recording, MakeCycleCarriesWhatTheServiceHas) {
+  DetectParams params;
+  params.projection.footprint_px = 7;
+  v1::DetectResult result;
+  result.set_source("trigger:replay:/data");
+  result.set_sequence(9);
+  result.set_result_id(12);
+  result.set_parameter_set("night");
+  auto scan = std::make_shared<const Scan>(testing::WallScan(3, 3, 4));
+  auto out = ParseRecording(Serialized(MakeCycle(scan, params, result, "cell: {}\n")), "m.stvrec");
+  ASSERT_TRUE(out.ok()) << out.status().ToString();
+  EXPECT_EQ(out->header.source(), "trigger:replay:/data");
+  EXPECT_EQ(out->header.sequence(), 9u);
+  EXPECT_EQ(out->header.result_id(), 12u);
+  EXPECT_EQ(out->parameter_set, "night");
+  EXPECT_EQ(out->config_yaml, "cell: {}\n");
+  EXPECT_EQ(out->scan.rows(), 3u);
+  DetectParams back;
+  ASSERT_TRUE(ApplyDetectOverrides(back, out->detect_params).ok());
+  EXPECT_EQ(back.projection.footprint_px, 7);
+}
+
 TEST(Recording, ARecordingWithoutAScanIsRefused) {
   CycleRecord c;
   c.has_result = true;
