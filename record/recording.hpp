@@ -89,9 +89,10 @@ struct RecordingInfo {
 Expected<std::string> SerializeRecording(const CycleRecord& cycle);
 
 /// Writes `path` atomically: `<dir>/.<name>.tmp`, fsync, rename to `path`, fsync the directory.
-/// The temp file is removed on failure. Errors (ENOSPC, EFBIG, EACCES, ...) are
-/// RESOURCE_EXHAUSTED (no space / file too large) or DATA_LOSS (any other I/O error), naming
-/// the path and the step. `bytes_written`, when given, receives the file size.
+/// The temp file is removed on failure. Errors name the path, the step and errno's text:
+/// RESOURCE_EXHAUSTED for ENOSPC, EFBIG and EDQUOT (disk full, file too large, quota),
+/// UNAVAILABLE for any other I/O error (EACCES, EIO, ...). `bytes_written`, when given, receives
+/// the file size.
 Status WriteRecording(const std::string& path,
                       const CycleRecord& cycle,
                       uint64_t* bytes_written = nullptr);
