@@ -25,3 +25,7 @@ add_executable(bench_plc plc_bench.cpp)
 target_link_libraries(bench_plc PRIVATE stevedore_plc)
 target_include_directories(bench_plc PRIVATE ${PROJECT_SOURCE_DIR})
 stevedore_set_warnings(bench_plc)
+# Recordings: write/read of a full sweep against binary PLY; CRC-32C slicing-by-8 vs byte table.
+add_executable(bench_recording recording_bench.cpp)
+target_link_libraries(bench_recording PRIVATE stevedore_record stevedore_sim benchmark::benchmark)
+stevedore_set_warnings(bench_recording)

@@ -15,5 +15,7 @@ int RunLms4000Emulator(int argc, char** argv);
 int RunSegment(int argc, char** argv);
 int RunPlcMap(int argc, char** argv);
 int RunPlcSim(int argc, char** argv);
+int RunReplay(int argc, char** argv);
+int RunRecordInfo(int argc, char** argv);
 
 }  // namespace stevedore::cli

@@ -29,6 +29,9 @@ constexpr Command kCommands[] = {
     {"lms4000-emulator", stevedore::cli::RunLms4000Emulator, "serve a simulated LMS4000 on TCP"},
     {"plc-map", stevedore::cli::RunPlcMap, "print the PLC Modbus register map (--json, --markdown)"},
     {"plc-sim", stevedore::cli::RunPlcSim, "act as the PLC: trigger, wait, page through results"},
+    {"replay", stevedore::cli::RunReplay,
+     "detect recordings and scans again: report, metrics, --compare to gate a change"},
+    {"record-info", stevedore::cli::RunRecordInfo, "check a recording and list its frames"},
 };
 
 void PrintUsage(std::FILE* out) {
