@@ -99,6 +99,17 @@ plc:
   watchdog_ms: 3000
   # vision_heartbeat increment period [ms], 10..1000
   heartbeat_period_ms: 500
+recording:
+  # record every processed scan here (one .stvrec file per cycle); empty = off
+  dir: ""
+  # cycles waiting for the disk (~20 MB each at 1 M points); then dropped
+  max_queue: 4
+  # retention: oldest recordings removed while the directory holds more [bytes]; 0 = no limit
+  max_total_bytes: 21474836480
+  # retention: recordings older than this are removed [s]; 0 = no limit
+  max_age_s: 604800
+  # after a failed write (disk full), cycles are dropped this long before the next try [s]
+  retry_interval_s: 10
 # Detection parameters (stage.field, as `stevedore detect --set`); docs/detection.md
 detect:
   normals:

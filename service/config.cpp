@@ -210,6 +210,22 @@ const std::vector<CellField>& CellFields() {
          "plc_heartbeat timeout [ms]: raises the watchdog flag, never stops the server; 0 = off"),
       I_("plc.heartbeat_period_ms", plc.server.handshake.heartbeat_period_ms,
          "vision_heartbeat increment period [ms], 10..1000"),
+      S_("recording.dir", recording.dir,
+         "record every processed scan here (one .stvrec file per cycle); empty = off"),
+      CellField{"recording.max_queue", "cycles waiting for the disk (~20 MB each at 1 M points); then dropped",
+                [](const CellConfig& c) { return std::to_string(c.recording.max_queue); },
+                [](CellConfig& c, const std::string& t) -> Status {
+                  uint64_t v = 0;
+                  if (Status s = SetU64("recording.max_queue", t, v); !s.ok()) return s;
+                  c.recording.max_queue = static_cast<size_t>(v);
+                  return {};
+                }},
+      U_("recording.max_total_bytes", recording.max_total_bytes,
+         "retention: oldest recordings removed while the directory holds more [bytes]; 0 = no limit"),
+      D_("recording.max_age_s", recording.max_age_s,
+         "retention: recordings older than this are removed [s]; 0 = no limit"),
+      D_("recording.retry_interval_s", recording.retry_interval_s,
+         "after a failed write (disk full), cycles are dropped this long before the next try [s]"),
       S_("log_level", log_level, "debug | info | warning | error"),
   };
   return fields;
@@ -374,6 +390,9 @@ std::vector<FieldError> CheckConfig(const CellConfig& c) {
       // The bridge names its fields "modbus.x" / "handshake.x": ours are plc.x.
       errors.push_back({"plc", "plc: " + s.message()});
     }
+  }
+  if (!c.recording.dir.empty()) {
+    if (Status s = c.recording.Validate(); !s.ok()) errors.push_back({"recording", "recording: " + s.message()});
   }
   if (Status s = c.detect.Validate(); !s.ok()) {
     const size_t end = s.message().find_first_of(" :'");

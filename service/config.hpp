@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "plc/modbus_server.hpp"
+#include "record/recorder.hpp"
 #include "sensors/lms4000/driver.hpp"
 #include "sensors/lms4000/sweep.hpp"
 #include "vision/detect.hpp"
@@ -80,6 +81,9 @@ struct CellConfig {
   std::map<std::string, std::vector<std::string>> parameter_sets;
   OutputConfig output;
   PlcConfig plc;
+  /// Every processed scan with its configuration, parameters and result (record/,
+  /// docs/recording-format.md); `dir` "" = off. A failing disk stops recording, never detection.
+  record::RecorderParams recording{.dir = ""};
   std::string log_level = "info";  ///< debug|info|warning|error
   /// Every field checked; the first error names the field ("server.workers = 0, must be
   /// >= 1", "parameter_sets.night: watershed.footprint_px = 0, must be >= 1").

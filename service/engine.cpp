@@ -62,8 +62,11 @@ uint64_t Subscription::dropped() const {
   return dropped_;
 }
 
-Engine::Engine(CellConfig config, std::unique_ptr<ScanSource> source)
-    : config_(std::make_shared<const CellConfig>(std::move(config))), source_(std::move(source)) {
+Engine::Engine(CellConfig config, std::unique_ptr<ScanSource> source,
+               std::unique_ptr<record::Recorder> recorder)
+    : config_(std::make_shared<const CellConfig>(std::move(config))),
+      source_(std::move(source)),
+      recorder_(std::move(recorder)) {
   const int workers = std::max(1, config_->server.workers);
   for (int i = 0; i < workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
 }
@@ -90,11 +93,12 @@ Status Engine::SetConfig(const CellConfig& next) {
     r.server = c.server;
     r.source = c.source;
     r.plc = c.plc;
+    r.recording = c.recording;
     return ToYaml(r, false);
   };
   if (restart_only(now) != restart_only(next)) {
     return FailedPrecondition(
-        "server, source and plc settings only change with a restart of stevedored; this change "
+        "server, source, plc and recording settings only change with a restart of stevedored; this change "
         "touches them");
   }
   config_ = std::make_shared<const CellConfig>(next);
@@ -175,7 +179,17 @@ Outcome Engine::Run(Job& job) {
   Outcome out;
   std::shared_ptr<const Scan> scan = job.request.scan;
   std::string source_label = job.request.source_label;
+  std::shared_ptr<const v1::RawTelegrams> raw;
   double acquire_ms = 0;
+  if (!scan && job.request.reuse_last_capture) {
+    std::lock_guard state(mutex_);
+    scan = last_capture_;
+    source_label = last_capture_label_ + " (again)";
+    if (!scan) {
+      out.status = FailedPrecondition("no capture yet: trigger a capture before detecting the last one");
+      return out;
+    }
+  }
   if (!scan) {
     const int timeout_s = config()->source.timeout_s;
     std::lock_guard lock(source_mutex_);
@@ -193,8 +207,12 @@ Outcome Engine::Run(Job& job) {
       return out;
     }
     scan = std::make_shared<const Scan>(std::move(acquired.value()));
+    raw = source_->TakeRaw();
     source_label = "trigger:" + source_->Name();
     acquire_ms = MsBetween(started, Clock::now());
+    std::lock_guard state(mutex_);
+    last_capture_ = scan;
+    last_capture_label_ = source_label;
   }
   if (job.request.cancel->load()) {
     out.status = Status(StatusCode::kCancelled, "cancelled before detection");
@@ -224,8 +242,22 @@ Outcome Engine::Run(Job& job) {
     msg->set_sequence(next_id_);
     ++next_id_;
   }
-  out.result.message = std::move(msg);
+  out.result.message = msg;
   Publish(out.result);
+  if (recorder_) {
+    const auto config = this->config();
+    record::CycleRecord cycle = record::MakeCycle(scan, job.params, *msg, ToYaml(*config, false),
+                                                  job.parameter_set);
+    if (raw) {
+      cycle.has_raw = true;
+      cycle.raw = *raw;
+    }
+    if (!recorder_->Submit(std::move(cycle))) {
+      Log(LogLevel::kWarning, "recording_dropped",
+          {F("result_id", static_cast<unsigned long long>(msg->result_id())),
+           F("why", "the recorder queue is full (recording.max_queue)")});
+    }
+  }
   Log(LogLevel::kInfo, "detect",
       {F("result_id", static_cast<unsigned long long>(out.result.message->result_id())),
        F("source", source_label), F("boxes", out.result.message->boxes_size()),
@@ -344,6 +376,30 @@ void Engine::DropCancelled() {
 std::map<std::string, double> Engine::SourceCounters() const {
   std::lock_guard lock(source_mutex_);
   return source_ ? source_->Counters() : std::map<std::string, double>{};
+}
+
+std::map<std::string, double> Engine::RecordingCounters() const {
+  if (!recorder_) return {};
+  const record::RecorderStats st = recorder_->stats();
+  return {{"submitted", double(st.submitted)},
+          {"written", double(st.written)},
+          {"bytes_written", double(st.bytes_written)},
+          {"dropped_queue_full", double(st.dropped_queue_full)},
+          {"dropped_while_failed", double(st.dropped_while_failed)},
+          {"failed_writes", double(st.failed_writes)},
+          {"removed_by_retention", double(st.removed_by_retention)},
+          {"queued", double(st.queued)},
+          {"recording", st.recording ? 1.0 : 0.0}};
+}
+
+std::string Engine::RecordingLastError() const {
+  if (!recorder_) return "";
+  const Status s = recorder_->stats().last_error;
+  return s.ok() ? "" : s.ToString();
+}
+
+void Engine::FlushRecordings() {
+  if (recorder_) recorder_->Flush();
 }
 
 std::string Engine::SourceLastError() const {

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "service/config.hpp"
+#include "record/recorder.hpp"
 #include "service/sources.hpp"
 #include "stevedore/v1/detection.pb.h"
 #include "vision/detect.hpp"
@@ -50,6 +51,7 @@ struct JobRequest {
   std::string parameter_set;
   std::vector<std::string> overrides;  ///< "stage.field=value"
   std::string source_label;            ///< "inline", "upload", ...; trigger: the source name
+  bool reuse_last_capture = false;     ///< scan null: detect the last acquired scan again
   bool include_point_labels = false;
   CancelFlag cancel = std::make_shared<std::atomic<bool>>(false);
 };
@@ -80,7 +82,9 @@ class Subscription {
 class Engine {
  public:
   /// `source` may be null (Trigger then fails with FAILED_PRECONDITION).
-  Engine(CellConfig config, std::unique_ptr<ScanSource> source);
+  /// `recorder` may be null (recording off): it gets every published result with its scan.
+  Engine(CellConfig config, std::unique_ptr<ScanSource> source,
+         std::unique_ptr<record::Recorder> recorder = nullptr);
   ~Engine();
   Engine(const Engine&) = delete;
   Engine& operator=(const Engine&) = delete;
@@ -116,6 +120,10 @@ class Engine {
   bool SourceHealthy() const;
   std::map<std::string, double> SourceCounters() const;
   std::string SourceLastError() const;
+  std::map<std::string, double> RecordingCounters() const;  ///< empty when recording is off
+  std::string RecordingLastError() const;
+  /// Waits until every submitted recording is on disk (tests, shutdown).
+  void FlushRecordings();
   EngineStats stats() const;
   /// Stops taking jobs, cancels queued ones, waits for running ones, closes subscriptions.
   void Shutdown();
@@ -158,6 +166,10 @@ class Engine {
   };
   std::map<std::string, Upload> uploads_;
   uint64_t next_upload_ = 1;
+
+  std::shared_ptr<const Scan> last_capture_;  ///< for "detect the last capture" (PLC command 2)
+  std::string last_capture_label_;
+  std::unique_ptr<record::Recorder> recorder_;
 };
 
 }  // namespace stevedore::service

@@ -285,6 +285,10 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
     resp->set_source_healthy(engine_->SourceHealthy());
     for (const auto& [k, v] : engine_->SourceCounters()) (*resp->mutable_source_counters())[k] = v;
     resp->set_source_last_error(engine_->SourceLastError());
+    for (const auto& [k, v] : engine_->RecordingCounters()) {
+      (*resp->mutable_recording_counters())[k] = v;
+    }
+    resp->set_recording_last_error(engine_->RecordingLastError());
     resp->set_config_revision(engine_->config_revision());
     auto last = engine_->GetResult(0);
     resp->set_last_result_id(last.ok() ? last.value().message->result_id() : 0);

@@ -9,6 +9,8 @@
 
 #include "sensors/lms4000/driver.hpp"
 #include "sensors/lms4000/sweep.hpp"
+#include "record/recording.hpp"
+#include "sensors/lms4000/lmd_scandata.hpp"
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "vision/io/scan_io.hpp"
@@ -33,12 +35,19 @@ class SimulatorSource final : public ScanSource {
   uint64_t seed_;
 };
 
+// Scans (PLY, PCD) and recordings (.stvrec, record/) of a directory, in name order, cycling.
+// Recording names start with their time, so name order is recording order.
 class ReplaySource final : public ScanSource {
  public:
   ReplaySource(std::string dir, std::vector<std::string> files)
       : dir_(std::move(dir)), files_(std::move(files)) {}
   Expected<Scan> Acquire(int /*timeout_s*/) override {
     const std::string& path = files_[next_++ % files_.size()];
+    if (path.size() > 7 && path.compare(path.size() - 7, 7, ".stvrec") == 0) {
+      auto cycle = record::ReadRecording(path);
+      if (!cycle.ok()) return cycle.status();
+      return record::ScanOf(cycle.value());
+    }
     return ReadScan(path);
   }
   std::string Name() const override { return "replay:" + dir_; }
@@ -58,6 +67,11 @@ class Lms4000Source final : public ScanSource {
                 const sensors::lms4000::SweepParams& sweep)
       : spec_(std::move(spec)),
         assembler_(sweep),
+        sweep_params_{"axis=" + std::string(sweep.axis == sensors::lms4000::SweepParams::Axis::kTilt ? "tilt" : "linear"),
+                      "ticks_per_unit=" + std::to_string(sweep.ticks_per_unit),
+                      "start=" + std::to_string(sweep.start), "end=" + std::to_string(sweep.end),
+                      "tolerance=" + std::to_string(sweep.tolerance),
+                      "speed=" + std::to_string(sweep.speed)},
         driver_(
             driver,
             [this](const sensors::lms4000::LmdScanData& t, int64_t host_us) { OnProfile(t, host_us); },
@@ -82,7 +96,13 @@ class Lms4000Source final : public ScanSource {
                         (last_error_.ok() ? "" : ", last error: " + last_error_.ToString()) +
                         (h.last_error.ok() ? "" : ", driver: " + h.last_error.ToString()) + ")");
     }
+    taken_raw_ = latest_raw_;
     return *latest_;
+  }
+
+  std::shared_ptr<const v1::RawTelegrams> TakeRaw() override {
+    std::lock_guard lock(mutex_);
+    return std::move(taken_raw_);
   }
 
   std::string Name() const override { return spec_; }
@@ -117,14 +137,27 @@ class Lms4000Source final : public ScanSource {
     if (!was_in_sweep && assembler_.in_sweep()) {
       ++sweeps_started_;
       current_started_ = sweeps_started_;
+      raw_ = std::make_shared<v1::RawTelegrams>();
+      raw_->set_device("lms4000");
+      for (const std::string& p : sweep_params_) raw_->add_sweep_params(p);
+    }
+    if (raw_ && (assembler_.in_sweep() || out)) {
+      // The telegram as the device sent it (re-serialised from the parse; the parser is
+      // exact for every field it reads, tests/sensors round-trip it).
+      const std::vector<uint8_t> bytes = sensors::lms4000::SerializeLmdScanData(telegram);
+      auto* t = raw_->add_telegrams();
+      t->set_host_time_us(host_us);
+      t->set_data(bytes.data(), bytes.size());
     }
     if (!out) return;
     if (!out->ok()) {
       ++failed_;
       last_error_ = out->status();
+      raw_.reset();
       return;
     }
     latest_ = std::make_shared<Scan>(std::move(out->value()));
+    latest_raw_ = std::move(raw_);
     ++completed_;
     const auto& prof = latest_->profiles;
     if (prof.size() > 1 && prof.back().host_time_us > prof.front().host_time_us) {
@@ -136,6 +169,7 @@ class Lms4000Source final : public ScanSource {
   }
   void OnInterrupt(const Status& why) {
     std::lock_guard lock(mutex_);
+    raw_.reset();
     if (auto failed = assembler_.Interrupt(why)) {
       ++failed_;
       last_error_ = *failed;
@@ -147,6 +181,8 @@ class Lms4000Source final : public ScanSource {
   std::condition_variable cv_;
   sensors::lms4000::SweepAssembler assembler_;
   std::shared_ptr<Scan> latest_;
+  std::shared_ptr<v1::RawTelegrams> raw_, latest_raw_, taken_raw_;
+  std::vector<std::string> sweep_params_;
   uint64_t sweeps_started_ = 0, current_started_ = 0, latest_started_ = 0;
   uint64_t failed_ = 0, completed_ = 0;
   double last_rate_hz_ = 0;
@@ -172,11 +208,14 @@ Expected<std::unique_ptr<ScanSource>> MakeSource(const SourceConfig& config) {
     std::vector<std::string> files;
     for (const auto& e : std::filesystem::directory_iterator(arg, ec)) {
       const std::string ext = e.path().extension().string();
-      if (e.is_regular_file() && (ext == ".ply" || ext == ".pcd")) files.push_back(e.path().string());
+      const bool hidden = e.path().filename().string().front() == '.';  // temp files of writes
+      if (e.is_regular_file() && !hidden && (ext == ".ply" || ext == ".pcd" || ext == ".stvrec")) {
+        files.push_back(e.path().string());
+      }
     }
     if (ec) return NotFound("source.spec = '" + config.spec + "': " + ec.message());
     if (files.empty()) {
-      return NotFound("source.spec = '" + config.spec + "': no .ply or .pcd scans in " + arg);
+      return NotFound("source.spec = '" + config.spec + "': no .ply, .pcd or .stvrec scans in " + arg);
     }
     std::sort(files.begin(), files.end());
     return std::unique_ptr<ScanSource>(new ReplaySource(arg, std::move(files)));

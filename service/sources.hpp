@@ -7,6 +7,7 @@
 #include <string>
 
 #include "service/config.hpp"
+#include "stevedore/v1/recording.pb.h"
 #include "vision/scan.hpp"
 #include "vision/status.hpp"
 
@@ -26,6 +27,9 @@ class ScanSource {
   virtual std::map<std::string, double> Counters() const { return {}; }
   /// The most recent acquisition problem, "" if none.
   virtual std::string LastError() const { return ""; }
+  /// The raw device telegrams of the scan the last Acquire returned (live sensors), for the
+  /// recorder; null for sources without any. Called right after Acquire, same thread.
+  virtual std::shared_ptr<const v1::RawTelegrams> TakeRaw() { return nullptr; }
 };
 
 /// The source of a spec; INVALID_ARGUMENT/NOT_FOUND naming source.spec when it cannot work

@@ -101,7 +101,13 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  Engine engine(config, std::move(src.value()));
+  std::unique_ptr<record::Recorder> recorder;
+  if (!config.recording.dir.empty()) {
+    auto opened = record::Recorder::Open(config.recording);
+    if (!opened.ok()) return Fail("recording.dir = '" + config.recording.dir + "': " + opened.status().message());
+    recorder = std::move(opened.value());
+  }
+  Engine engine(config, std::move(src.value()), std::move(recorder));
   auto server = GrpcServer::Start(&engine);
   if (!server.ok()) {
     std::fprintf(stderr, "stevedored: %s\n", server.status().message().c_str());
@@ -122,6 +128,7 @@ int main(int argc, char** argv) {
   server.value()->Shutdown(std::chrono::seconds(config.server.shutdown_grace_s));
   Log(LogLevel::kDebug, "grpc_stopped");
   engine.Shutdown();
+  engine.FlushRecordings();
   Log(LogLevel::kDebug, "engine_stopped");
   const EngineStats st = engine.stats();
   Log(LogLevel::kInfo, "stopped", {F("completed", static_cast<unsigned long long>(st.completed)),
