@@ -16,7 +16,16 @@ add_library(stevedore_vision STATIC
   detect_params.cpp
   box_eval.cpp
   pictures.cpp
+  picks.cpp
+  pose/orientation.cpp
+  pose/plane_fit.cpp
+  pose/rectangle_fit.cpp
+  pose/refine.cpp
 )
 target_include_directories(stevedore_vision PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stevedore_vision PUBLIC stevedore_pcl ${OpenCV_LIBS} Threads::Threads)
+# Issue 4: DetectBoxes refines every face with the pose pieces (Ceres), so they are built here;
+# stevedore_pose (vision/pose) stays as a name for code that links only them.
+find_package(Ceres 2.1 REQUIRED)
+target_link_libraries(stevedore_vision PUBLIC Ceres::ceres)
 stevedore_set_warnings(stevedore_vision)

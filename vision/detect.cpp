@@ -24,10 +24,19 @@ Status BoxGeometryParams::Validate() const {
 }
 
 Status DetectParams::Validate() const {
-  for (const Status& s : {normals.Validate(), pile.Validate(), projection.Validate(),
-                          watershed.Validate(), post.Validate(), geometry.Validate()})
+  for (const Status& s :
+       {normals.Validate(), pile.Validate(), projection.Validate(), watershed.Validate(),
+        post.Validate(), geometry.Validate(), refine.Validate(), picks.Validate(),
+        calibration.Validate(), ValidateCatalogue(catalogue)})
     if (!s.ok()) return s;
   return {};
+}
+
+Eigen::Isometry3d DetectedBox::T_sensor_face() const {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() << x_axis, y_axis, normal;
+  T.translation() = center;
+  return T;
 }
 
 DetectParams ThesisParams() {

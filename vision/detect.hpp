@@ -3,13 +3,16 @@
 // visible carton faces, with the first geometry of every box.
 
 #include <Eigen/Geometry>
+#include <limits>
 #include <map>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
 #include "vision/normals.hpp"
+#include "vision/picks.hpp"
 #include "vision/pile_frame.hpp"
+#include "vision/pose/refine.hpp"
 #include "vision/postprocess.hpp"
 #include "vision/projection.hpp"
 #include "vision/scan.hpp"
@@ -39,6 +42,12 @@ struct DetectParams {
   WatershedParams watershed;
   PostProcessParams post;
   BoxGeometryParams geometry;
+  PoseRefineParams refine;    ///< issue 4: robust plane, rectangle, confidence, gates
+  PickParams picks;           ///< issue 4: pick order, workspace, gripper fit
+  CalibrationParams calibration;  ///< T_base_sensor for picks in the robot base frame
+  /// Expected carton sizes (issue 4); empty: the gates fall back to geometry.min/max_size_m.
+  /// Not in the name=value field table (a list): `--catalogue FILE.json` or the cell YAML.
+  std::vector<BoxCatalogueEntry> catalogue;
   Status Validate() const;
 };
 
@@ -47,6 +56,8 @@ DetectParams ThesisParams();
 
 /// A visible carton face. Frame: x_axis along the width (horizontal-most, to the right as the
 /// sensor sees it), y_axis along the height, normal towards the sensor; x cross y = normal.
+/// With refine.enabled (default) center, normal, axes, width, height, rpy_rad and
+/// plane_rmse_m hold the refined values (refined = true); first_* keep the unrefined ones.
 struct DetectedBox {
   int id = 0;                                        ///< 1..N, also the point label
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  ///< centre of the visible face [m]
@@ -61,14 +72,34 @@ struct DetectedBox {
   int num_points = 0;
   double plane_rmse_m = 0;
   double fill = 0;          ///< image region / its rectangle
-  double confidence = 0;    ///< [0, 1]
+  double confidence = 0;    ///< [0, 1]; refined: see PoseRefineParams (coverage, inliers,
+                            ///< flatness, catalogue fit); else fill x flatness
   int image_label = 0;      ///< region in the post-processed label image
   cv::RotatedRect rect_px;  ///< its rectangle in the z-normal image
+  // Issue 4: refined pose.
+  bool refined = false;  ///< the pose below comes from RefineFace
+  Eigen::Vector4d quaternion_wxyz = Eigen::Vector4d(1, 0, 0, 0);  ///< rotation [x y normal] in
+                                                                  ///< the sensor frame, w >= 0
+  double depth_m = std::numeric_limits<double>::quiet_NaN();  ///< box depth [m]; NaN = unknown
+  std::string depth_source = "unknown";  ///< "top_face" | "side_face" | "catalogue" | "unknown"
+  int inlier_count = 0;                  ///< points within refine.inlier_threshold_m of the plane
+  double coverage = 0;          ///< share of the fitted rectangle covered by points [0, 1]
+  std::string catalogue_entry;  ///< matched BoxCatalogueEntry::name, "" = none / no catalogue
+  Eigen::Vector3d first_center = Eigen::Vector3d::Zero();  ///< unrefined estimate (PCA plane,
+  Eigen::Vector3d first_normal = Eigen::Vector3d::Zero();  ///< image-rectangle axes, histogram
+  Eigen::Vector3d first_x_axis = Eigen::Vector3d::Zero();  ///< extents), for comparison
+  double first_width = 0, first_height = 0;
+  // Issue 4: picking.
+  int pick_rank = 0;                ///< 1..N in Detection::picks, 0 = not offered
+  std::string not_pickable_reason;  ///< why not offered ("" when pick_rank > 0)
+  /// Face frame in the sensor frame: origin center, columns x_axis, y_axis, normal.
+  Eigen::Isometry3d T_sensor_face() const;
 };
 
 struct RejectedCandidate {
   int image_label = 0;
-  std::string reason;
+  std::string reason;  ///< includes the plausibility gates of issue 4 ("no catalogue entry
+                       ///< matches 0.62 x 0.30 m: a merged pair or a half box?")
   Eigen::Vector3d center = Eigen::Vector3d::Zero();
   int num_points = 0;
 };
@@ -85,6 +116,11 @@ struct Detection {
   WatershedResult watershed;
   PostProcessResult post;
   cv::Mat1i regions;  ///< post-processed regions grown by grow_m
+  // Issue 4: picks (PlanPicks on the boxes); poses in the base frame when has_base.
+  std::vector<PickTarget> picks;  ///< ordered, pickable boxes only
+  std::vector<int> pick_order;    ///< box ids of picks, in order
+  bool has_base = false;          ///< calibration.enabled
+  Eigen::Isometry3d T_base_sensor = Eigen::Isometry3d::Identity();
 };
 
 /// Runs every stage. A scan without a pile gives a Detection with status FAILED_PRECONDITION

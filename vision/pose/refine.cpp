@@ -1,0 +1,195 @@
+#include "vision/pose/refine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "vision/pose/rectangle_fit.hpp"
+
+namespace stevedore {
+
+namespace {
+
+std::string Num(double v) {
+  std::string s = std::to_string(v);
+  while (s.size() > 1 && s.back() == '0') s.pop_back();
+  if (!s.empty() && s.back() == '.') s.pop_back();
+  return s;
+}
+
+}  // namespace
+
+Status BoxCatalogueEntry::Validate() const {
+  if (name.empty()) return OutOfRange("name must not be empty");
+  for (const auto& [field, v] :
+       {std::pair{"width_m", width_m}, {"height_m", height_m}, {"depth_m", depth_m}})
+    if (!(std::isfinite(v) && v > 0))
+      return OutOfRange(std::string(field) + " = " + Num(v) + ", must be > 0");
+  if (!(tolerance_m >= 0.001 && tolerance_m <= 0.5))
+    return OutOfRange("tolerance_m = " + Num(tolerance_m) + ", must be in [0.001, 0.5]");
+  return {};
+}
+
+Status ValidateCatalogue(const std::vector<BoxCatalogueEntry>& catalogue) {
+  std::set<std::string> names;
+  for (size_t i = 0; i < catalogue.size(); ++i) {
+    const std::string where = "catalogue[" + std::to_string(i) + "]";
+    if (Status s = catalogue[i].Validate(); !s.ok()) return OutOfRange(where + "." + s.message());
+    if (!names.insert(catalogue[i].name).second)
+      return OutOfRange(where + ".name = '" + catalogue[i].name + "' is not unique");
+  }
+  return {};
+}
+
+CatalogueMatch MatchCatalogue(const std::vector<BoxCatalogueEntry>& catalogue,
+                              double width_m,
+                              double height_m) {
+  CatalogueMatch best;
+  double best_error = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < catalogue.size(); ++i) {
+    const BoxCatalogueEntry& e = catalogue[i];
+    const double dims[3] = {e.width_m, e.height_m, e.depth_m};
+    // The face shows two of the three dimensions, in either order.
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        if (a == b) continue;
+        const double err = std::max(std::abs(width_m - dims[a]), std::abs(height_m - dims[b]));
+        if (err <= e.tolerance_m && err < best_error) {
+          best_error = err;
+          best.index = static_cast<int>(i);
+          best.error_m = err;
+          best.depth_m = dims[3 - a - b];
+        }
+      }
+  }
+  return best;
+}
+
+Status PoseRefineParams::Validate() const {
+  if (!(loss_scale_m > 0 && loss_scale_m <= 1))
+    return OutOfRange("refine.loss_scale_m = " + Num(loss_scale_m) + ", must be in (0, 1]");
+  if (max_solve_points < 50)
+    return OutOfRange("refine.max_solve_points = " + std::to_string(max_solve_points) +
+                      ", must be >= 50");
+  if (max_iterations < 1 || max_iterations > 10000)
+    return OutOfRange("refine.max_iterations = " + std::to_string(max_iterations) +
+                      ", must be in [1, 10000]");
+  if (!(inlier_threshold_m > 0 && inlier_threshold_m <= 1))
+    return OutOfRange("refine.inlier_threshold_m = " + Num(inlier_threshold_m) +
+                      ", must be in (0, 1]");
+  if (!(rect_behind_m >= 0 && rect_behind_m <= 1))
+    return OutOfRange("refine.rect_behind_m = " + Num(rect_behind_m) + ", must be in [0, 1]");
+  if (!(rect_front_m >= 0 && rect_front_m <= 1))
+    return OutOfRange("refine.rect_front_m = " + Num(rect_front_m) + ", must be in [0, 1]");
+  if (!(rect_trim_fraction >= 0 && rect_trim_fraction < 0.2))
+    return OutOfRange("refine.rect_trim_fraction = " + Num(rect_trim_fraction) +
+                      ", must be in [0, 0.2)");
+  if (rect_orientation_points < 100)
+    return OutOfRange("refine.rect_orientation_points = " +
+                      std::to_string(rect_orientation_points) + ", must be >= 100");
+  if (!(coverage_cell_m > 0 && coverage_cell_m <= 1))
+    return OutOfRange("refine.coverage_cell_m = " + Num(coverage_cell_m) + ", must be in (0, 1]");
+  if (!(min_coverage >= 0 && min_coverage <= 1))
+    return OutOfRange("refine.min_coverage = " + Num(min_coverage) + ", must be in [0, 1]");
+  if (!(min_inlier_share >= 0 && min_inlier_share <= 1))
+    return OutOfRange("refine.min_inlier_share = " + Num(min_inlier_share) +
+                      ", must be in [0, 1]");
+  if (!(max_tilt_deg > 0 && max_tilt_deg <= 90))
+    return OutOfRange("refine.max_tilt_deg = " + Num(max_tilt_deg) + ", must be in (0, 90]");
+  if (!(confidence_rmse_m > 0))
+    return OutOfRange("refine.confidence_rmse_m = " + Num(confidence_rmse_m) + ", must be > 0");
+  if (depth_face_min_points < 3)
+    return OutOfRange("refine.depth_face_min_points = " + std::to_string(depth_face_min_points) +
+                      ", must be >= 3");
+  if (threads < 0)
+    return OutOfRange("refine.threads = " + std::to_string(threads) + ", must be >= 0");
+  return {};
+}
+
+Eigen::Isometry3d FaceRefineResult::T_sensor_face() const {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() << x_axis, y_axis, normal;
+  T.translation() = center;
+  return T;
+}
+
+FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
+                            const Plane& initial,
+                            const Eigen::Isometry3d& T_sensor_pile,
+                            const PoseRefineParams& params) {
+  FaceRefineResult r;
+  r.num_points = static_cast<int>(points.size());
+  if (Status s = params.Validate(); !s.ok()) {
+    r.status = InvalidArgument(s.message());
+    return r;
+  }
+  const Eigen::Vector3d pile_x = T_sensor_pile.linear().col(0);
+  const Eigen::Vector3d pile_y = T_sensor_pile.linear().col(1);
+  const Eigen::Vector3d pile_n = T_sensor_pile.linear().col(2);
+
+  // Robust plane on an evenly strided subsample: the plane has 3 degrees of freedom, a
+  // thousand points pin it far below the range noise, and the solve cost is linear in them.
+  const size_t stride = std::max<size_t>(
+      1, (points.size() + static_cast<size_t>(params.max_solve_points) - 1) /
+             static_cast<size_t>(params.max_solve_points));
+  std::vector<Eigen::Vector3d> sub;
+  sub.reserve(points.size() / stride + 1);
+  for (size_t i = 0; i < points.size(); i += stride) sub.push_back(points[i]);
+  r.solve_points = static_cast<int>(sub.size());
+  PlaneFitParams pf;
+  pf.loss = params.loss;
+  pf.loss_scale_m = params.loss_scale_m;
+  pf.graduated = params.graduated;
+  pf.coarse_points = 0;
+  pf.max_iterations = params.max_iterations;
+  pf.inlier_threshold_m = params.inlier_threshold_m;
+  const PlaneFitResult fit = FitPlaneRobust(sub, pf, &initial);
+  if (!fit.status.ok()) {
+    r.status = fit.status;
+    return r;
+  }
+  Plane plane = fit.plane;
+  if (plane.normal.dot(pile_n) < 0) plane.normal = -plane.normal, plane.d = -plane.d;
+  r.plane = plane;
+
+  // Inliers over all points; the band about the plane for the rectangle. Distances are
+  // positive towards the sensor, so the rounded edges and the veil are negative.
+  std::vector<Eigen::Vector3d> band;
+  band.reserve(points.size());
+  double sum_sq = 0;
+  for (const auto& p : points) {
+    const double dist = plane.Distance(p);
+    if (std::abs(dist) <= params.inlier_threshold_m) ++r.inlier_count, sum_sq += dist * dist;
+    if (dist >= -params.rect_behind_m && dist <= params.rect_front_m) band.push_back(p);
+  }
+  r.rmse_m = r.inlier_count > 0 ? std::sqrt(sum_sq / r.inlier_count) : 0.0;
+  r.rect_points = static_cast<int>(band.size());
+
+  RectangleFitParams rp;
+  rp.up = pile_y;
+  rp.x_reference = pile_x;
+  rp.trim_fraction = params.rect_trim_fraction;
+  rp.max_orientation_points = params.rect_orientation_points;
+  rp.coverage_cell_m = params.coverage_cell_m;
+  const RectangleFitResult rect = FitRectangle(band, plane, rp);
+  if (!rect.status.ok()) {
+    r.status = rect.status;
+    return r;
+  }
+  r.center = rect.center;
+  r.normal = plane.normal;
+  r.x_axis = rect.x_axis;
+  r.y_axis = rect.y_axis;
+  r.width = rect.width;
+  r.height = rect.height;
+  r.coverage = rect.coverage;
+  const double inlier_share =
+      r.num_points > 0 ? static_cast<double>(r.inlier_count) / r.num_points : 0.0;
+  const double q = r.rmse_m / params.confidence_rmse_m;
+  r.confidence = std::clamp(r.coverage * inlier_share / (1.0 + q * q), 0.0, 1.0);
+  r.status = Status::Ok();
+  return r;
+}
+
+}  // namespace stevedore
