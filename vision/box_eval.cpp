@@ -24,10 +24,39 @@ std::vector<cv::Point2f> Polygon(const FaceRectangle& r, const Eigen::Isometry3d
 
 double Area(const std::vector<cv::Point2f>& p) { return std::abs(cv::contourArea(p)); }
 
+/// Area of the intersection of two convex counter-clockwise polygons: Sutherland-Hodgman
+/// clipping of a by every edge of b, in double. cv::intersectConvexConvex returned 0 for
+/// nearly coincident rectangles (a detection within a millimetre of its reference), which
+/// scored correct boxes as misses.
 double Intersection(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b) {
   if (Area(a) <= 0 || Area(b) <= 0) return 0;
-  std::vector<cv::Point2f> inter;
-  return std::max(0.0, static_cast<double>(cv::intersectConvexConvex(a, b, inter, true)));
+  std::vector<cv::Point2d> poly(a.begin(), a.end());
+  double orient = 0;  // +1 when b is counter-clockwise in this x-y system
+  for (size_t i = 0; i < b.size(); ++i)
+    orient += static_cast<double>(b[i].x) * b[(i + 1) % b.size()].y -
+              static_cast<double>(b[(i + 1) % b.size()].x) * b[i].y;
+  orient = orient >= 0 ? 1.0 : -1.0;
+  for (size_t k = 0; k < b.size() && !poly.empty(); ++k) {
+    const cv::Point2d p(b[k]), q(b[(k + 1) % b.size()]);
+    auto side = [&](const cv::Point2d& x) {
+      return orient * ((q.x - p.x) * (x.y - p.y) - (q.y - p.y) * (x.x - p.x));
+    };
+    std::vector<cv::Point2d> out;
+    for (size_t i = 0; i < poly.size(); ++i) {
+      const cv::Point2d &cur = poly[i], &nxt = poly[(i + 1) % poly.size()];
+      const double sc = side(cur), sn = side(nxt);
+      if (sc >= 0) out.push_back(cur);
+      if ((sc >= 0) != (sn >= 0)) out.push_back(cur + (nxt - cur) * (sc / (sc - sn)));
+    }
+    poly.swap(out);
+  }
+  if (poly.size() < 3) return 0;
+  double area2 = 0;
+  for (size_t i = 0; i < poly.size(); ++i) {
+    const cv::Point2d &u = poly[i], &v = poly[(i + 1) % poly.size()];
+    area2 += u.x * v.y - v.x * u.y;
+  }
+  return std::max(0.0, 0.5 * std::abs(area2));
 }
 
 double Median(std::vector<double> v) {

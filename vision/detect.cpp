@@ -5,6 +5,8 @@
 #include <cmath>
 
 #include "vision/geometry.hpp"
+#include "vision/parallel.hpp"
+#include "vision/pose/orientation.hpp"
 
 namespace stevedore {
 
@@ -168,6 +170,10 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   const Eigen::Matrix3d R_sp = det.frame.T_sensor_pile.linear();
   const Eigen::Vector3d pile_x = R_sp.col(0), pile_y = R_sp.col(1), pile_n = R_sp.col(2);
   const BoxGeometryParams& g = params.geometry;
+  // Per accepted box: all its points (rounded edges and veil included: the robust plane and the
+  // rectangle band deal with them) and its PCA plane, the start of the refinement.
+  std::vector<std::vector<Eigen::Vector3d>> box_points;
+  std::vector<Plane> box_planes;
   for (const ImageSegment& seg : det.post.segments) {
     const auto& idx = members[static_cast<size_t>(seg.label)];
     RejectedCandidate rej;
@@ -182,6 +188,8 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     std::vector<Eigen::Vector3d> pts;
     pts.reserve(idx.size());
     for (uint32_t i : idx) pts.push_back((*scan.points)[i].getVector3fMap().cast<double>());
+    std::vector<Eigen::Vector3d> all_pts = params.refine.enabled ? pts
+                                                                 : std::vector<Eigen::Vector3d>{};
     // Plane by PCA, then again without the points beyond 3 sigma (rounded edges, veil).
     double rmse = 0;
     auto plane = FitPlane(pts, &rmse);
@@ -259,8 +267,112 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
         std::clamp(seg.fill, 0.0, 1.0) * std::clamp(1.0 - rmse / g.max_plane_rmse_m, 0.0, 1.0);
     box.image_label = seg.label;
     box.rect_px = seg.rotated;
+    box.first_center = box.center;
+    box.first_normal = box.normal;
+    box.first_x_axis = box.x_axis;
+    box.first_width = box.width;
+    box.first_height = box.height;
+    box.quaternion_wxyz = QuaternionWxyzFromRotation(R_sb);
     det.boxes.push_back(box);
+    box_points.push_back(std::move(all_pts));
+    Plane start = *plane;
+    if (start.normal.dot(n) < 0) start.normal = -start.normal, start.d = -start.d;
+    box_planes.push_back(start);
   }
+  det.timing_ms["geometry"] = MsSince(t_geom);
+
+  // Issue 4: refined pose, confidence, plausibility gates.
+  const auto t_refine = std::chrono::steady_clock::now();
+  {
+    const PoseRefineParams& rp = params.refine;
+    std::vector<FaceRefineResult> refined(det.boxes.size());
+    if (rp.enabled)
+      ParallelBlocks(det.boxes.size(), rp.threads, [&](size_t b, size_t e) {
+        for (size_t k = b; k < e; ++k)
+          refined[k] = RefineFace(box_points[k], box_planes[k], det.frame.T_sensor_pile, rp);
+      });
+    std::vector<DetectedBox> kept;
+    for (size_t k = 0; k < det.boxes.size(); ++k) {
+      DetectedBox box = det.boxes[k];
+      RejectedCandidate rej;
+      rej.image_label = box.image_label;
+      rej.num_points = box.num_points;
+      rej.center = box.centroid;
+      auto reject = [&](std::string why) {
+        rej.reason = std::move(why);
+        det.rejected.push_back(rej);
+      };
+      if (rp.enabled) {
+        const FaceRefineResult& r = refined[k];
+        if (!r.status.ok()) {
+          reject("pose refinement failed: " + r.status.message());
+          continue;
+        }
+        box.refined = true;
+        box.center = r.center;
+        box.normal = r.normal;
+        box.x_axis = r.x_axis;
+        box.y_axis = r.y_axis;
+        box.width = r.width;
+        box.height = r.height;
+        box.plane_rmse_m = r.rmse_m;
+        box.inlier_count = r.inlier_count;
+        box.coverage = r.coverage;
+        box.confidence = r.confidence;
+        box.alpha_deg =
+            std::acos(std::clamp(box.normal.dot(pile_n), -1.0, 1.0)) * 180 / M_PI;
+        Eigen::Matrix3d R_sb;
+        R_sb << box.x_axis, box.y_axis, box.normal;
+        box.rpy_rad = RollPitchYaw(R_sp.transpose() * R_sb);
+        box.quaternion_wxyz = QuaternionWxyzFromRotation(R_sb);
+        rej.center = box.center;
+        const double share = box.num_points > 0
+                                 ? static_cast<double>(box.inlier_count) / box.num_points
+                                 : 0.0;
+        if (box.alpha_deg > rp.max_tilt_deg) {
+          reject("tilted " + std::to_string(box.alpha_deg).substr(0, 4) + " deg > refine.max_tilt_deg");
+          continue;
+        }
+        if (box.coverage < rp.min_coverage) {
+          reject("fitted rectangle " + std::to_string(box.width).substr(0, 5) + " x " +
+                 std::to_string(box.height).substr(0, 5) + " m only " +
+                 std::to_string(static_cast<int>(100 * box.coverage)) +
+                 "% covered by points (< refine.min_coverage): a merged pair or a hole?");
+          continue;
+        }
+        if (share < rp.min_inlier_share) {
+          reject("only " + std::to_string(static_cast<int>(100 * share)) +
+                 "% of the points on the plane (< refine.min_inlier_share): not one flat face");
+          continue;
+        }
+        if (std::min(box.width, box.height) < g.min_size_m ||
+            std::max(box.width, box.height) > g.max_size_m) {
+          reject("refined face size " + std::to_string(box.width).substr(0, 5) + " x " +
+                 std::to_string(box.height).substr(0, 5) + " m outside [" +
+                 std::to_string(g.min_size_m).substr(0, 4) + ", " +
+                 std::to_string(g.max_size_m).substr(0, 4) + "]");
+          continue;
+        }
+      }
+      if (!params.catalogue.empty()) {
+        const CatalogueMatch m = MatchCatalogue(params.catalogue, box.width, box.height);
+        if (m.index < 0) {
+          reject("no catalogue entry matches the " + std::to_string(box.width).substr(0, 5) +
+                 " x " + std::to_string(box.height).substr(0, 5) +
+                 " m face: a merged pair, a half box, a sack or a wall patch?");
+          continue;
+        }
+        const BoxCatalogueEntry& e = params.catalogue[static_cast<size_t>(m.index)];
+        box.catalogue_entry = e.name;
+        box.confidence *= 1.0 - 0.5 * m.error_m / e.tolerance_m;
+        box.depth_m = m.depth_m;
+        box.depth_source = "catalogue";
+      }
+      kept.push_back(box);
+    }
+    det.boxes.swap(kept);
+  }
+  det.timing_ms["refine"] = MsSince(t_refine);
   // Ids in reading order: top to bottom by rows of boxes, then left to right.
   std::sort(det.boxes.begin(), det.boxes.end(), [&](const DetectedBox& a, const DetectedBox& b) {
     const double va = a.center.dot(pile_y), vb = b.center.dot(pile_y);
@@ -275,7 +387,22 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   for (size_t l = 1; l < members.size(); ++l)
     if (label_to_id[l])
       for (uint32_t i : members[l]) det.point_labels[i] = static_cast<uint32_t>(label_to_id[l]);
-  det.timing_ms["geometry"] = MsSince(t_geom);
+
+  // Issue 4: pick order.
+  const auto t_picks = std::chrono::steady_clock::now();
+  det.has_base = params.calibration.enabled;
+  det.T_base_sensor = params.calibration.T_base_sensor();
+  PickPlan plan = PlanPicks(det.boxes, det.frame.T_sensor_pile, params.picks, params.calibration);
+  if (!plan.status.ok()) {  // the params were validated above: an internal error
+    det.status = Internal("picks: " + plan.status.message());
+    return det;
+  }
+  for (size_t k = 0; k < det.boxes.size(); ++k)
+    det.boxes[k].not_pickable_reason = plan.not_pickable_reason[k];
+  for (const PickTarget& t : plan.picks) det.boxes[static_cast<size_t>(t.box_id - 1)].pick_rank = t.rank;
+  det.picks = std::move(plan.picks);
+  det.pick_order = std::move(plan.order);
+  det.timing_ms["picks"] = MsSince(t_picks);
   det.timing_ms["total"] = MsSince(t_total);
   det.status = {};
   return det;

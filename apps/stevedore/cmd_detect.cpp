@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "apps/stevedore/cli.hpp"
@@ -19,6 +20,37 @@ Expected<DetectParams> ParamsByName(const std::string& name) {
   if (name == "default") return DetectParams{};
   if (name == "thesis") return ThesisParams();
   return InvalidArgument("--params '" + name + "' is not one of: default, thesis");
+}
+
+Expected<std::vector<BoxCatalogueEntry>> ReadCatalogueFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return NotFound(path + ": cannot open");
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded()) return InvalidArgument(path + ": not JSON");
+  const nlohmann::json& list = j.is_object() && j.contains("catalogue") ? j["catalogue"] : j;
+  if (!list.is_array()) return InvalidArgument(path + ": expected a list of catalogue entries");
+  std::vector<BoxCatalogueEntry> out;
+  for (size_t i = 0; i < list.size(); ++i) {
+    const nlohmann::json& e = list[i];
+    const std::string where = path + ": catalogue[" + std::to_string(i) + "]";
+    if (!e.is_object()) return InvalidArgument(where + " is not an object");
+    BoxCatalogueEntry b;
+    if (!e.contains("name") || !e["name"].is_string())
+      return InvalidArgument(where + ".name missing or not a string");
+    b.name = e["name"].get<std::string>();
+    for (auto [key, field] : {std::pair{"width_m", &b.width_m}, {"height_m", &b.height_m},
+                              {"depth_m", &b.depth_m}, {"tolerance_m", &b.tolerance_m}}) {
+      if (!e.contains(key)) {
+        if (std::string(key) == "tolerance_m") continue;
+        return InvalidArgument(where + "." + key + " missing");
+      }
+      if (!e[key].is_number()) return InvalidArgument(where + "." + key + " is not a number");
+      *field = e[key].get<double>();
+    }
+    out.push_back(b);
+  }
+  if (Status s = ValidateCatalogue(out); !s.ok()) return InvalidArgument(path + ": " + s.message());
+  return out;
 }
 
 Status WriteDebug(const Scan& scan, const Detection& det, const std::string& dir) {
@@ -50,20 +82,29 @@ int RunDetect(int argc, char** argv) {
   const std::string cmd = "detect";
   Args args(argc, argv, {"help"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "json", "debug-dir", "params", "threads", "set"});
+  if (Status s = args.CheckKnown({"help", "json", "debug-dir", "params", "threads", "set", "catalogue"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
     std::printf(
         "usage: stevedore detect SCAN [--json OUT|-] [--debug-dir DIR] [--params default|thesis]\n"
         "       [--set STAGE.FIELD=VALUE ...]\n"
-        "                        [--threads N]\n");
+        "                        [--threads N] [--catalogue FILE.json]\n"
+        "Pick order and poses: --set picks.policy=top_down|highest_first|nearest_first|"
+        "left_to_right,\n"
+        "picks.* (workspace, gripper), calibration.* (T_base_sensor, picks in the base frame).\n");
     return kExitOk;
   }
   if (args.positionals().size() != 1) return FailUsage(cmd, "expects exactly one scan file");
   auto params = ParamsByName(args.GetOr("params", "default"));
   if (!params) return Fail(cmd, params.status());
   if (Status s = ApplyDetectOverrides(*params, args.GetAll("set")); !s.ok()) return Fail(cmd, s);
+  if (auto file = args.Get("catalogue")) {
+    auto catalogue = ReadCatalogueFile(*file);
+    if (!catalogue) return Fail(cmd, catalogue.status());
+    params->catalogue = *catalogue;
+    if (Status s = params->Validate(); !s.ok()) return Fail(cmd, s);
+  }
   auto threads = args.GetInt("threads", 0);
   if (!threads) return Fail(cmd, threads.status());
   params->normals.threads = static_cast<int>(*threads);

@@ -1,4 +1,6 @@
 // stevedore eval: detection scored against the simulator's exact ground truth.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <vector>
 
@@ -43,11 +45,80 @@ std::vector<FaceRectangle> SegmentFaces(const PlaneSegmentation& seg, const Eige
   return out;
 }
 
+namespace {
+
+/// Pose errors of the correctly detected boxes (IoU >= iou_strict with a required reference),
+/// for the refined pose (the box fields) and the unrefined first estimate (first_*).
+struct PoseErrors {
+  std::vector<double> center_mm[2], normal_deg[2], in_plane_deg[2], size_mm[2];
+  void Add(const PoseErrors& o) {
+    for (int k = 0; k < 2; ++k) {
+      center_mm[k].insert(center_mm[k].end(), o.center_mm[k].begin(), o.center_mm[k].end());
+      normal_deg[k].insert(normal_deg[k].end(), o.normal_deg[k].begin(), o.normal_deg[k].end());
+      in_plane_deg[k].insert(in_plane_deg[k].end(), o.in_plane_deg[k].begin(),
+                             o.in_plane_deg[k].end());
+      size_mm[k].insert(size_mm[k].end(), o.size_mm[k].begin(), o.size_mm[k].end());
+    }
+  }
+};
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
+  return v[i];
+}
+
+/// Angle [deg] between the detected x axis, projected into the true face plane, and the true
+/// x axis, sign-agnostic (x and -x are the same rectangle).
+double InPlaneErrorDeg(const Eigen::Vector3d& x, const FaceRectangle& truth) {
+  const Eigen::Vector3d p = (x - x.dot(truth.normal) * truth.normal).normalized();
+  return std::acos(std::clamp(std::abs(p.dot(truth.x_axis)), 0.0, 1.0)) * 180 / M_PI;
+}
+
+PoseErrors MeasurePose(const Detection& det,
+                       const std::vector<ReferenceBox>& refs,
+                       const BoxEvalResult& e,
+                       double iou_strict) {
+  PoseErrors out;
+  for (const BoxMatch& m : e.matches) {
+    const ReferenceBox& ref = refs[static_cast<size_t>(m.reference)];
+    if (m.iou < iou_strict || !ref.required) continue;
+    const DetectedBox& b = det.boxes[static_cast<size_t>(m.detection)];
+    const FaceRectangle& t = ref.face;
+    const Eigen::Vector3d c[2] = {b.center, b.first_center}, n[2] = {b.normal, b.first_normal},
+                          x[2] = {b.x_axis, b.first_x_axis};
+    const double w[2] = {b.width, b.first_width}, h[2] = {b.height, b.first_height};
+    for (int k = 0; k < 2; ++k) {
+      out.center_mm[k].push_back((c[k] - t.center).norm() * 1000);
+      out.normal_deg[k].push_back(std::acos(std::clamp(n[k].dot(t.normal), -1.0, 1.0)) * 180 /
+                                  M_PI);
+      out.in_plane_deg[k].push_back(InPlaneErrorDeg(x[k], t));
+      out.size_mm[k].push_back(std::abs(w[k] - t.width) * 1000);
+      out.size_mm[k].push_back(std::abs(h[k] - t.height) * 1000);
+    }
+  }
+  return out;
+}
+
+void PrintPoseRow(const std::string& name, const PoseErrors& p) {
+  for (int k = 0; k < 2; ++k)
+    std::printf("| %s | %s | %zu | %.1f | %.1f | %.2f | %.2f | %.2f | %.1f | %.1f |\n", name.c_str(),
+                k == 0 ? "refined" : "unrefined", p.center_mm[k].size(),
+                Quantile(p.center_mm[k], 0.5), Quantile(p.center_mm[k], 0.95),
+                Quantile(p.normal_deg[k], 0.5), Quantile(p.normal_deg[k], 0.95),
+                Quantile(p.in_plane_deg[k], 0.5), Quantile(p.size_mm[k], 0.5),
+                Quantile(p.size_mm[k], 0.95));
+}
+
+}  // namespace
+
 int RunEval(int argc, char** argv) {
   const std::string cmd = "eval";
-  Args args(argc, argv, {"help"});
+  Args args(argc, argv, {"help", "pose-table"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set", "method"});
+  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set", "method",
+                                 "pose-table", "catalogue"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
@@ -55,14 +126,25 @@ int RunEval(int argc, char** argv) {
         "usage: stevedore eval [--scene NAME|all] [--seed N] [--seeds K] [--params "
         "default|thesis]\n"
         "       [--set STAGE.FIELD=VALUE ...]\n"
-        "                      [--profiles N] [--method watershed|SEGMENTER]\n"
+        "                      [--profiles N] [--method watershed|SEGMENTER] [--pose-table]\n"
+        "                      [--catalogue FILE.json]\n"
         "Simulates each scene, detects, and scores against the ground truth: precision,\n"
-        "recall and F1 at IoU 0.8 and 0.5, over/under-segmentation, geometry errors.\n");
+        "recall and F1 at IoU 0.8 and 0.5, over/under-segmentation, geometry errors.\n"
+        "--pose-table: then the pose errors of the correctly detected boxes (IoU >= 0.8),\n"
+        "refined against unrefined, per scene and over all (docs/pose-accuracy.md).\n");
     return kExitOk;
   }
   auto params = ParamsByName(args.GetOr("params", "default"));
   if (!params) return Fail(cmd, params.status());
   if (Status s = ApplyDetectOverrides(*params, args.GetAll("set")); !s.ok()) return Fail(cmd, s);
+  if (auto file = args.Get("catalogue")) {
+    auto catalogue = ReadCatalogueFile(*file);
+    if (!catalogue) return Fail(cmd, catalogue.status());
+    params->catalogue = *catalogue;
+    if (Status s = params->Validate(); !s.ok()) return Fail(cmd, s);
+  }
+  const bool pose_table = args.Has("pose-table");
+  std::vector<std::pair<std::string, PoseErrors>> pose_rows;
   auto seed0 = args.GetInt("seed", 1);
   auto seeds = args.GetInt("seeds", 1);
   auto profiles = args.GetInt("profiles", 0);
@@ -89,6 +171,7 @@ int RunEval(int argc, char** argv) {
   double f1_sum = 0, f1_min = 1;
   int rows = 0;
   for (const auto& preset : presets) {
+    PoseErrors preset_pose;
     for (long long k = 0; k < *seeds; ++k) {
       const uint64_t seed = static_cast<uint64_t>(*seed0 + k);
       sim::SimParams sp = sim::ParamsForPreset(preset);
@@ -108,6 +191,8 @@ int RunEval(int argc, char** argv) {
         ms = seg.StageMs("total");
       }
       const BoxEvalResult e = EvaluateBoxes(faces, refs, T);
+      if (pose_table && method == "watershed")
+        preset_pose.Add(MeasurePose(det, refs, e, BoxEvalParams{}.iou_strict));
       std::printf(
           "| %s | %llu | %d | %d | %.3f | %.3f | %.3f | %.3f | %d | %d | %.1f | %.2f | %.1f | %.0f "
           "|\n",
@@ -121,8 +206,21 @@ int RunEval(int argc, char** argv) {
       f1_min = std::min(f1_min, e.strict.f1);
       ++rows;
     }
+    pose_rows.emplace_back(preset.name, std::move(preset_pose));
   }
   std::printf("\nmean F1@0.8 %.3f, min %.3f over %d scans\n", f1_sum / rows, f1_min, rows);
+  if (pose_table) {
+    std::printf(
+        "\n| scene | pose | boxes | centre median mm | centre p95 mm | normal median deg | normal "
+        "p95 deg | in-plane median deg | size median mm | size p95 mm |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+    PoseErrors all;
+    for (const auto& [name, p] : pose_rows) {
+      PrintPoseRow(name, p);
+      all.Add(p);
+    }
+    PrintPoseRow("**all**", all);
+  }
   return kExitOk;
 }
 

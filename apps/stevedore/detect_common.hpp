@@ -17,6 +17,9 @@ Expected<DetectParams> ParamsByName(const std::string& name);
 Status WriteDebug(const Scan& scan, const Detection& det, const std::string& dir);
 /// One line per box, then the counts and the stage timings.
 void PrintTable(const Detection& det);
+/// A box catalogue from JSON: [{"name": "A", "width_m": 0.4, "height_m": 0.3, "depth_m": 0.3,
+/// "tolerance_m": 0.02}, ...] or {"catalogue": [...]}; tolerance_m optional (default 0.02).
+Expected<std::vector<BoxCatalogueEntry>> ReadCatalogueFile(const std::string& path);
 /// The detected boxes as face rectangles for EvaluateBoxes.
 std::vector<FaceRectangle> Faces(const Detection& det);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <set>
 
@@ -80,11 +81,22 @@ Status PoseRefineParams::Validate() const {
                       ", must be in (0, 1]");
   if (!(rect_behind_m >= 0 && rect_behind_m <= 1))
     return OutOfRange("refine.rect_behind_m = " + Num(rect_behind_m) + ", must be in [0, 1]");
+  if (!(rect_band_sigmas >= 0 && rect_band_sigmas <= 100))
+    return OutOfRange("refine.rect_band_sigmas = " + Num(rect_band_sigmas) +
+                      ", must be in [0, 100]");
   if (!(rect_front_m >= 0 && rect_front_m <= 1))
     return OutOfRange("refine.rect_front_m = " + Num(rect_front_m) + ", must be in [0, 1]");
   if (!(rect_trim_fraction >= 0 && rect_trim_fraction < 0.2))
     return OutOfRange("refine.rect_trim_fraction = " + Num(rect_trim_fraction) +
                       ", must be in [0, 0.2)");
+  if (!(extent_bin_m > 0 && extent_bin_m <= 0.1))
+    return OutOfRange("refine.extent_bin_m = " + Num(extent_bin_m) + ", must be in (0, 0.1]");
+  if (!(extent_min_share >= 0 && extent_min_share < 1))
+    return OutOfRange("refine.extent_min_share = " + Num(extent_min_share) +
+                      ", must be in [0, 1)");
+  if (rect_fit_points < 100)
+    return OutOfRange("refine.rect_fit_points = " + std::to_string(rect_fit_points) +
+                      ", must be >= 100");
   if (rect_orientation_points < 100)
     return OutOfRange("refine.rect_orientation_points = " +
                       std::to_string(rect_orientation_points) + ", must be >= 100");
@@ -155,35 +167,104 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
 
   // Inliers over all points; the band about the plane for the rectangle. Distances are
   // positive towards the sensor, so the rounded edges and the veil are negative.
+  std::vector<double> dist(points.size());
+  double sum_sq = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    dist[i] = plane.Distance(points[i]);
+    if (std::abs(dist[i]) <= params.inlier_threshold_m) ++r.inlier_count, sum_sq += dist[i] * dist[i];
+  }
+  // The band widens with the robust spread (1.4826 MAD) of the distances: a bulging face keeps
+  // its outline, a flat one sheds the veil just behind its edges.
+  std::vector<double> abs_dist(dist.size());
+  for (size_t i = 0; i < dist.size(); ++i) abs_dist[i] = std::abs(dist[i]);
+  auto mid = abs_dist.begin() + static_cast<std::ptrdiff_t>(abs_dist.size() / 2);
+  std::nth_element(abs_dist.begin(), mid, abs_dist.end());
+  const double spread = params.rect_band_sigmas * 1.4826 * (abs_dist.empty() ? 0.0 : *mid);
+  const double behind = std::max(params.rect_behind_m, spread);
+  const double front = std::max(params.rect_front_m, spread);
   std::vector<Eigen::Vector3d> band;
   band.reserve(points.size());
-  double sum_sq = 0;
-  for (const auto& p : points) {
-    const double dist = plane.Distance(p);
-    if (std::abs(dist) <= params.inlier_threshold_m) ++r.inlier_count, sum_sq += dist * dist;
-    if (dist >= -params.rect_behind_m && dist <= params.rect_front_m) band.push_back(p);
-  }
+  for (size_t i = 0; i < points.size(); ++i)
+    if (dist[i] >= -behind && dist[i] <= front) band.push_back(points[i]);
   r.rmse_m = r.inlier_count > 0 ? std::sqrt(sum_sq / r.inlier_count) : 0.0;
   r.rect_points = static_cast<int>(band.size());
 
+  // Orientation from a strided subset (the convex hull and the angle search cost n log n and
+  // more), then extents and coverage from every band point along those axes.
+  const size_t rect_stride = std::max<size_t>(
+      1, (band.size() + static_cast<size_t>(params.rect_fit_points) - 1) /
+             static_cast<size_t>(params.rect_fit_points));
+  std::vector<Eigen::Vector3d> rect_sub;
+  rect_sub.reserve(band.size() / rect_stride + 1);
+  for (size_t i = 0; i < band.size(); i += rect_stride) rect_sub.push_back(band[i]);
   RectangleFitParams rp;
   rp.up = pile_y;
   rp.x_reference = pile_x;
   rp.trim_fraction = params.rect_trim_fraction;
   rp.max_orientation_points = params.rect_orientation_points;
   rp.coverage_cell_m = params.coverage_cell_m;
-  const RectangleFitResult rect = FitRectangle(band, plane, rp);
+  const RectangleFitResult rect = FitRectangle(rect_sub, plane, rp);
   if (!rect.status.ok()) {
     r.status = rect.status;
     return r;
   }
-  r.center = rect.center;
   r.normal = plane.normal;
   r.x_axis = rect.x_axis;
   r.y_axis = rect.y_axis;
-  r.width = rect.width;
-  r.height = rect.height;
-  r.coverage = rect.coverage;
+  // Extents along those axes: the first and last histogram bins holding at least
+  // extent_min_share x the median non-empty bin (sparse veil and stray points fall below it;
+  // a dense face edge does not), over every band point.
+  std::vector<double> su(band.size()), sv(band.size());
+  for (size_t i = 0; i < band.size(); ++i) {
+    const Eigen::Vector3d t = band[i] - rect.center;
+    su[i] = t.dot(r.x_axis);
+    sv[i] = t.dot(r.y_axis);
+  }
+  auto range = [&](const std::vector<double>& values) -> std::pair<double, double> {
+    const auto [mn, mx] = std::minmax_element(values.begin(), values.end());
+    const double lo = *mn, bin = params.extent_bin_m;
+    const int nbins = std::max(1, static_cast<int>(std::ceil((*mx - lo) / bin)) + 1);
+    std::vector<int> h(static_cast<size_t>(nbins), 0);
+    for (double v : values)
+      h[static_cast<size_t>(std::min(nbins - 1, static_cast<int>((v - lo) / bin)))]++;
+    std::vector<int> nonzero;
+    for (int c : h)
+      if (c > 0) nonzero.push_back(c);
+    auto mid = nonzero.begin() + static_cast<std::ptrdiff_t>(nonzero.size() / 2);
+    std::nth_element(nonzero.begin(), mid, nonzero.end());
+    const double need = std::max(1.0, params.extent_min_share * *mid);
+    int first = 0, last = nbins - 1;
+    while (first < last && h[static_cast<size_t>(first)] < need) ++first;
+    while (last > first && h[static_cast<size_t>(last)] < need) --last;
+    return {lo + first * bin, lo + (last + 1) * bin};
+  };
+  const auto [u0, u1] = range(su);
+  const auto [v0, v1] = range(sv);
+  r.width = u1 - u0;
+  r.height = v1 - v0;
+  r.center = rect.center + 0.5 * (u0 + u1) * r.x_axis + 0.5 * (v0 + v1) * r.y_axis;
+  r.center -= plane.Distance(r.center) * plane.normal;
+  if (!(r.width > 1e-6 && r.height > 1e-6)) {
+    r.status = FailedPrecondition("refine: degenerate rectangle (a side < 1e-6 m)");
+    return r;
+  }
+  // Coverage: occupied share of a grid of coverage_cell_m over the rectangle.
+  const int nx = std::max(1, static_cast<int>(std::ceil(r.width / params.coverage_cell_m)));
+  const int ny = std::max(1, static_cast<int>(std::ceil(r.height / params.coverage_cell_m)));
+  if (static_cast<long long>(nx) * ny > 10'000'000LL) {
+    r.status = FailedPrecondition("refine: coverage grid too large; raise refine.coverage_cell_m");
+    return r;
+  }
+  std::vector<uint8_t> occupied(static_cast<size_t>(nx) * static_cast<size_t>(ny), 0);
+  for (size_t i = 0; i < band.size(); ++i) {
+    const int ix = static_cast<int>(std::floor((su[i] - u0) / r.width * nx));
+    const int iy = static_cast<int>(std::floor((sv[i] - v0) / r.height * ny));
+    if (ix < 0 || iy < 0 || ix >= nx || iy >= ny) continue;
+    occupied[static_cast<size_t>(iy) * static_cast<size_t>(nx) + static_cast<size_t>(ix)] = 1;
+  }
+  size_t count = 0;
+  for (uint8_t o : occupied) count += o;
+  r.coverage = static_cast<double>(count) / static_cast<double>(occupied.size());
   const double inlier_share =
       r.num_points > 0 ? static_cast<double>(r.inlier_count) / r.num_points : 0.0;
   const double q = r.rmse_m / params.confidence_rmse_m;

@@ -56,14 +56,25 @@ struct PoseRefineParams {
                            ///< PCA plane without 3-sigma outliers, already in the right basin
   double inlier_threshold_m = 0.006;  ///< |distance| <= this is an inlier (inlier_count) [m];
                                       ///< (0, 1]
-  double rect_behind_m = 0.03;  ///< rectangle fit: points up to this far behind the plane count
-                                ///< (the rounded-edge band curves away from the face but still
-                                ///< marks its outline) [m]; [0, 1]
-  double rect_front_m = 0.01;   ///< ... and up to this far in front of it [m]; [0, 1]
-  double rect_trim_fraction = 0.002;  ///< share of points allowed beyond each rectangle side
-                                      ///< (stray veil points); [0, 0.2) (see rectangle_fit.hpp)
-  int rect_orientation_points = 600;  ///< rectangle angle search on at most this many points
-                                      ///< (the exact calipers then run on the hull); >= 100
+  double rect_behind_m = 0.006;  ///< rectangle fit: points up to this far behind the plane
+                                 ///< count [m]; [0, 1]. Measured on the presets: 3 cm (the whole
+                                 ///< rounded-edge band) lets the veil behind the edges in and
+                                 ///< worsens the centre (p95 5.8 against 4.5 mm unrefined)
+  double rect_front_m = 0.005;   ///< ... and up to this far in front of it [m]; [0, 1]
+  double rect_band_sigmas = 3.0;  ///< ... or, if larger, this many robust sigmas (1.4826 MAD of
+                                  ///< the distances) on both sides: a bulging face keeps its
+                                  ///< outline; [0, 100]
+  double rect_trim_fraction = 0.002;  ///< orientation fit: share of points allowed beyond each
+                                      ///< rectangle side (stray veil points); [0, 0.2) (see
+                                      ///< rectangle_fit.hpp); the extents use the histogram below
+  int rect_fit_points = 3000;  ///< the rectangle's orientation (FitRectangle) comes from at most
+                               ///< this many band points (evenly strided); its extents and
+                               ///< coverage then use all band points; >= 100
+  double extent_bin_m = 0.002;    ///< extents along the fitted axes: histogram bin [m]; (0, 0.1]
+  double extent_min_share = 0.2;  ///< an extent ends where bins fall below this x the median
+                                  ///< non-empty bin (as geometry.extent_min_share); [0, 1)
+  int rect_orientation_points = 600;  ///< FitRectangle's angle search on at most this many
+                                      ///< points (the exact calipers then run on the hull); >= 100
   double coverage_cell_m = 0.01;  ///< coverage grid cell [m]; (0, 1]; > 2 x point spacing
   // Plausibility gates: a box failing one goes to Detection::rejected with the reason.
   double min_coverage = 0.55;      ///< share of the fitted rectangle covered by points; [0, 1].
