@@ -38,3 +38,5 @@ stevedore_add_test(vision_pose_plane_fit_test SOURCES vision/pose_plane_fit_test
 stevedore_add_test(vision_pose_rectangle_fit_test SOURCES vision/pose_rectangle_fit_test.cpp LIBS stevedore_pose)
 stevedore_add_test(sensors_emulator_test SOURCES sensors/emulator_test.cpp LIBS stevedore_sensors_emulator stevedore_sim)
 stevedore_add_test(sensors_driver_test SOURCES sensors/driver_test.cpp LIBS stevedore_sensors_emulator stevedore_sim)
+stevedore_add_test(vision_pose_refine_test SOURCES vision/pose_refine_test.cpp LIBS stevedore_pose)
+stevedore_add_test(vision_picks_test SOURCES vision/picks_test.cpp LIBS stevedore_vision)

@@ -326,31 +326,11 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
         box.rpy_rad = RollPitchYaw(R_sp.transpose() * R_sb);
         box.quaternion_wxyz = QuaternionWxyzFromRotation(R_sb);
         rej.center = box.center;
-        const double share = box.num_points > 0
-                                 ? static_cast<double>(box.inlier_count) / box.num_points
-                                 : 0.0;
-        if (box.alpha_deg > rp.max_tilt_deg) {
-          reject("tilted " + std::to_string(box.alpha_deg).substr(0, 4) + " deg > refine.max_tilt_deg");
-          continue;
-        }
-        if (box.coverage < rp.min_coverage) {
-          reject("fitted rectangle " + std::to_string(box.width).substr(0, 5) + " x " +
-                 std::to_string(box.height).substr(0, 5) + " m only " +
-                 std::to_string(static_cast<int>(100 * box.coverage)) +
-                 "% covered by points (< refine.min_coverage): a merged pair or a hole?");
-          continue;
-        }
-        if (share < rp.min_inlier_share) {
-          reject("only " + std::to_string(static_cast<int>(100 * share)) +
-                 "% of the points on the plane (< refine.min_inlier_share): not one flat face");
-          continue;
-        }
-        if (std::min(box.width, box.height) < g.min_size_m ||
-            std::max(box.width, box.height) > g.max_size_m) {
-          reject("refined face size " + std::to_string(box.width).substr(0, 5) + " x " +
-                 std::to_string(box.height).substr(0, 5) + " m outside [" +
-                 std::to_string(g.min_size_m).substr(0, 4) + ", " +
-                 std::to_string(g.max_size_m).substr(0, 4) + "]");
+        CatalogueMatch match;
+        const std::string why = ImplausibleReason(r, box.alpha_deg, params.catalogue, g.min_size_m,
+                                                  g.max_size_m, rp, &match);
+        if (!why.empty()) {
+          reject(why);
           continue;
         }
       }

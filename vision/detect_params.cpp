@@ -160,6 +160,7 @@ const std::vector<Field>& Fields() {
       D("refine.coverage_cell_m", refine.coverage_cell_m),
       D("refine.min_coverage", refine.min_coverage),
       D("refine.min_inlier_share", refine.min_inlier_share),
+      D("refine.max_in_plane_deg", refine.max_in_plane_deg),
       D("refine.max_tilt_deg", refine.max_tilt_deg),
       D("refine.confidence_rmse_m", refine.confidence_rmse_m),
       B("refine.depth_from_faces", refine.depth_from_faces),

@@ -107,6 +107,9 @@ Status PoseRefineParams::Validate() const {
   if (!(min_inlier_share >= 0 && min_inlier_share <= 1))
     return OutOfRange("refine.min_inlier_share = " + Num(min_inlier_share) +
                       ", must be in [0, 1]");
+  if (!(max_in_plane_deg > 0 && max_in_plane_deg <= 45))
+    return OutOfRange("refine.max_in_plane_deg = " + Num(max_in_plane_deg) +
+                      ", must be in (0, 45]");
   if (!(max_tilt_deg > 0 && max_tilt_deg <= 90))
     return OutOfRange("refine.max_tilt_deg = " + Num(max_tilt_deg) + ", must be in (0, 90]");
   if (!(confidence_rmse_m > 0))
@@ -177,9 +180,9 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
   // its outline, a flat one sheds the veil just behind its edges.
   std::vector<double> abs_dist(dist.size());
   for (size_t i = 0; i < dist.size(); ++i) abs_dist[i] = std::abs(dist[i]);
-  auto mid = abs_dist.begin() + static_cast<std::ptrdiff_t>(abs_dist.size() / 2);
-  std::nth_element(abs_dist.begin(), mid, abs_dist.end());
-  const double spread = params.rect_band_sigmas * 1.4826 * (abs_dist.empty() ? 0.0 : *mid);
+  auto mid_abs = abs_dist.begin() + static_cast<std::ptrdiff_t>(abs_dist.size() / 2);
+  std::nth_element(abs_dist.begin(), mid_abs, abs_dist.end());
+  const double spread = params.rect_band_sigmas * 1.4826 * (abs_dist.empty() ? 0.0 : *mid_abs);
   const double behind = std::max(params.rect_behind_m, spread);
   const double front = std::max(params.rect_front_m, spread);
   std::vector<Eigen::Vector3d> band;
@@ -265,12 +268,55 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
   size_t count = 0;
   for (uint8_t o : occupied) count += o;
   r.coverage = static_cast<double>(count) / static_cast<double>(occupied.size());
+  {
+    const Eigen::Vector3d u = (pile_x - pile_x.dot(r.normal) * r.normal).normalized();
+    const double a = std::abs(std::atan2(r.x_axis.dot(r.normal.cross(u)), r.x_axis.dot(u)));
+    r.in_plane_deg = std::min(a, std::abs(M_PI - a)) * 180 / M_PI;
+    r.in_plane_deg = std::min(r.in_plane_deg, 90.0 - r.in_plane_deg);
+  }
   const double inlier_share =
       r.num_points > 0 ? static_cast<double>(r.inlier_count) / r.num_points : 0.0;
   const double q = r.rmse_m / params.confidence_rmse_m;
   r.confidence = std::clamp(r.coverage * inlier_share / (1.0 + q * q), 0.0, 1.0);
   r.status = Status::Ok();
   return r;
+}
+
+std::string ImplausibleReason(const FaceRefineResult& face,
+                              double tilt_deg,
+                              const std::vector<BoxCatalogueEntry>& catalogue,
+                              double min_size_m,
+                              double max_size_m,
+                              const PoseRefineParams& params,
+                              CatalogueMatch* match) {
+  const std::string size = Num(std::round(face.width * 1000) / 1000) + " x " +
+                           Num(std::round(face.height * 1000) / 1000) + " m";
+  if (tilt_deg > params.max_tilt_deg)
+    return "tilted " + Num(std::round(tilt_deg * 10) / 10) + " deg from the pile (> refine.max_tilt_deg " +
+           Num(params.max_tilt_deg) + ")";
+  if (face.in_plane_deg > params.max_in_plane_deg)
+    return "the face rectangle is rotated " + Num(std::round(face.in_plane_deg * 10) / 10) +
+           " deg in its plane (> refine.max_in_plane_deg " + Num(params.max_in_plane_deg) +
+           "): a pair merged across a corner?";
+  if (face.coverage < params.min_coverage)
+    return "the fitted " + size + " rectangle is only " +
+           std::to_string(static_cast<int>(100 * face.coverage)) +
+           "% covered by points (< refine.min_coverage): a merged pair or a hole?";
+  const double share =
+      face.num_points > 0 ? static_cast<double>(face.inlier_count) / face.num_points : 0.0;
+  if (share < params.min_inlier_share)
+    return "only " + std::to_string(static_cast<int>(100 * share)) +
+           "% of the points lie on the plane (< refine.min_inlier_share): not one flat face";
+  if (std::min(face.width, face.height) < min_size_m || std::max(face.width, face.height) > max_size_m)
+    return "face size " + size + " outside [" + Num(min_size_m) + ", " + Num(max_size_m) + "] m";
+  if (!catalogue.empty()) {
+    const CatalogueMatch m = MatchCatalogue(catalogue, face.width, face.height);
+    if (match) *match = m;
+    if (m.index < 0)
+      return "no catalogue entry matches the " + size +
+             " face: a merged pair, a half box, a sack or a wall patch?";
+  }
+  return "";
 }
 
 }  // namespace stevedore

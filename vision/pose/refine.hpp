@@ -48,10 +48,10 @@ struct PoseRefineParams {
                                         ///< plane, histogram extents along the image rectangle)
   PlaneLoss loss = PlaneLoss::kCauchy;  ///< robust loss of the plane solve
   double loss_scale_m = 0.002;          ///< final loss scale [m]; (0, 1] (see PlaneFitParams)
-  int max_solve_points = 1200;          ///< the Ceres solve uses at most this many face points,
+  int max_solve_points = 400;           ///< the Ceres solve uses at most this many face points,
                                         ///< evenly strided (a full face has ~20k: ~25 ms a solve,
                                         ///< too slow for 50 faces); >= 50
-  int max_iterations = 20;              ///< Ceres iterations per solve; [1, 10000]
+  int max_iterations = 10;              ///< Ceres iterations per solve; [1, 10000]
   bool graduated = false;  ///< graduated scale (see plane_fit.hpp); off: the start is the
                            ///< PCA plane without 3-sigma outliers, already in the right basin
   double inlier_threshold_m = 0.006;  ///< |distance| <= this is an inlier (inlier_count) [m];
@@ -67,19 +67,23 @@ struct PoseRefineParams {
   double rect_trim_fraction = 0.002;  ///< orientation fit: share of points allowed beyond each
                                       ///< rectangle side (stray veil points); [0, 0.2) (see
                                       ///< rectangle_fit.hpp); the extents use the histogram below
-  int rect_fit_points = 3000;  ///< the rectangle's orientation (FitRectangle) comes from at most
+  int rect_fit_points = 1000;  ///< the rectangle's orientation (FitRectangle) comes from at most
                                ///< this many band points (evenly strided); its extents and
                                ///< coverage then use all band points; >= 100
   double extent_bin_m = 0.002;    ///< extents along the fitted axes: histogram bin [m]; (0, 0.1]
   double extent_min_share = 0.2;  ///< an extent ends where bins fall below this x the median
                                   ///< non-empty bin (as geometry.extent_min_share); [0, 1)
-  int rect_orientation_points = 600;  ///< FitRectangle's angle search on at most this many
+  int rect_orientation_points = 200;  ///< FitRectangle's angle search on at most this many
                                       ///< points (the exact calipers then run on the hull); >= 100
   double coverage_cell_m = 0.01;  ///< coverage grid cell [m]; (0, 1]; > 2 x point spacing
   // Plausibility gates: a box failing one goes to Detection::rejected with the reason.
   double min_coverage = 0.55;      ///< share of the fitted rectangle covered by points; [0, 1].
                                    ///< A merged L-shaped pair or a face with a hole covers less
   double min_inlier_share = 0.5;   ///< inlier_count / points; [0, 1]
+  double max_in_plane_deg = 15.0;  ///< face rectangle rotated in its plane against the pile
+                                   ///< axes [deg]; (0, 45]. The rotated preset rolls cartons
+                                   ///< up to 4 deg; a pair merged across a corner fits a
+                                   ///< rectangle at ~30 deg
   double max_tilt_deg = 30.0;      ///< face normal vs pile normal [deg]; (0, 90]. Tighter than
                                    ///< geometry.max_tilt_deg (45: front vs top face): a carton
                                    ///< leaning more is not offered as a pick
@@ -111,6 +115,7 @@ struct FaceRefineResult {
   int rect_points = 0;           ///< points in the rectangle fit (the band about the plane)
   double coverage = 0;           ///< [0, 1]
   double confidence = 0;         ///< [0, 1], without the catalogue term (see the params)
+  double in_plane_deg = 0;       ///< x_axis against the pile x axis about the normal, [0, 45]
   Eigen::Isometry3d T_sensor_face() const;
 };
 
@@ -121,5 +126,17 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
                             const Plane& initial,
                             const Eigen::Isometry3d& T_sensor_pile,
                             const PoseRefineParams& params = {});
+
+/// Plausibility gates of one refined face (issue 4), in this order: tilt against the pile
+/// normal (refine.max_tilt_deg), in-plane rotation, coverage, inlier share, size within [min_size_m, max_size_m]
+/// and, with a non-empty catalogue, a matching entry (written to `match`). Returns "" for a
+/// plausible face, else the reason a user can act on.
+std::string ImplausibleReason(const FaceRefineResult& face,
+                              double tilt_deg,
+                              const std::vector<BoxCatalogueEntry>& catalogue,
+                              double min_size_m,
+                              double max_size_m,
+                              const PoseRefineParams& params,
+                              CatalogueMatch* match = nullptr);
 
 }  // namespace stevedore
