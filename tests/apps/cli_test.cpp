@@ -132,7 +132,24 @@ TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
     EXPECT_GT(b.at("num_points").get<int>(), 0);
     EXPECT_GE(b.at("confidence").get<double>(), 0.0);
     EXPECT_LE(b.at("confidence").get<double>(), 1.0);
+    // Issue 4: refined pose fields.
+    ASSERT_EQ(b.at("quaternion_wxyz").size(), 4u);
+    EXPECT_GE(b.at("quaternion_wxyz")[0].get<double>(), 0.0);
+    EXPECT_TRUE(b.at("refined").get<bool>());
+    EXPECT_GT(b.at("inlier_count").get<int>(), 0);
+    EXPECT_GT(b.at("coverage").get<double>(), 0.5);
+    EXPECT_EQ(b.at("depth_source"), "unknown");
+    EXPECT_FALSE(b.contains("depth"));
+    EXPECT_EQ(b.at("pose").at("zyx_kuka_abc_deg").size(), 3u);
   }
+  // Picks: the order is a list of box ids, each with its sensor pose; no base without a
+  // calibration.
+  ASSERT_GT(j.at("pick_order").size(), 0u);
+  ASSERT_EQ(j.at("picks").size(), j.at("pick_order").size());
+  EXPECT_EQ(j.at("picks")[0].at("rank"), 1);
+  EXPECT_EQ(j.at("picks")[0].at("box_id"), j.at("pick_order")[0]);
+  EXPECT_FALSE(j.at("picks")[0].contains("base"));
+  EXPECT_FALSE(j.contains("T_base_sensor"));
   for (const char* stage : {"total", "normals", "projection", "watershed"})
     EXPECT_TRUE(j.at("timing_ms").contains(stage)) << stage;
   for (const char* f : {"znormal.png", "edges.png", "binary.png", "distance.png", "markers.png",
@@ -145,6 +162,31 @@ TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
   const auto jf = nlohmann::json::parse(flat.out);
   EXPECT_NEAR(static_cast<double>(jf.at("boxes").size()), static_cast<double>(j.at("boxes").size()),
               2.0);
+  // A calibration gives base-frame picks; a catalogue the depth and entry of matching boxes.
+  std::ofstream(base / "catalogue.json") << R"({"catalogue": [{"name": "wide", "width_m": 0.38,
+      "height_m": 0.29, "depth_m": 0.50, "tolerance_m": 0.015}]})";
+  const CliRun cal = Stevedore("detect " + scan +
+                               " --json - --set calibration.enabled=true --set calibration.z_m=1.25"
+                               " --set picks.policy=nearest_first --catalogue " +
+                               (base / "catalogue.json").string());
+  ASSERT_EQ(cal.exit_code, 0) << cal.out;
+  const auto jc = nlohmann::json::parse(cal.out);
+  ASSERT_GT(jc.at("picks").size(), 0u);
+  for (const auto& p : jc.at("picks")) {
+    ASSERT_TRUE(p.contains("base"));
+    EXPECT_NEAR(p.at("base").at("position")[2].get<double>(),
+                p.at("sensor").at("position")[2].get<double>() + 1.25, 1e-9);
+  }
+  for (const auto& b : jc.at("boxes")) {
+    EXPECT_EQ(b.at("catalogue_entry"), "wide");
+    EXPECT_EQ(b.at("depth_source"), "catalogue");
+    EXPECT_DOUBLE_EQ(b.at("depth").get<double>(), 0.50);
+  }
+  bool catalogue_rejected = false;
+  for (const auto& r : jc.at("rejected"))
+    catalogue_rejected |= r.at("reason").get<std::string>().find("catalogue") != std::string::npos;
+  EXPECT_TRUE(catalogue_rejected) << "the standard scene also has 0.29 x 0.255 cartons";
+  EXPECT_NE(Stevedore("detect " + scan + " --catalogue /nonexistent.json").exit_code, 0);
   fs::remove_all(base);
 }
 
