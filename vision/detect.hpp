@@ -81,7 +81,8 @@ struct DetectedBox {
   Eigen::Vector4d quaternion_wxyz = Eigen::Vector4d(1, 0, 0, 0);  ///< rotation [x y normal] in
                                                                   ///< the sensor frame, w >= 0
   double depth_m = std::numeric_limits<double>::quiet_NaN();  ///< box depth [m]; NaN = unknown
-  std::string depth_source = "unknown";  ///< "top_face" | "side_face" | "catalogue" | "unknown"
+  std::string depth_source = "unknown";  ///< "catalogue" | "unknown"; "top_face" | "side_face"
+                                         ///< are reserved (measured depth: not implemented)
   int inlier_count = 0;                  ///< points within refine.inlier_threshold_m of the plane
   double coverage = 0;          ///< share of the fitted rectangle covered by points [0, 1]
   std::string catalogue_entry;  ///< matched BoxCatalogueEntry::name, "" = none / no catalogue

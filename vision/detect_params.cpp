@@ -163,8 +163,6 @@ const std::vector<Field>& Fields() {
       D("refine.max_in_plane_deg", refine.max_in_plane_deg),
       D("refine.max_tilt_deg", refine.max_tilt_deg),
       D("refine.confidence_rmse_m", refine.confidence_rmse_m),
-      B("refine.depth_from_faces", refine.depth_from_faces),
-      I("refine.depth_face_min_points", refine.depth_face_min_points),
       I("refine.threads", refine.threads),
       Field{"picks.policy", "enum",
             [](const DetectParams& p) { return std::string(PickPolicyName(p.picks.policy)); },

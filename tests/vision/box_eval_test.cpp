@@ -33,6 +33,22 @@ TEST(FaceIoU, ExactValues) {
   EXPECT_EQ(FaceIoU(Face(0, 0, 0.4, 0.3), Face(1.0, 0, 0.4, 0.3), Pile()), 0.0);
 }
 
+TEST(FaceIoU, NearlyCoincidentRotatedRectanglesOverlap) {
+  // Refined faces lie within a millimetre and a fraction of a degree of their references;
+  // cv::intersectConvexConvex returned 0 for two such pairs of the standard preset (seed 1),
+  // so the clipping is our own. (These particular rectangles cv handles too: a guard on the
+  // replacement, not a reproduction of that failure.)
+  const FaceRectangle a = Face(0, 0, 0.378, 0.288);
+  for (double deg : {0.01, 0.1, 0.5, 1.0}) {
+    FaceRectangle b = Face(0.0004, -0.0003, 0.380, 0.290);
+    const Eigen::AngleAxisd turn(deg * M_PI / 180, b.normal);
+    b.x_axis = turn * b.x_axis;
+    b.y_axis = turn * b.y_axis;
+    EXPECT_GT(FaceIoU(a, b, Pile()), 0.97) << deg;
+    EXPECT_LE(FaceIoU(a, b, Pile()), 1.0) << deg;
+  }
+}
+
 TEST(EvaluateBoxes, CountsTruePositivesFalsePositivesAndMisses) {
   const std::vector<ReferenceBox> refs = {{1, Face(0, 0, 0.4, 0.3), true},
                                           {2, Face(0.5, 0, 0.4, 0.3), true},

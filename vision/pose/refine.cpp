@@ -114,9 +114,6 @@ Status PoseRefineParams::Validate() const {
     return OutOfRange("refine.max_tilt_deg = " + Num(max_tilt_deg) + ", must be in (0, 90]");
   if (!(confidence_rmse_m > 0))
     return OutOfRange("refine.confidence_rmse_m = " + Num(confidence_rmse_m) + ", must be > 0");
-  if (depth_face_min_points < 3)
-    return OutOfRange("refine.depth_face_min_points = " + std::to_string(depth_face_min_points) +
-                      ", must be >= 3");
   if (threads < 0)
     return OutOfRange("refine.threads = " + std::to_string(threads) + ", must be >= 0");
   return {};

@@ -4,8 +4,9 @@
 // orientation and extent, not min/max along fixed axes), giving the 6-DoF face pose, width and
 // height, with the diagnostics a robot needs to trust it (fit RMSE, inliers, coverage,
 // confidence). Plus the box catalogue: the carton sizes a cell expects, for plausibility gates
-// (a merged pair, a half box, a sack or a wall patch matches no entry) and for the depth when no
-// top or side face is seen.
+// (a merged pair, a half box, a sack or a wall patch matches no entry) and for the depth, which
+// a front face alone does not show (measuring it on a visible top or side face is not
+// implemented).
 
 #include <Eigen/Geometry>
 #include <string>
@@ -90,9 +91,6 @@ struct PoseRefineParams {
   // Confidence in [0, 1] = coverage x inlier share x 1 / (1 + (rmse / confidence_rmse_m)^2)
   //   x (catalogue non-empty: 1 - 0.5 error / tolerance of the matched entry).
   double confidence_rmse_m = 0.003;  ///< RMSE at which the flatness term is 0.5 [m]; > 0
-  bool depth_from_faces = true;  ///< measure the depth from a visible top or side face (top
-                                 ///< row, a column standing proud); else catalogue or unknown
-  int depth_face_min_points = 60;  ///< fewer top/side face points: no measured depth; >= 3
   int threads = 0;  ///< faces refined in parallel; 0 = all cores (vision/parallel.hpp)
   Status Validate() const;
 };
