@@ -1,5 +1,5 @@
 // Box detection on a full simulated LMS4000 sweep (~1 M points): the whole pipeline with
-// per-stage times, and our organised normals against PCL's NormalEstimationOMP on the same
+// per-stage times, with and without the pose refinement, and our organised normals against PCL's NormalEstimationOMP on the same
 // points (the reference measured in the same run).
 //
 //   build/bench/bench_detect --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
@@ -27,13 +27,13 @@ const stevedore::Scan& DefaultScan() {
   return scan;
 }
 
-void BM_DetectBoxes(benchmark::State& state) {
+void RunDetect(benchmark::State& state, const stevedore::DetectParams& params) {
   const stevedore::Scan& scan = DefaultScan();
   std::map<std::string, double> stage_sum;
   int runs = 0;
   size_t boxes = 0;
   for (auto _ : state) {
-    const stevedore::Detection det = stevedore::DetectBoxes(scan);
+    const stevedore::Detection det = stevedore::DetectBoxes(scan, params);
     boxes = det.boxes.size();
     for (const auto& [stage, ms] : det.timing_ms) stage_sum[stage] += ms;
     ++runs;
@@ -42,7 +42,18 @@ void BM_DetectBoxes(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(scan.CountValid());
   state.counters["boxes"] = static_cast<double>(boxes);
 }
+
+void BM_DetectBoxes(benchmark::State& state) { RunDetect(state, {}); }
 BENCHMARK(BM_DetectBoxes)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+
+// The same without the pose refinement of issue 4 (the first geometry only): the cost of the
+// refinement is the difference, measured in the same run.
+void BM_DetectBoxesUnrefined(benchmark::State& state) {
+  stevedore::DetectParams params;
+  params.refine.enabled = false;
+  RunDetect(state, params);
+}
+BENCHMARK(BM_DetectBoxesUnrefined)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 
 void BM_NormalsOrganised(benchmark::State& state) {
   const stevedore::Scan& scan = DefaultScan();
