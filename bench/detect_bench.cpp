@@ -1,6 +1,6 @@
 // Box detection on a full simulated LMS4000 sweep (~1 M points): the whole pipeline with
-// per-stage times, with and without the pose refinement, and our organised normals against PCL's NormalEstimationOMP on the same
-// points (the reference measured in the same run).
+// per-stage times, with and without the pose refinement, and our organised normals against PCL's
+// NormalEstimationOMP on the same points (the reference measured in the same run).
 //
 //   build/bench/bench_detect --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>

@@ -188,8 +188,8 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     std::vector<Eigen::Vector3d> pts;
     pts.reserve(idx.size());
     for (uint32_t i : idx) pts.push_back((*scan.points)[i].getVector3fMap().cast<double>());
-    std::vector<Eigen::Vector3d> all_pts = params.refine.enabled ? pts
-                                                                 : std::vector<Eigen::Vector3d>{};
+    std::vector<Eigen::Vector3d> all_pts =
+        params.refine.enabled ? pts : std::vector<Eigen::Vector3d>{};
     // Plane by PCA, then again without the points beyond 3 sigma (rounded edges, veil).
     double rmse = 0;
     auto plane = FitPlane(pts, &rmse);
@@ -319,8 +319,7 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
         box.inlier_count = r.inlier_count;
         box.coverage = r.coverage;
         box.confidence = r.confidence;
-        box.alpha_deg =
-            std::acos(std::clamp(box.normal.dot(pile_n), -1.0, 1.0)) * 180 / M_PI;
+        box.alpha_deg = std::acos(std::clamp(box.normal.dot(pile_n), -1.0, 1.0)) * 180 / M_PI;
         Eigen::Matrix3d R_sb;
         R_sb << box.x_axis, box.y_axis, box.normal;
         box.rpy_rad = RollPitchYaw(R_sp.transpose() * R_sb);
@@ -379,7 +378,8 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   }
   for (size_t k = 0; k < det.boxes.size(); ++k)
     det.boxes[k].not_pickable_reason = plan.not_pickable_reason[k];
-  for (const PickTarget& t : plan.picks) det.boxes[static_cast<size_t>(t.box_id - 1)].pick_rank = t.rank;
+  for (const PickTarget& t : plan.picks)
+    det.boxes[static_cast<size_t>(t.box_id - 1)].pick_rank = t.rank;
   det.picks = std::move(plan.picks);
   det.pick_order = std::move(plan.order);
   det.timing_ms["picks"] = MsSince(t_picks);

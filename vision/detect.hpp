@@ -42,8 +42,8 @@ struct DetectParams {
   WatershedParams watershed;
   PostProcessParams post;
   BoxGeometryParams geometry;
-  PoseRefineParams refine;    ///< issue 4: robust plane, rectangle, confidence, gates
-  PickParams picks;           ///< issue 4: pick order, workspace, gripper fit
+  PoseRefineParams refine;        ///< issue 4: robust plane, rectangle, confidence, gates
+  PickParams picks;               ///< issue 4: pick order, workspace, gripper fit
   CalibrationParams calibration;  ///< T_base_sensor for picks in the robot base frame
   /// Expected carton sizes (issue 4); empty: the gates fall back to geometry.min/max_size_m.
   /// Not in the name=value field table (a list): `--catalogue FILE.json` or the cell YAML.
@@ -80,11 +80,11 @@ struct DetectedBox {
   bool refined = false;  ///< the pose below comes from RefineFace
   Eigen::Vector4d quaternion_wxyz = Eigen::Vector4d(1, 0, 0, 0);  ///< rotation [x y normal] in
                                                                   ///< the sensor frame, w >= 0
-  double depth_m = std::numeric_limits<double>::quiet_NaN();  ///< box depth [m]; NaN = unknown
+  double depth_m = std::numeric_limits<double>::quiet_NaN();      ///< box depth [m]; NaN = unknown
   std::string depth_source = "unknown";  ///< "catalogue" | "unknown"; "top_face" | "side_face"
                                          ///< are reserved (measured depth: not implemented)
   int inlier_count = 0;                  ///< points within refine.inlier_threshold_m of the plane
-  double coverage = 0;          ///< share of the fitted rectangle covered by points [0, 1]
+  double coverage = 0;                   ///< share of the fitted rectangle covered by points [0, 1]
   std::string catalogue_entry;  ///< matched BoxCatalogueEntry::name, "" = none / no catalogue
   Eigen::Vector3d first_center = Eigen::Vector3d::Zero();  ///< unrefined estimate (PCA plane,
   Eigen::Vector3d first_normal = Eigen::Vector3d::Zero();  ///< image-rectangle axes, histogram

@@ -32,10 +32,14 @@ struct PileBox {
 
 const char* PickPolicyName(PickPolicy policy) {
   switch (policy) {
-    case PickPolicy::kTopDown: return "top_down";
-    case PickPolicy::kHighestFirst: return "highest_first";
-    case PickPolicy::kNearestFirst: return "nearest_first";
-    case PickPolicy::kLeftToRight: return "left_to_right";
+    case PickPolicy::kTopDown:
+      return "top_down";
+    case PickPolicy::kHighestFirst:
+      return "highest_first";
+    case PickPolicy::kNearestFirst:
+      return "nearest_first";
+    case PickPolicy::kLeftToRight:
+      return "left_to_right";
   }
   return "?";
 }
@@ -72,9 +76,10 @@ Status PickParams::Validate() const {
     return {};
   };
   for (const Status& s :
-       {nonneg("support_gap_m", support_gap_m), nonneg("min_support_overlap_m", min_support_overlap_m),
-        nonneg("row_band_m", row_band_m), nonneg("column_band_m", column_band_m),
-        nonneg("depth_band_m", depth_band_m), nonneg("edge_margin_m", edge_margin_m)})
+       {nonneg("support_gap_m", support_gap_m),
+        nonneg("min_support_overlap_m", min_support_overlap_m), nonneg("row_band_m", row_band_m),
+        nonneg("column_band_m", column_band_m), nonneg("depth_band_m", depth_band_m),
+        nonneg("edge_margin_m", edge_margin_m)})
     if (!s.ok()) return s;
   if (!(suction_width_m > 0))
     return OutOfRange("picks.suction_width_m = " + Num(suction_width_m) + ", must be > 0");
@@ -136,8 +141,8 @@ PickPlan PlanPicks(const std::vector<DetectedBox>& boxes,
   for (size_t i = 0; i < n; ++i) {
     const DetectedBox& b = boxes[i];
     std::string& why = plan.not_pickable_reason[i];
-    const Eigen::Vector3d c = calibration.enabled ? Eigen::Vector3d(T_base_sensor * b.center)
-                                                  : b.center;
+    const Eigen::Vector3d c =
+        calibration.enabled ? Eigen::Vector3d(T_base_sensor * b.center) : b.center;
     if (b.confidence < params.min_confidence) {
       why = "confidence " + Num(b.confidence, 2) + " < picks.min_confidence " +
             Num(params.min_confidence, 2);
@@ -146,15 +151,13 @@ PickPlan PlanPicks(const std::vector<DetectedBox>& boxes,
                 c.y() < params.workspace_min_y_m || c.y() > params.workspace_max_y_m ||
                 c.z() < params.workspace_min_z_m || c.z() > params.workspace_max_z_m)) {
       why = std::string("outside the workspace (") + (calibration.enabled ? "base" : "sensor") +
-            " frame centre " + Num(c.x(), 3) + ", " + Num(c.y(), 3) + ", " +
-            Num(c.z(), 3) + " m)";
+            " frame centre " + Num(c.x(), 3) + ", " + Num(c.y(), 3) + ", " + Num(c.z(), 3) + " m)";
     } else if (params.gripper_check &&
                (params.suction_width_m + 2 * params.edge_margin_m > b.width ||
                 params.suction_height_m + 2 * params.edge_margin_m > b.height)) {
       why = "the suction area " + Num(params.suction_width_m, 3) + " x " +
             Num(params.suction_height_m, 3) + " m with " + Num(params.edge_margin_m, 3) +
-            " m margins does not fit the " + Num(b.width, 3) + " x " + Num(b.height, 3) +
-            " m face";
+            " m margins does not fit the " + Num(b.width, 3) + " x " + Num(b.height, 3) + " m face";
     }
     pickable[i] = why.empty();
   }
@@ -177,20 +180,17 @@ PickPlan PlanPicks(const std::vector<DetectedBox>& boxes,
     int c = 0;
     switch (params.policy) {
       case PickPolicy::kTopDown:
-        if ((c = higher(params.row_band_m)) || (c = nearer(params.depth_band_m)) ||
-            (c = lefter(0)))
+        if ((c = higher(params.row_band_m)) || (c = nearer(params.depth_band_m)) || (c = lefter(0)))
           return c > 0;
         break;
       case PickPolicy::kHighestFirst:
         if ((c = higher(0)) || (c = nearer(0)) || (c = lefter(0))) return c > 0;
         break;
       case PickPolicy::kNearestFirst:
-        if ((c = nearer(params.depth_band_m)) || (c = higher(0)) || (c = lefter(0)))
-          return c > 0;
+        if ((c = nearer(params.depth_band_m)) || (c = higher(0)) || (c = lefter(0))) return c > 0;
         break;
       case PickPolicy::kLeftToRight:
-        if ((c = lefter(params.column_band_m)) || (c = higher(0)) || (c = nearer(0)))
-          return c > 0;
+        if ((c = lefter(params.column_band_m)) || (c = higher(0)) || (c = nearer(0))) return c > 0;
         break;
     }
     return a < b;
@@ -202,8 +202,8 @@ PickPlan PlanPicks(const std::vector<DetectedBox>& boxes,
     size_t best = n;
     for (size_t i = 0; i < n; ++i) {
       if (!pickable[i] || removed[i]) continue;
-      if (params.respect_support &&
-          std::any_of(rests_on[i].begin(), rests_on[i].end(), [&](size_t j) { return !removed[j]; }))
+      if (params.respect_support && std::any_of(rests_on[i].begin(), rests_on[i].end(),
+                                                [&](size_t j) { return !removed[j]; }))
         continue;
       if (best == n || better(i, best)) best = i;
     }
@@ -225,8 +225,8 @@ PickPlan PlanPicks(const std::vector<DetectedBox>& boxes,
     for (size_t j : rests_on[i])
       if (!removed[j]) {
         plan.not_pickable_reason[i] = "blocked by box " + std::to_string(boxes[j].id) +
-                                      " resting on it (" + (pickable[j] ? "blocked" : "not pickable") +
-                                      ")";
+                                      " resting on it (" +
+                                      (pickable[j] ? "blocked" : "not pickable") + ")";
         break;
       }
   }

@@ -56,8 +56,8 @@ struct CalibrationParams {
 
 struct PickParams {
   PickPolicy policy = PickPolicy::kTopDown;
-  bool respect_support = true;  ///< never offer a box something rests on (see the header)
-  double support_gap_m = 0.04;  ///< rests-on: bottom-to-top edge gap at most this [m]; >= 0
+  bool respect_support = true;          ///< never offer a box something rests on (see the header)
+  double support_gap_m = 0.04;          ///< rests-on: bottom-to-top edge gap at most this [m]; >= 0
   double min_support_overlap_m = 0.03;  ///< rests-on: horizontal overlap more than this [m]
   double row_band_m = 0.05;     ///< top_down: top edges within this count as one row [m]; >= 0
   double column_band_m = 0.05;  ///< left_to_right: centres within this are one column [m]
@@ -78,13 +78,13 @@ struct PickParams {
 };
 
 struct PickTarget {
-  int box_id = 0;  ///< DetectedBox::id
-  int rank = 0;    ///< 1..N, 1 = take first
+  int box_id = 0;                                                   ///< DetectedBox::id
+  int rank = 0;                                                     ///< 1..N, 1 = take first
   Eigen::Isometry3d T_sensor_face = Eigen::Isometry3d::Identity();  ///< face frame in sensor
-  bool has_base = false;                                           ///< calibration enabled
-  Eigen::Isometry3d T_base_face = Eigen::Isometry3d::Identity();  ///< face frame in the base
-  double score = 0;      ///< the box's confidence [0, 1]
-  bool free_now = false; ///< nothing rests on it in this scan (rank 1 always is, with support)
+  bool has_base = false;                                            ///< calibration enabled
+  Eigen::Isometry3d T_base_face = Eigen::Isometry3d::Identity();    ///< face frame in the base
+  double score = 0;                                                 ///< the box's confidence [0, 1]
+  bool free_now = false;  ///< nothing rests on it in this scan (rank 1 always is, with support)
 };
 
 struct PickPlan {

@@ -38,8 +38,10 @@ Expected<std::vector<BoxCatalogueEntry>> ReadCatalogueFile(const std::string& pa
     if (!e.contains("name") || !e["name"].is_string())
       return InvalidArgument(where + ".name missing or not a string");
     b.name = e["name"].get<std::string>();
-    for (auto [key, field] : {std::pair{"width_m", &b.width_m}, {"height_m", &b.height_m},
-                              {"depth_m", &b.depth_m}, {"tolerance_m", &b.tolerance_m}}) {
+    for (auto [key, field] : {std::pair{"width_m", &b.width_m},
+                              {"height_m", &b.height_m},
+                              {"depth_m", &b.depth_m},
+                              {"tolerance_m", &b.tolerance_m}}) {
       if (!e.contains(key)) {
         if (std::string(key) == "tolerance_m") continue;
         return InvalidArgument(where + "." + key + " missing");
@@ -82,7 +84,8 @@ int RunDetect(int argc, char** argv) {
   const std::string cmd = "detect";
   Args args(argc, argv, {"help"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "json", "debug-dir", "params", "threads", "set", "catalogue"});
+  if (Status s =
+          args.CheckKnown({"help", "json", "debug-dir", "params", "threads", "set", "catalogue"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {

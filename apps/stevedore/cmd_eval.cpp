@@ -103,8 +103,8 @@ PoseErrors MeasurePose(const Detection& det,
 
 void PrintPoseRow(const std::string& name, const PoseErrors& p) {
   for (int k = 0; k < 2; ++k)
-    std::printf("| %s | %s | %zu | %.1f | %.1f | %.2f | %.2f | %.2f | %.1f | %.1f |\n", name.c_str(),
-                k == 0 ? "refined" : "unrefined", p.center_mm[k].size(),
+    std::printf("| %s | %s | %zu | %.1f | %.1f | %.2f | %.2f | %.2f | %.1f | %.1f |\n",
+                name.c_str(), k == 0 ? "refined" : "unrefined", p.center_mm[k].size(),
                 Quantile(p.center_mm[k], 0.5), Quantile(p.center_mm[k], 0.95),
                 Quantile(p.normal_deg[k], 0.5), Quantile(p.normal_deg[k], 0.95),
                 Quantile(p.in_plane_deg[k], 0.5), Quantile(p.size_mm[k], 0.5),
@@ -117,8 +117,8 @@ int RunEval(int argc, char** argv) {
   const std::string cmd = "eval";
   Args args(argc, argv, {"help", "pose-table"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set", "method",
-                                 "pose-table", "catalogue"});
+  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set",
+                                  "method", "pose-table", "catalogue"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {

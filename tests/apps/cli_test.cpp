@@ -183,8 +183,8 @@ TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
     EXPECT_DOUBLE_EQ(b.at("depth").get<double>(), 0.50);
   }
   bool catalogue_rejected = false;
-  for (const auto& r : jc.at("rejected"))
-    catalogue_rejected |= r.at("reason").get<std::string>().find("catalogue") != std::string::npos;
+  for (const auto& rej : jc.at("rejected"))
+    catalogue_rejected |= rej.at("reason").get<std::string>().find("catalogue") != std::string::npos;
   EXPECT_TRUE(catalogue_rejected) << "the standard scene also has 0.29 x 0.255 cartons";
   EXPECT_NE(Stevedore("detect " + scan + " --catalogue /nonexistent.json").exit_code, 0);
   fs::remove_all(base);

@@ -189,7 +189,8 @@ TEST(PlanPicks, BaseFramePosesAndWorkspaceUseTheCalibration) {
   const Eigen::Isometry3d T_bs = c.T_base_sensor();
   PickParams p;
   p.workspace_enabled = true;
-  p.workspace_min_z_m = 1.7;  // base z = 1.5 + sensor z: the top row (1.95) in, the bottom (1.65) out
+  p.workspace_min_z_m =
+      1.7;  // base z = 1.5 + sensor z: the top row (1.95) in, the bottom (1.65) out
   const PickPlan plan = PlanPicks(TwoRows(), PileFrame(), p, c);
   ASSERT_TRUE(plan.status.ok());
   EXPECT_EQ(plan.order, (std::vector<int>{1, 2, 3}));
@@ -198,9 +199,10 @@ TEST(PlanPicks, BaseFramePosesAndWorkspaceUseTheCalibration) {
     const Eigen::Isometry3d expected = T_bs * t.T_sensor_face;
     EXPECT_TRUE(t.T_base_face.isApprox(expected, 1e-12));
   }
-  // Box 1 is at sensor (2, 0.4, 0.45): rotated by 90 deg about z -> (-0.4, 2, 0.45) + (0.3, 0, 1.5).
-  EXPECT_TRUE(plan.picks[0].T_base_face.translation().isApprox(Eigen::Vector3d(-0.1, 2.0, 1.95),
-                                                                1e-9));
+  // Box 1 is at sensor (2, 0.4, 0.45): rotated by 90 deg about z -> (-0.4, 2, 0.45) + (0.3,
+  // 0, 1.5).
+  EXPECT_TRUE(
+      plan.picks[0].T_base_face.translation().isApprox(Eigen::Vector3d(-0.1, 2.0, 1.95), 1e-9));
 }
 
 }  // namespace

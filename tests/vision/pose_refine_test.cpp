@@ -1,13 +1,12 @@
 // Face refinement (robust plane -> rectangle in the plane -> pose), the box catalogue and the
 // plausibility gates: synthetic faces with noise, veil outliers and rounded edges.
-#include "vision/pose/refine.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "tests/vision/pose_test_faces.hpp"
 #include "vision/pose/orientation.hpp"
+#include "vision/pose/refine.hpp"
 
 namespace stevedore {
 namespace {
@@ -129,8 +128,13 @@ TEST_P(RefineAccuracy, RecoversThePose) {
 
 INSTANTIATE_TEST_SUITE_P(Faces,
                          RefineAccuracy,
-                         ::testing::Values(RefineCase{0, 0, 0}, RefineCase{4, 0.05, 0.01},
-                                           RefineCase{-7, 0.10, 0.015}, RefineCase{2, 0.2, 0.01}));
+                         ::testing::Values(RefineCase{0, 0, 0},
+                                           RefineCase{4, 0.05, 0.01},
+                                           RefineCase{-7, 0.10, 0.015},
+                                           RefineCase{2, 0.2, 0.01}),
+                         [](const ::testing::TestParamInfo<RefineCase>& i) {
+                           return "case" + std::to_string(i.index);
+                         });
 
 TEST(RefineAccuracy, ThePlaneIgnoresVeilThatTiltsTheLeastSquaresPlane) {
   FaceSpec spec;

@@ -92,8 +92,7 @@ Status PoseRefineParams::Validate() const {
   if (!(extent_bin_m > 0 && extent_bin_m <= 0.1))
     return OutOfRange("refine.extent_bin_m = " + Num(extent_bin_m) + ", must be in (0, 0.1]");
   if (!(extent_min_share >= 0 && extent_min_share < 1))
-    return OutOfRange("refine.extent_min_share = " + Num(extent_min_share) +
-                      ", must be in [0, 1)");
+    return OutOfRange("refine.extent_min_share = " + Num(extent_min_share) + ", must be in [0, 1)");
   if (rect_fit_points < 100)
     return OutOfRange("refine.rect_fit_points = " + std::to_string(rect_fit_points) +
                       ", must be >= 100");
@@ -105,8 +104,7 @@ Status PoseRefineParams::Validate() const {
   if (!(min_coverage >= 0 && min_coverage <= 1))
     return OutOfRange("refine.min_coverage = " + Num(min_coverage) + ", must be in [0, 1]");
   if (!(min_inlier_share >= 0 && min_inlier_share <= 1))
-    return OutOfRange("refine.min_inlier_share = " + Num(min_inlier_share) +
-                      ", must be in [0, 1]");
+    return OutOfRange("refine.min_inlier_share = " + Num(min_inlier_share) + ", must be in [0, 1]");
   if (!(max_in_plane_deg > 0 && max_in_plane_deg <= 45))
     return OutOfRange("refine.max_in_plane_deg = " + Num(max_in_plane_deg) +
                       ", must be in (0, 45]");
@@ -142,9 +140,9 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
 
   // Robust plane on an evenly strided subsample: the plane has 3 degrees of freedom, a
   // thousand points pin it far below the range noise, and the solve cost is linear in them.
-  const size_t stride = std::max<size_t>(
-      1, (points.size() + static_cast<size_t>(params.max_solve_points) - 1) /
-             static_cast<size_t>(params.max_solve_points));
+  const size_t stride =
+      std::max<size_t>(1, (points.size() + static_cast<size_t>(params.max_solve_points) - 1) /
+                              static_cast<size_t>(params.max_solve_points));
   std::vector<Eigen::Vector3d> sub;
   sub.reserve(points.size() / stride + 1);
   for (size_t i = 0; i < points.size(); i += stride) sub.push_back(points[i]);
@@ -171,7 +169,8 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
   double sum_sq = 0;
   for (size_t i = 0; i < points.size(); ++i) {
     dist[i] = plane.Distance(points[i]);
-    if (std::abs(dist[i]) <= params.inlier_threshold_m) ++r.inlier_count, sum_sq += dist[i] * dist[i];
+    if (std::abs(dist[i]) <= params.inlier_threshold_m)
+      ++r.inlier_count, sum_sq += dist[i] * dist[i];
   }
   // The band widens with the robust spread (1.4826 MAD) of the distances: a bulging face keeps
   // its outline, a flat one sheds the veil just behind its edges.
@@ -191,9 +190,9 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
 
   // Orientation from a strided subset (the convex hull and the angle search cost n log n and
   // more), then extents and coverage from every band point along those axes.
-  const size_t rect_stride = std::max<size_t>(
-      1, (band.size() + static_cast<size_t>(params.rect_fit_points) - 1) /
-             static_cast<size_t>(params.rect_fit_points));
+  const size_t rect_stride =
+      std::max<size_t>(1, (band.size() + static_cast<size_t>(params.rect_fit_points) - 1) /
+                              static_cast<size_t>(params.rect_fit_points));
   std::vector<Eigen::Vector3d> rect_sub;
   rect_sub.reserve(band.size() / rect_stride + 1);
   for (size_t i = 0; i < band.size(); i += rect_stride) rect_sub.push_back(band[i]);
@@ -289,8 +288,8 @@ std::string ImplausibleReason(const FaceRefineResult& face,
   const std::string size = Num(std::round(face.width * 1000) / 1000) + " x " +
                            Num(std::round(face.height * 1000) / 1000) + " m";
   if (tilt_deg > params.max_tilt_deg)
-    return "tilted " + Num(std::round(tilt_deg * 10) / 10) + " deg from the pile (> refine.max_tilt_deg " +
-           Num(params.max_tilt_deg) + ")";
+    return "tilted " + Num(std::round(tilt_deg * 10) / 10) +
+           " deg from the pile (> refine.max_tilt_deg " + Num(params.max_tilt_deg) + ")";
   if (face.in_plane_deg > params.max_in_plane_deg)
     return "the face rectangle is rotated " + Num(std::round(face.in_plane_deg * 10) / 10) +
            " deg in its plane (> refine.max_in_plane_deg " + Num(params.max_in_plane_deg) +
@@ -304,7 +303,8 @@ std::string ImplausibleReason(const FaceRefineResult& face,
   if (share < params.min_inlier_share)
     return "only " + std::to_string(static_cast<int>(100 * share)) +
            "% of the points lie on the plane (< refine.min_inlier_share): not one flat face";
-  if (std::min(face.width, face.height) < min_size_m || std::max(face.width, face.height) > max_size_m)
+  if (std::min(face.width, face.height) < min_size_m ||
+      std::max(face.width, face.height) > max_size_m)
     return "face size " + size + " outside [" + Num(min_size_m) + ", " + Num(max_size_m) + "] m";
   if (!catalogue.empty()) {
     const CatalogueMatch m = MatchCatalogue(catalogue, face.width, face.height);

@@ -21,11 +21,11 @@ namespace stevedore {
 /// One carton size a cell expects. A face matches when its width and height equal two of the
 /// three dimensions (in either order: a carton may stand on any side) within tolerance_m.
 struct BoxCatalogueEntry {
-  std::string name;          ///< non-empty, unique in the catalogue ("KLT-600x400")
-  double width_m = 0;        ///< > 0 [m]
-  double height_m = 0;       ///< > 0 [m]
-  double depth_m = 0;        ///< > 0 [m]; reported as the depth of a matched face
-  double tolerance_m = 0.02; ///< |measured - nominal| allowed per side; [0.001, 0.5] [m]
+  std::string name;           ///< non-empty, unique in the catalogue ("KLT-600x400")
+  double width_m = 0;         ///< > 0 [m]
+  double height_m = 0;        ///< > 0 [m]
+  double depth_m = 0;         ///< > 0 [m]; reported as the depth of a matched face
+  double tolerance_m = 0.02;  ///< |measured - nominal| allowed per side; [0.001, 0.5] [m]
   Status Validate() const;
 };
 
@@ -33,9 +33,9 @@ struct BoxCatalogueEntry {
 Status ValidateCatalogue(const std::vector<BoxCatalogueEntry>& catalogue);
 
 struct CatalogueMatch {
-  int index = -1;          ///< entry of the catalogue, -1 = none
-  double error_m = 0;      ///< max |measured - nominal| over the two face sides [m]
-  double depth_m = 0;      ///< the entry's third dimension (the one not seen) [m]
+  int index = -1;      ///< entry of the catalogue, -1 = none
+  double error_m = 0;  ///< max |measured - nominal| over the two face sides [m]
+  double depth_m = 0;  ///< the entry's third dimension (the one not seen) [m]
 };
 
 /// Best entry (smallest error_m) for a face width x height; index -1 when none is within its
@@ -57,26 +57,26 @@ struct PoseRefineParams {
                            ///< PCA plane without 3-sigma outliers, already in the right basin
   double inlier_threshold_m = 0.006;  ///< |distance| <= this is an inlier (inlier_count) [m];
                                       ///< (0, 1]
-  double rect_behind_m = 0.006;  ///< rectangle fit: points up to this far behind the plane
+  double rect_behind_m = 0.006;       ///< rectangle fit: points up to this far behind the plane
                                  ///< count [m]; [0, 1]. Measured on the presets: 3 cm (the whole
                                  ///< rounded-edge band) lets the veil behind the edges in and
                                  ///< worsens the centre (p95 5.8 against 4.5 mm unrefined)
-  double rect_front_m = 0.005;   ///< ... and up to this far in front of it [m]; [0, 1]
-  double rect_band_sigmas = 3.0;  ///< ... or, if larger, this many robust sigmas (1.4826 MAD of
-                                  ///< the distances) on both sides: a bulging face keeps its
-                                  ///< outline; [0, 100]
+  double rect_front_m = 0.005;        ///< ... and up to this far in front of it [m]; [0, 1]
+  double rect_band_sigmas = 3.0;      ///< ... or, if larger, this many robust sigmas (1.4826 MAD of
+                                      ///< the distances) on both sides: a bulging face keeps its
+                                      ///< outline; [0, 100]
   double rect_trim_fraction = 0.002;  ///< orientation fit: share of points allowed beyond each
                                       ///< rectangle side (stray veil points); [0, 0.2) (see
                                       ///< rectangle_fit.hpp); the extents use the histogram below
-  int rect_fit_points = 1000;  ///< the rectangle's orientation (FitRectangle) comes from at most
-                               ///< this many band points (evenly strided); its extents and
-                               ///< coverage then use all band points; >= 100
+  int rect_fit_points = 1000;     ///< the rectangle's orientation (FitRectangle) comes from at most
+                                  ///< this many band points (evenly strided); its extents and
+                                  ///< coverage then use all band points; >= 100
   double extent_bin_m = 0.002;    ///< extents along the fitted axes: histogram bin [m]; (0, 0.1]
   double extent_min_share = 0.2;  ///< an extent ends where bins fall below this x the median
                                   ///< non-empty bin (as geometry.extent_min_share); [0, 1)
   int rect_orientation_points = 200;  ///< FitRectangle's angle search on at most this many
                                       ///< points (the exact calipers then run on the hull); >= 100
-  double coverage_cell_m = 0.01;  ///< coverage grid cell [m]; (0, 1]; > 2 x point spacing
+  double coverage_cell_m = 0.01;      ///< coverage grid cell [m]; (0, 1]; > 2 x point spacing
   // Plausibility gates: a box failing one goes to Detection::rejected with the reason.
   double min_coverage = 0.55;      ///< share of the fitted rectangle covered by points; [0, 1].
                                    ///< A merged L-shaped pair or a face with a hole covers less
@@ -126,9 +126,9 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
                             const PoseRefineParams& params = {});
 
 /// Plausibility gates of one refined face (issue 4), in this order: tilt against the pile
-/// normal (refine.max_tilt_deg), in-plane rotation, coverage, inlier share, size within [min_size_m, max_size_m]
-/// and, with a non-empty catalogue, a matching entry (written to `match`). Returns "" for a
-/// plausible face, else the reason a user can act on.
+/// normal (refine.max_tilt_deg), in-plane rotation, coverage, inlier share, size within
+/// [min_size_m, max_size_m] and, with a non-empty catalogue, a matching entry (written to `match`).
+/// Returns "" for a plausible face, else the reason a user can act on.
 std::string ImplausibleReason(const FaceRefineResult& face,
                               double tilt_deg,
                               const std::vector<BoxCatalogueEntry>& catalogue,
