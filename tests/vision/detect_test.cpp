@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "sim/ground_truth.hpp"
@@ -12,6 +13,7 @@
 #include "sim/simulator.hpp"
 #include "vision/box_eval.hpp"
 #include "vision/detect_params.hpp"
+#include "vision/pose/orientation.hpp"
 
 namespace stevedore {
 namespace {
@@ -79,6 +81,73 @@ TEST(DetectBoxes, FindsTheDefaultScenesBoxes) {
   }
   // Every point label names a box.
   for (uint32_t l : det.point_labels) ASSERT_LE(l, det.boxes.size());
+}
+
+TEST(DetectBoxes, RefinedPosesCatalogueGatesAndPicks) {
+  const sim::SimResult sim = Simulated("standard", 21);
+  const Detection det = DetectBoxes(sim.scan);
+  ASSERT_TRUE(det.status.ok()) << det.status.ToString();
+  ASSERT_GT(det.boxes.size(), 20u);
+  const auto refs = sim::ReferencesFromTruth(sim.truth);
+  const double f1 = EvaluateBoxes(Faces(det), refs, det.frame.T_sensor_pile).strict.f1;
+  const Eigen::Vector3d up = det.frame.T_sensor_pile.linear().col(1);
+  double max_top = -1e9;
+  for (const DetectedBox& b : det.boxes) {
+    EXPECT_TRUE(b.refined);
+    const Eigen::Matrix3d R = b.T_sensor_face().linear();
+    const auto from_q = RotationFromQuaternionWxyz(b.quaternion_wxyz);
+    ASSERT_TRUE(from_q.ok());
+    EXPECT_TRUE(from_q->isApprox(R, 1e-9));
+    EXPECT_GE(b.quaternion_wxyz(0), 0.0);
+    EXPECT_GT(b.coverage, 0.5);
+    EXPECT_GT(b.inlier_count, b.num_points / 2);
+    EXPECT_LT((b.first_center - b.center).norm(), 0.01) << "refined and first estimate agree";
+    EXPECT_TRUE(std::isnan(b.depth_m));
+    EXPECT_EQ(b.depth_source, "unknown");
+    EXPECT_NE(b.pick_rank > 0, !b.not_pickable_reason.empty()) << b.id;
+    max_top = std::max(max_top, b.center.dot(up) + 0.5 * b.height);
+  }
+  // Picks: ranks 1..N, the order is their ids, the first is free and in the top row.
+  ASSERT_FALSE(det.picks.empty());
+  ASSERT_EQ(det.pick_order.size(), det.picks.size());
+  for (size_t k = 0; k < det.picks.size(); ++k) {
+    EXPECT_EQ(det.picks[k].rank, static_cast<int>(k) + 1);
+    EXPECT_EQ(det.picks[k].box_id, det.pick_order[k]);
+    EXPECT_FALSE(det.picks[k].has_base);
+  }
+  const DetectedBox& first = det.boxes[static_cast<size_t>(det.picks[0].box_id - 1)];
+  EXPECT_TRUE(det.picks[0].free_now);
+  EXPECT_GT(first.center.dot(up) + 0.5 * first.height, max_top - 0.06);
+
+  // The scene's own catalogue: no correct box is gated away, every box gets entry and depth.
+  std::vector<BoxCatalogueEntry> catalogue;
+  const auto preset = sim::FindPreset("standard");
+  ASSERT_TRUE(preset.ok());
+  for (const auto& t : preset->wall.catalogue)
+    catalogue.push_back({"type" + std::to_string(catalogue.size()), t.width, t.height, t.depth,
+                         0.02});
+  DetectParams with;
+  with.catalogue = catalogue;
+  const Detection matched = DetectBoxes(sim.scan, with);
+  ASSERT_TRUE(matched.status.ok());
+  EXPECT_GE(EvaluateBoxes(Faces(matched), refs, matched.frame.T_sensor_pile).strict.f1,
+            f1 - 0.02);
+  for (const DetectedBox& b : matched.boxes) {
+    EXPECT_FALSE(b.catalogue_entry.empty());
+    EXPECT_EQ(b.depth_source, "catalogue");
+    EXPECT_TRUE(std::isfinite(b.depth_m));
+  }
+  // Only the first type: the cartons of the other are rejected with the catalogue reason.
+  with.catalogue.resize(1);
+  const Detection one = DetectBoxes(sim.scan, with);
+  ASSERT_TRUE(one.status.ok());
+  EXPECT_LT(one.boxes.size(), matched.boxes.size());
+  EXPECT_GT(one.boxes.size(), 0u);
+  int catalogue_rejections = 0;
+  for (const RejectedCandidate& r : one.rejected)
+    catalogue_rejections += r.reason.find("no catalogue entry") != std::string::npos;
+  EXPECT_EQ(static_cast<size_t>(catalogue_rejections), matched.boxes.size() - one.boxes.size());
+  for (const DetectedBox& b : one.boxes) EXPECT_EQ(b.catalogue_entry, "type0");
 }
 
 TEST(DetectBoxes, UnorganisedShuffledInputGivesTheSameBoxes) {
