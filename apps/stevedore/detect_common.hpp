@@ -23,6 +23,9 @@ Status WriteDetectRecording(const std::string& out,
                             const Scan& scan,
                             const DetectParams& params,
                             const Detection& det);
+/// A box catalogue from JSON: [{"name": "A", "width_m": 0.4, "height_m": 0.3, "depth_m": 0.3,
+/// "tolerance_m": 0.02}, ...] or {"catalogue": [...]}; tolerance_m optional (default 0.02).
+Expected<std::vector<BoxCatalogueEntry>> ReadCatalogueFile(const std::string& path);
 /// The detected boxes as face rectangles for EvaluateBoxes.
 std::vector<FaceRectangle> Faces(const Detection& det);
 
