@@ -212,6 +212,107 @@ detect:
     extent_bin_m: 0.002
     # double; default 0.2
     extent_min_share: 0.2
+  refine:
+    # bool; default true
+    enabled: true
+    # enum none|huber|cauchy; default cauchy
+    loss: "cauchy"
+    # double; default 0.002
+    loss_scale_m: 0.002
+    # int; default 400
+    max_solve_points: 400
+    # int; default 10
+    max_iterations: 10
+    # bool; default false
+    graduated: false
+    # double; default 0.006
+    inlier_threshold_m: 0.006
+    # double; default 0.006
+    rect_behind_m: 0.006
+    # double; default 0.005
+    rect_front_m: 0.005
+    # double; default 3
+    rect_band_sigmas: 3
+    # double; default 0.002
+    rect_trim_fraction: 0.002
+    # int; default 1000
+    rect_fit_points: 1000
+    # double; default 0.002
+    extent_bin_m: 0.002
+    # double; default 0.2
+    extent_min_share: 0.2
+    # int; default 200
+    rect_orientation_points: 200
+    # double; default 0.01
+    coverage_cell_m: 0.01
+    # double; default 0.55
+    min_coverage: 0.55
+    # double; default 0.5
+    min_inlier_share: 0.5
+    # double; default 15
+    max_in_plane_deg: 15
+    # double; default 30
+    max_tilt_deg: 30
+    # double; default 0.003
+    confidence_rmse_m: 0.003
+    # int; default 0
+    threads: 0
+  picks:
+    # enum top_down|highest_first|nearest_first|left_to_right; default top_down
+    policy: "top_down"
+    # bool; default true
+    respect_support: true
+    # double; default 0.04
+    support_gap_m: 0.04
+    # double; default 0.03
+    min_support_overlap_m: 0.03
+    # double; default 0.05
+    row_band_m: 0.05
+    # double; default 0.05
+    column_band_m: 0.05
+    # double; default 0.03
+    depth_band_m: 0.03
+    # bool; default false
+    workspace_enabled: false
+    # double; default -10
+    workspace_min_x_m: -10
+    # double; default -10
+    workspace_min_y_m: -10
+    # double; default -10
+    workspace_min_z_m: -10
+    # double; default 10
+    workspace_max_x_m: 10
+    # double; default 10
+    workspace_max_y_m: 10
+    # double; default 10
+    workspace_max_z_m: 10
+    # bool; default true
+    gripper_check: true
+    # double; default 0.2
+    suction_width_m: 0.2
+    # double; default 0.15
+    suction_height_m: 0.15
+    # double; default 0.02
+    edge_margin_m: 0.02
+    # double; default 0.3
+    min_confidence: 0.3
+  calibration:
+    # bool; default false
+    enabled: false
+    # double; default 0
+    x_m: 0
+    # double; default 0
+    y_m: 0
+    # double; default 0
+    z_m: 0
+    # double; default 1
+    qw: 1
+    # double; default 0
+    qx: 0
+    # double; default 0
+    qy: 0
+    # double; default 0
+    qz: 0
 # Named parameter sets (select per request, or by PLC recipe number in name order):
 # NAME: {stage: {field: value}}, applied on top of detect.
 parameter_sets: {}

@@ -159,7 +159,7 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   std::vector<int> footprint;
   if (params.adaptive_footprint) {
     // Local spacing from the density in the 2 cm cell of each point.
-    footprint.resize(kept.size());
+    footprint.assign(kept.size(), 1);  // (resize() trips a GCC 12 -Wnull-dereference false positive)
     for (size_t k = 0; k < kept.size(); ++k) {
       const double s = all.Spacing(all.Cell(u[k], v[k]));
       int side = static_cast<int>(std::ceil(1.5 * s / px));

@@ -199,8 +199,7 @@ int RunEval(int argc, char** argv) {
           preset.name.c_str(), static_cast<unsigned long long>(seed), e.required, e.detections,
           e.strict.precision, e.strict.recall, e.strict.f1, e.loose.f1, e.over_segmented,
           e.under_segmented, e.median_center_error_m * 1000, e.median_normal_error_deg,
-          e.median_size_error_m * 1000,
-          det.timing_ms.count("total") ? det.timing_ms.at("total") : 0.0);
+          e.median_size_error_m * 1000, ms);
       std::fflush(stdout);
       f1_sum += e.strict.f1;
       f1_min = std::min(f1_min, e.strict.f1);

@@ -706,7 +706,7 @@ TEST(ServiceSources, EmptyReplayDirectoryIsAStartupError) {
   std::filesystem::create_directories(dir);
   Daemon d({"--source", "replay:" + dir.string()});
   EXPECT_EQ(d.Wait(), 2);
-  EXPECT_THAT(d.Log(), HasSubstr("no .ply or .pcd scans"));
+  EXPECT_THAT(d.Log(), HasSubstr("no .ply, .pcd or .stvrec scans"));
   std::filesystem::remove_all(dir);
 }
 
