@@ -313,6 +313,11 @@ detect:
     qy: 0
     # double; default 0
     qz: 0
+# Box catalogue: the carton types of this cell. Faces matching none are not offered as
+# picks (merged pairs, half boxes, sacks); a match gives the box depth. Empty: the gates
+# fall back to detect.geometry.min/max_size_m.
+# - {name: "A", width_m: 0.40, height_m: 0.30, depth_m: 0.30, tolerance_m: 0.02}
+catalogue: []
 # Named parameter sets (select per request, or by PLC recipe number in name order):
 # NAME: {stage: {field: value}}, applied on top of detect.
 parameter_sets: {}

@@ -314,15 +314,18 @@ void DetectionToProto(const Detection& det, const Scan& scan, const ResultOption
   for (const DetectedBox& b : det.boxes) {
     v1::Box* out = msg->add_boxes();
     out->set_id(static_cast<uint32_t>(b.id));
-    Eigen::Matrix3d R;
-    R.col(0) = b.x_axis;
-    R.col(1) = b.y_axis;
-    R.col(2) = b.normal;
-    SetPose(b.center, R, out->mutable_pose_sensor());
+    const Eigen::Isometry3d T = b.T_sensor_face();
+    SetPose(T.translation(), T.rotation(), out->mutable_pose_sensor());
     out->set_width_m(b.width);
     out->set_height_m(b.height);
-    out->set_depth_m(std::numeric_limits<double>::quiet_NaN());
-    out->set_depth_source("unknown");
+    out->set_depth_m(b.depth_m);
+    out->set_depth_source(b.depth_source);
+    out->set_inlier_count(static_cast<uint32_t>(b.inlier_count));
+    out->set_coverage(b.coverage);
+    out->set_catalogue_entry(b.catalogue_entry);
+    out->set_refined(b.refined);
+    out->set_pick_rank(static_cast<uint32_t>(b.pick_rank));
+    out->set_not_pickable_reason(b.not_pickable_reason);
     SetVector(b.normal, out->mutable_normal());
     SetVector(b.x_axis, out->mutable_x_axis());
     SetVector(b.centroid, out->mutable_centroid_m());
@@ -340,6 +343,34 @@ void DetectionToProto(const Detection& det, const Scan& scan, const ResultOption
     SetVector(r.center, out->mutable_center_m());
     out->set_num_points(static_cast<uint32_t>(r.num_points));
   }
+  auto convention = ParseEulerConvention(options.euler_convention);
+  const EulerConvention euler =
+      convention.ok() ? convention.value() : EulerConvention::kZyxKukaAbc;
+  msg->set_has_base(det.has_base);
+  if (det.has_base) {
+    SetPose(det.T_base_sensor.translation(), det.T_base_sensor.rotation(),
+            msg->mutable_base_sensor());
+  }
+  for (const PickTarget& p : det.picks) {
+    v1::PickTarget* out = msg->add_picks();
+    out->set_box_id(static_cast<uint32_t>(p.box_id));
+    out->set_rank(static_cast<uint32_t>(p.rank));
+    SetPose(p.T_sensor_face.translation(), p.T_sensor_face.rotation(), out->mutable_pose_sensor());
+    out->set_has_base(p.has_base);
+    if (p.has_base) {
+      SetPose(p.T_base_face.translation(), p.T_base_face.rotation(), out->mutable_pose_base());
+    }
+    out->set_score(p.score);
+    out->set_free_now(p.free_now);
+    for (const DetectedBox& b : det.boxes) {
+      if (b.id != p.box_id) continue;
+      SetVector(Eigen::Vector3d(b.width, b.height, b.depth_m), out->mutable_size_m());
+    }
+    out->set_euler_convention(EulerConventionName(euler));
+    const Eigen::Matrix3d R = p.has_base ? p.T_base_face.rotation() : p.T_sensor_face.rotation();
+    for (double a : RotationToValues(R, euler)) out->add_euler_deg(a * kRadToDeg);
+  }
+  for (int id : det.pick_order) msg->add_pick_order(static_cast<uint32_t>(id));
   for (const auto& [stage, ms] : det.timing_ms) {
     v1::StageTiming* t = msg->add_timing_ms();
     t->set_stage(stage);

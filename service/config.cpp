@@ -469,6 +469,47 @@ Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig&
       return {};
     }
     if (path == "parameter_sets" && node.IsNull()) return {};
+    if (path == "catalogue") {
+      // A list of {name, width_m, height_m, depth_m, tolerance_m}; replaces the running one.
+      if (node.IsNull()) {
+        next.detect.catalogue.clear();
+        return {};
+      }
+      if (!node.IsSequence()) {
+        return InvalidArgument(where + "catalogue: expected a list of {name, width_m, height_m, depth_m, tolerance_m}");
+      }
+      std::vector<BoxCatalogueEntry> entries;
+      for (size_t k = 0; k < node.size(); ++k) {
+        const YAML::Node item = node[k];
+        const std::string field = "catalogue[" + std::to_string(k) + "]";
+        if (!item.IsMap()) return InvalidArgument(Where(origin, item) + field + ": expected a mapping");
+        BoxCatalogueEntry e;
+        for (const auto& kv : item) {
+          const std::string key = kv.first.as<std::string>();
+          const std::string name = field + "." + key;
+          if (!kv.second.IsScalar()) return InvalidArgument(Where(origin, kv.second) + name + ": expected a single value");
+          const std::string text = kv.second.Scalar();
+          Status st;
+          if (key == "name") {
+            e.name = text;
+          } else if (key == "width_m") {
+            st = SetDouble(name, text, e.width_m);
+          } else if (key == "height_m") {
+            st = SetDouble(name, text, e.height_m);
+          } else if (key == "depth_m") {
+            st = SetDouble(name, text, e.depth_m);
+          } else if (key == "tolerance_m") {
+            st = SetDouble(name, text, e.tolerance_m);
+          } else {
+            st = InvalidArgument(name + ": unknown field (name, width_m, height_m, depth_m, tolerance_m)");
+          }
+          if (!st.ok()) return Status(st.code(), Where(origin, kv.second) + st.message());
+        }
+        entries.push_back(std::move(e));
+      }
+      next.detect.catalogue = std::move(entries);
+      return {};
+    }
     if (!node.IsScalar()) {
       return InvalidArgument(where + path + ": expected a single value");
     }
@@ -569,6 +610,22 @@ std::string ToYaml(const CellConfig& config, bool with_comments) {
           comment);
   }
   w.Reset();
+  if (with_comments) {
+    out << "# Box catalogue: the carton types of this cell. Faces matching none are not offered as\n"
+           "# picks (merged pairs, half boxes, sacks); a match gives the box depth. Empty: the gates\n"
+           "# fall back to detect.geometry.min/max_size_m.\n"
+           "# - {name: \"A\", width_m: 0.40, height_m: 0.30, depth_m: 0.30, tolerance_m: 0.02}\n";
+  }
+  if (config.detect.catalogue.empty()) {
+    out << "catalogue: []\n";
+  } else {
+    out << "catalogue:\n";
+    for (const BoxCatalogueEntry& e : config.detect.catalogue) {
+      out << "  - {name: " << Quote(e.name) << ", width_m: " << DoubleText(e.width_m)
+          << ", height_m: " << DoubleText(e.height_m) << ", depth_m: " << DoubleText(e.depth_m)
+          << ", tolerance_m: " << DoubleText(e.tolerance_m) << "}\n";
+    }
+  }
   if (with_comments) {
     out << "# Named parameter sets (select per request, or by PLC recipe number in name order):\n"
            "# NAME: {stage: {field: value}}, applied on top of detect.\n";

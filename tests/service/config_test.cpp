@@ -39,6 +39,32 @@ TEST(CellConfig, YamlRoundTripsEveryField) {
   EXPECT_EQ(back.parameter_sets.at("night").size(), 2u);
 }
 
+TEST(CellConfig, BoxCatalogueFromYaml) {
+  CellConfig c;
+  ASSERT_TRUE(ApplyYaml("catalogue:\n"
+                        "  - {name: \"A\", width_m: 0.4, height_m: 0.3, depth_m: 0.3}\n"
+                        "  - name: B\n    width_m: 0.6\n    height_m: 0.4\n    depth_m: 0.4\n"
+                        "    tolerance_m: 0.03\n",
+                        "cell.yaml", c)
+                  .ok());
+  ASSERT_EQ(c.detect.catalogue.size(), 2u);
+  EXPECT_EQ(c.detect.catalogue[1].name, "B");
+  EXPECT_DOUBLE_EQ(c.detect.catalogue[1].tolerance_m, 0.03);
+  EXPECT_DOUBLE_EQ(c.detect.catalogue[0].tolerance_m, BoxCatalogueEntry{}.tolerance_m);
+  EXPECT_TRUE(c.Validate().ok());
+  CellConfig back;
+  ASSERT_TRUE(ApplyYaml(ToYaml(c), "written", back).ok());
+  EXPECT_EQ(ToYaml(back), ToYaml(c));
+  // Errors name the entry and field.
+  CellConfig bad;
+  Status s = ApplyYaml("catalogue:\n  - {name: A, width: 0.4}\n", "cell.yaml", bad);
+  EXPECT_THAT(s.message(), HasSubstr("catalogue[0].width: unknown field"));
+  ASSERT_TRUE(ApplyYaml("catalogue:\n  - {name: A, width_m: 0, height_m: 0.3, depth_m: 0.3}\n",
+                        "cell.yaml", bad)
+                  .ok());
+  EXPECT_THAT(bad.Validate().message(), HasSubstr("catalogue[0].width_m"));
+}
+
 TEST(CellConfig, AbsentKeysKeepTheirValues) {
   CellConfig c;
   ASSERT_TRUE(ApplyYaml("server:\n  workers: 3\n", "a.yaml", c).ok());

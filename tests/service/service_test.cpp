@@ -154,6 +154,57 @@ TEST_F(ServiceTest, InlineAndChunkedUploadGiveTheSameResultAsTheLibrary) {
   }
 }
 
+TEST_F(ServiceTest, ResultsCarryRefinedPosesAndPicksInTheBaseFrame) {
+  const Scan& scan = SimScan("standard", 7);
+  auto stub = daemon_->Stub();
+  v1::DetectRequest req = InlineRequest(scan);
+  // A calibration: the sensor 1 m ahead of the base, turned 90 deg about z.
+  const double h = std::sqrt(0.5);
+  for (auto [k, v] : std::vector<std::pair<std::string, std::string>>{
+           {"calibration.enabled", "true"}, {"calibration.x_m", "1"},
+           {"calibration.qw", std::to_string(h)}, {"calibration.qz", std::to_string(h)}}) {
+    auto* p = req.add_overrides();
+    p->set_name(k);
+    p->set_value(v);
+  }
+  grpc::ClientContext ctx;
+  v1::DetectResult r;
+  ASSERT_TRUE(stub->Detect(&ctx, req, &r).ok());
+  ASSERT_GT(r.picks_size(), 0);
+  EXPECT_TRUE(r.has_base());
+  ASSERT_EQ(r.pick_order_size(), r.picks_size());
+  std::map<uint32_t, const v1::Box*> boxes;
+  for (const auto& b : r.boxes()) {
+    EXPECT_TRUE(b.refined());
+    EXPECT_GT(b.confidence(), 0.0);
+    EXPECT_LE(b.confidence(), 1.0);
+    boxes[b.id()] = &b;
+  }
+  for (int i = 0; i < r.picks_size(); ++i) {
+    const v1::PickTarget& p = r.picks(i);
+    EXPECT_EQ(p.rank(), static_cast<uint32_t>(i + 1));
+    EXPECT_EQ(p.box_id(), r.pick_order(i));
+    ASSERT_TRUE(boxes.count(p.box_id()));
+    EXPECT_EQ(boxes[p.box_id()]->pick_rank(), p.rank());
+    ASSERT_TRUE(p.has_base());
+    // p_base = R_z(90) p_sensor + (1, 0, 0): (x, y, z) -> (1 - y, x, z).
+    const auto& s = p.pose_sensor().position_m();
+    const auto& b = p.pose_base().position_m();
+    EXPECT_NEAR(b.x(), 1 - s.y(), 1e-6);
+    EXPECT_NEAR(b.y(), s.x(), 1e-6);
+    EXPECT_NEAR(b.z(), s.z(), 1e-6);
+    EXPECT_EQ(p.euler_convention(), "zyx_kuka_abc");
+    EXPECT_EQ(p.euler_deg_size(), 3);
+    EXPECT_NEAR(p.size_m().x(), boxes[p.box_id()]->width_m(), 1e-12);
+  }
+  // The boxes not offered say why.
+  for (const auto& b : r.boxes()) {
+    if (b.pick_rank() == 0) {
+      EXPECT_FALSE(b.not_pickable_reason().empty()) << b.id();
+    }
+  }
+}
+
 TEST_F(ServiceTest, PointLabelsOnlyWhenAsked) {
   const Scan& scan = SimScan("standard", 3, 300);
   auto stub = daemon_->Stub();
