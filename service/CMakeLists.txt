@@ -5,6 +5,7 @@ add_library(stevedore_service STATIC
   engine.cpp
   grpc_server.cpp
   log.cpp
+  plc_backend.cpp
   sources.cpp
 )
 target_include_directories(stevedore_service PUBLIC ${PROJECT_SOURCE_DIR})

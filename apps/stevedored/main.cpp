@@ -17,6 +17,7 @@
 #include "service/engine.hpp"
 #include "service/grpc_server.hpp"
 #include "service/log.hpp"
+#include "service/plc_backend.hpp"
 #include "service/sources.hpp"
 
 namespace {
@@ -87,9 +88,6 @@ int main(int argc, char** argv) {
   LogLevel level = LogLevel::kInfo;
   ParseLogLevel(config.log_level, level);
   SetLogLevel(level);
-  if (!config.plc.listen.empty()) {
-    return Fail("plc.listen / --modbus-listen: the PLC bridge is not part of this build yet");
-  }
 
   auto src = MakeSource(config.source);
   if (!src.ok()) return Fail(src.status().message());
@@ -114,9 +112,29 @@ int main(int argc, char** argv) {
     return 1;
   }
   const int port = server.value()->port();
+
+  // The PLC bridge (Modbus TCP server), when plc.listen / --modbus-listen is set.
+  std::unique_ptr<EnginePlcBackend> plc_backend;
+  std::unique_ptr<plc::ModbusServer> modbus;
+  if (!config.plc.listen.empty()) {
+    plc::ModbusServerConfig mc = config.plc.server;
+    if (Status s = plc::SetListenAddress(config.plc.listen, &mc); !s.ok()) return Fail("plc.listen: " + s.message());
+    plc_backend = std::make_unique<EnginePlcBackend>(&engine, mc.handshake.frame);
+    auto started = plc::ModbusServer::Start(mc, plc_backend.get());
+    if (!started.ok()) {
+      std::fprintf(stderr, "stevedored: plc.listen = '%s': %s\n", config.plc.listen.c_str(),
+                   started.status().message().c_str());
+      server.value()->Shutdown(std::chrono::seconds(0));
+      return 1;
+    }
+    modbus = std::move(started.value());
+    Log(LogLevel::kInfo, "modbus_listening", {F("address", config.plc.listen), F("port", static_cast<int>(modbus->port())),
+                                              F("frame", plc::FrameName(mc.handshake.frame))});
+  }
   if (!ready_file.empty()) {
+    // Line 1: the gRPC port; line 2: the Modbus port (0 = no PLC bridge).
     const std::string tmp = ready_file + ".tmp";
-    std::ofstream(tmp) << port << "\n";
+    std::ofstream(tmp) << port << "\n" << (modbus ? modbus->port() : 0) << "\n";
     std::rename(tmp.c_str(), ready_file.c_str());
   }
   Log(LogLevel::kInfo, "ready", {F("port", port), F("source", config.source.spec),
@@ -127,6 +145,7 @@ int main(int argc, char** argv) {
   Log(LogLevel::kInfo, "shutdown", {F("signal", sig == SIGTERM ? "SIGTERM" : "SIGINT")});
   server.value()->Shutdown(std::chrono::seconds(config.server.shutdown_grace_s));
   Log(LogLevel::kDebug, "grpc_stopped");
+  if (modbus) modbus->Stop();  // before the engine: its worker may be waiting for a detection
   engine.Shutdown();
   engine.FlushRecordings();
   Log(LogLevel::kDebug, "engine_stopped");

@@ -53,7 +53,8 @@ class Daemon {
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
     while (std::chrono::steady_clock::now() < until) {
       std::ifstream in(ready);
-      if (in >> port_) break;
+      if (in >> port_ >> modbus_port_) break;
+      port_ = 0;
       int status = 0;
       if (::waitpid(pid_, &status, WNOHANG) == pid_) {
         exit_status_ = status;
@@ -69,6 +70,7 @@ class Daemon {
   }
 
   int port() const { return port_; }
+  int modbus_port() const { return modbus_port_; }  ///< 0 without --modbus-listen
   bool running() const { return pid_ > 0 && port_ > 0; }
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
   const std::filesystem::path& dir() const { return dir_; }
@@ -118,6 +120,7 @@ class Daemon {
   std::filesystem::path dir_;
   pid_t pid_ = -1;
   int port_ = 0;
+  int modbus_port_ = 0;
   int exit_status_ = 0;
 };
 
