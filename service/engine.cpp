@@ -245,6 +245,19 @@ Outcome Engine::Run(Job& job) {
   out.result.message = msg;
   Publish(out.result);
   if (recorder_) {
+    // The recorder writes on its own thread; its failures surface here, one cycle later, in
+    // the log (and at once in GetStatus).
+    const record::RecorderStats rs = recorder_->stats();
+    {
+      std::lock_guard lock(mutex_);
+      if (rs.failed_writes > logged_failed_writes_) {
+        logged_failed_writes_ = rs.failed_writes;
+        Log(LogLevel::kError, "recording_failed",
+            {F("failed_writes", static_cast<unsigned long long>(rs.failed_writes)),
+             F("error", rs.last_error.ToString()),
+             F("detection", "continues; recording resumes when a write succeeds")});
+      }
+    }
     const auto config = this->config();
     record::CycleRecord cycle = record::MakeCycle(scan, job.params, *msg, ToYaml(*config, false),
                                                   job.parameter_set);

@@ -170,6 +170,7 @@ class Engine {
   std::shared_ptr<const Scan> last_capture_;  ///< for "detect the last capture" (PLC command 2)
   std::string last_capture_label_;
   std::unique_ptr<record::Recorder> recorder_;
+  uint64_t logged_failed_writes_ = 0;
 };
 
 }  // namespace stevedore::service

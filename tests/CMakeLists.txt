@@ -75,3 +75,5 @@ stevedore_add_test(vision_pose_refine_test SOURCES vision/pose_refine_test.cpp L
 stevedore_add_test(vision_picks_test SOURCES vision/picks_test.cpp LIBS stevedore_vision)
 stevedore_add_test(service_plc_bridge_test SOURCES service/plc_bridge_test.cpp LIBS stevedore_proto stevedore_plc)
 add_dependencies(service_plc_bridge_test stevedored)
+stevedore_add_test(service_record_replay_test SOURCES service/record_replay_test.cpp LIBS stevedore_proto stevedore_record)
+add_dependencies(service_record_replay_test stevedored stevedore)
