@@ -9,8 +9,9 @@ add_library(stevedore_plc STATIC
   backend_worker.cpp
   modbus_server.cpp
   modbus_push_client.cpp
+  detection_result.cpp
 )
 target_include_directories(stevedore_plc PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(stevedore_plc PUBLIC stevedore_pose Eigen3::Eigen PkgConfig::MODBUS
+target_link_libraries(stevedore_plc PUBLIC stevedore_pose stevedore_vision Eigen3::Eigen PkgConfig::MODBUS
   Threads::Threads)
 stevedore_set_warnings(stevedore_plc)

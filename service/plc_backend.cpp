@@ -2,38 +2,17 @@
 
 #include <cmath>
 
+#include "plc/detection_result.hpp"
 #include "service/log.hpp"
 
 namespace stevedore::service {
 
 plc::PlcResult ToPlcResult(const Result& result, plc::Frame frame) {
-  plc::PlcResult out;
+  plc::PlcResult out = plc::PlcResultOf(*result.detection, frame);
   out.id = static_cast<uint32_t>(result.message->result_id());
   for (const auto& t : result.message->timing_ms()) {
     if (t.stage() == "service_total") out.processing_ms = t.ms();
   }
-  const Detection& det = *result.detection;
-  if (!det.status.ok()) {
-    out.code = plc::ResultCode::kNoObjects;  // no pile: nothing to pick
-    return out;
-  }
-  if (frame == plc::Frame::kRobotBase && !det.has_base) {
-    out.code = plc::ResultCode::kNotCalibrated;
-    return out;
-  }
-  for (const PickTarget& p : det.picks) {
-    plc::PlcObject o;
-    o.rank = p.rank;
-    o.label = 0;  // carton
-    o.score = p.score;
-    o.pose = frame == plc::Frame::kRobotBase ? p.T_base_face : p.T_sensor_face;
-    for (const DetectedBox& b : det.boxes) {
-      if (b.id != p.box_id) continue;
-      o.size_m = Eigen::Vector3d(b.width, b.height, std::isfinite(b.depth_m) ? b.depth_m : 0.0);
-    }
-    out.objects.push_back(o);
-  }
-  out.code = out.objects.empty() ? plc::ResultCode::kNoObjects : plc::ResultCode::kOk;
   return out;
 }
 

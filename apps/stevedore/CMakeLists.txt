@@ -19,5 +19,5 @@ target_link_libraries(stevedore PRIVATE stevedore_segmenters)
 # The PLC bridge commands (issue 7): the register map and a PLC simulator for commissioning.
 target_sources(stevedore PRIVATE cmd_plc_map.cpp cmd_plc_sim.cpp)
 target_link_libraries(stevedore PRIVATE stevedore_plc)
-target_sources(stevedore PRIVATE cmd_replay.cpp cmd_record_info.cpp)
+target_sources(stevedore PRIVATE cmd_replay.cpp cmd_record_info.cpp replay_plc.cpp)
 target_link_libraries(stevedore PRIVATE stevedore_record)

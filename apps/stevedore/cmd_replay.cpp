@@ -18,6 +18,8 @@
 #include <thread>
 
 #include "apps/stevedore/cli.hpp"
+#include "apps/stevedore/replay_plc.hpp"
+#include "plc/detection_result.hpp"
 #include "apps/stevedore/commands.hpp"
 #include "apps/stevedore/detect_common.hpp"
 #include "apps/stevedore/detect_json.hpp"
@@ -52,7 +54,12 @@ constexpr const char* kUsage =
     "replay's DIR. Per scan: boxes added/removed (matched by centre within --match-mm, default\n"
     "100), largest centre [mm] and normal [deg] change. Exit 3 when a scan exceeds\n"
     "--tolerance-boxes (default 0), --tolerance-mm (default 5) or --tolerance-deg (default 1),\n"
-    "or has nothing to compare with; 2 on bad input.\n";
+    "or has nothing to compare with; 2 on bad input.\n"
+    "--plc-push HOST:PORT: a dry run for the PLC: afterwards, serve the results in push mode to\n"
+    "the PLC's registers (--plc-command-address, default 0; --plc-result-address, default 100),\n"
+    "one per capture command of the PLC, objects flagged 'replayed'; --plc-frame sensor|\n"
+    "robot_base (default sensor), --plc-word-order abcd|cdab, --plc-orientation, --plc-timeout-s\n"
+    "(default 600; exit 1 if the PLC has not fetched and acknowledged every result by then).\n";
 
 struct Item {
   std::string path;
@@ -231,6 +238,7 @@ struct Row {
   BoxEvalResult eval;
   std::optional<CompareResult> compare;
   std::vector<std::string> pictures;
+  plc::PlcResult plc;  ///< with --plc-push: what the PLC gets for this scan
 };
 
 struct Options {
@@ -244,6 +252,7 @@ struct Options {
   enum class CompareMode { kNone, kStored, kDir } compare = CompareMode::kNone;
   fs::path compare_dir;
   Tolerances tol;
+  std::optional<PlcPushOptions> plc_push;
 };
 
 Expected<DetectParams> ParamsFor(const Options& opt, const record::CycleRecord* rec) {
@@ -308,6 +317,10 @@ Status ReplayOne(const Item& item, const Options& opt, Row& row) {
   row.boxes = static_cast<int>(det.boxes.size());
   row.rejected = static_cast<int>(det.rejected.size());
   row.timing_ms = det.timing_ms;
+  if (opt.plc_push) {
+    row.plc = plc::PlcResultOf(det, opt.plc_push->config.handshake.frame);
+    row.plc.processing_ms = det.timing_ms.count("total") ? det.timing_ms.at("total") : 0.0;
+  }
 
   const fs::path dir = opt.out / "scans" / item.name;
   std::error_code ec;
@@ -645,7 +658,9 @@ int RunReplay(int argc, char** argv) {
   if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help", "out", "jobs", "params", "config", "set", "no-pictures",
                                   "compare", "compare-to", "tolerance-mm", "tolerance-deg",
-                                  "tolerance-boxes", "match-mm"});
+                                  "tolerance-boxes", "match-mm", "plc-push", "plc-frame",
+                                  "plc-word-order", "plc-orientation", "plc-command-address",
+                                  "plc-result-address", "plc-timeout-s"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
@@ -687,6 +702,11 @@ int RunReplay(int argc, char** argv) {
   if (!tb) return Fail(cmd, tb.status());
   if (*tb < 0) return FailUsage(cmd, "--tolerance-boxes must be >= 0");
   opt.tol.boxes = static_cast<int>(*tb);
+  if (args.Get("plc-push")) {
+    auto push = ParsePlcPushOptions(args);
+    if (!push) return Fail(cmd, push.status());
+    opt.plc_push = *push;
+  }
   // Bad --config or --set: said once, before any scan is read.
   {
     DetectParams check = opt.base;
@@ -735,6 +755,14 @@ int RunReplay(int argc, char** argv) {
   int exceeded = 0;
   for (const Row& r : rows) exceeded += r.compare && r.compare->exceeded;
   if (Status s = WriteReport(*items, rows, opt, wall_s, exceeded); !s.ok()) return Fail(cmd, s);
+  if (opt.plc_push) {
+    std::vector<plc::PlcResult> results;
+    for (const Row& r : rows) results.push_back(r.plc);
+    if (Status s = PushReplayToPlc(std::move(results), *opt.plc_push); !s.ok()) {
+      std::fprintf(stderr, "stevedore replay: %s\n", s.message().c_str());
+      return kExitInternal;
+    }
+  }
   if (exceeded > 0) {
     std::string names;
     for (size_t i = 0; i < rows.size(); ++i)

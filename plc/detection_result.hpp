@@ -1,0 +1,16 @@
+#pragma once
+// A detection as the PLC sees it: the pick targets in pick order, their poses in the bridge's
+// frame and their sizes. Shared by the service's backend and the dry-run push of a replay.
+
+#include "plc/backend.hpp"
+#include "vision/detect.hpp"
+
+namespace stevedore::plc {
+
+/// kOk with the picks; kNoObjects when nothing is pickable or no pile was found;
+/// kNotCalibrated when `frame` is kRobotBase and the detection has no base frame. Poses:
+/// T_base_face (kRobotBase) or T_sensor_face (kSensor); sizes width, height, depth (0 when the
+/// depth is unknown). Leaves id and processing_ms to the caller.
+PlcResult PlcResultOf(const Detection& detection, Frame frame);
+
+}  // namespace stevedore::plc
