@@ -124,6 +124,17 @@ class Daemon {
   int exit_status_ = 0;
 };
 
+/// A result without what legitimately differs between two runs of the same detection (ids,
+/// source, clock, timings), for byte comparisons.
+inline v1::DetectResult Comparable(v1::DetectResult r) {
+  r.clear_result_id();
+  r.clear_sequence();
+  r.clear_source();
+  r.clear_finished_unix_us();
+  r.clear_timing_ms();
+  return r;
+}
+
 /// A config file in `dir` with `yaml` as its content.
 inline std::string WriteConfig(const std::filesystem::path& dir, const std::string& name,
                                const std::string& yaml) {

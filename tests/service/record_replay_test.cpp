@@ -15,18 +15,11 @@ namespace stevedore {
 namespace {
 
 using ::testing::HasSubstr;
+using testing::Comparable;
 using testing::Daemon;
 using testing::RunStevedore;
 using testing::WriteConfig;
 
-v1::DetectResult Comparable(v1::DetectResult r) {
-  r.clear_result_id();
-  r.clear_sequence();
-  r.clear_source();
-  r.clear_finished_unix_us();
-  r.clear_timing_ms();
-  return r;
-}
 
 TEST(RecordThroughTheService, ReplayOfflineIsBitIdenticalAndRecordingsAreASource) {
   const auto dir = std::filesystem::temp_directory_path() / ("stevedored_rec_" + std::to_string(::getpid()));

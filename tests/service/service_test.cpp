@@ -21,6 +21,7 @@ namespace stevedore {
 namespace {
 
 using ::testing::HasSubstr;
+using testing::Comparable;
 using testing::Daemon;
 using testing::WriteConfig;
 
@@ -59,15 +60,6 @@ grpc::Status Upload(v1::Stevedore::Stub& stub, const Scan& scan, std::string& id
   return s;
 }
 
-// The result without what legitimately differs between two runs of the same detection.
-v1::DetectResult Comparable(v1::DetectResult r) {
-  r.clear_result_id();
-  r.clear_sequence();
-  r.clear_source();
-  r.clear_finished_unix_us();
-  r.clear_timing_ms();
-  return r;
-}
 
 void ExpectMatchesLibrary(const v1::DetectResult& got, const Scan& scan) {
   const Detection ref = DetectBoxes(scan);
