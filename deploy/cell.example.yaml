@@ -93,6 +93,22 @@ plc:
   orientation: "zyx_kuka_abc"
   # frame of the poses: robot_base (needs detect.calibration) | sensor
   frame: "robot_base"
+  # push mode: HOST:PORT of the PLC's Modbus server to write results into; empty = off
+  push: ""
+  # push mode: Modbus unit id of the PLC, 0..255
+  push_unit_id: 1
+  # push mode: PLC holding register where our 32-register command block starts
+  push_command_address: 0
+  # push mode: PLC holding register where our 120-register result block starts
+  push_result_address: 100
+  # push mode: read/write period [ms], 5..10000
+  push_cycle_ms: 20
+  # push mode: per request [ms]
+  push_response_timeout_ms: 500
+  # push mode: first back-off after a failure [ms], doubling up to push_reconnect_max_ms
+  push_reconnect_initial_ms: 100
+  # push mode: back-off cap [ms]
+  push_reconnect_max_ms: 5000
   # objects per page, 1..4 (1 = one object per request, Pickit style)
   objects_per_page: 4
   # plc_heartbeat timeout [ms]: raises the watchdog flag, never stops the server; 0 = off

@@ -204,6 +204,20 @@ const std::vector<CellField>& CellFields() {
                   return {};
                 },
                 true},
+      S_("plc.push", plc.push,
+         "push mode: HOST:PORT of the PLC's Modbus server to write results into; empty = off"),
+      I_("plc.push_unit_id", plc.push_client.unit_id, "push mode: Modbus unit id of the PLC, 0..255"),
+      I_("plc.push_command_address", plc.push_client.command_address,
+         "push mode: PLC holding register where our 32-register command block starts"),
+      I_("plc.push_result_address", plc.push_client.result_address,
+         "push mode: PLC holding register where our 120-register result block starts"),
+      I_("plc.push_cycle_ms", plc.push_client.cycle_ms, "push mode: read/write period [ms], 5..10000"),
+      I_("plc.push_response_timeout_ms", plc.push_client.response_timeout_ms,
+         "push mode: per request [ms]"),
+      I_("plc.push_reconnect_initial_ms", plc.push_client.reconnect_initial_ms,
+         "push mode: first back-off after a failure [ms], doubling up to push_reconnect_max_ms"),
+      I_("plc.push_reconnect_max_ms", plc.push_client.reconnect_max_ms,
+         "push mode: back-off cap [ms]"),
       I_("plc.objects_per_page", plc.server.handshake.objects_per_page,
          "objects per page, 1..4 (1 = one object per request, Pickit style)"),
       I_("plc.watchdog_ms", plc.server.handshake.watchdog_ms,
@@ -299,6 +313,20 @@ bool IsLoopbackHost(const std::string& host) {
   return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
 }
 
+Expected<plc::ModbusPushConfig> PushClientConfig(const PlcConfig& p) {
+  plc::ModbusServerConfig parsed;  // reuses its HOST:PORT parser
+  if (Status s = plc::SetListenAddress(p.push, &parsed); !s.ok() || parsed.listen_port == 0) {
+    return InvalidArgument("plc.push = '" + p.push + "' is not HOST:PORT of the PLC");
+  }
+  plc::ModbusPushConfig c = p.push_client;
+  c.plc_host = parsed.listen_host;
+  c.plc_port = parsed.listen_port;
+  c.handshake = p.server.handshake;
+  c.sensor_poll_ms = p.server.sensor_poll_ms;
+  if (Status s = c.Validate(); !s.ok()) return s;
+  return c;
+}
+
 Status ServerConfig::Validate() const {
   std::string host;
   int port = 0;
@@ -381,6 +409,10 @@ std::vector<FieldError> CheckConfig(const CellConfig& c) {
       c.log_level != "error") {
     errors.push_back({"log_level", "log_level = '" + c.log_level +
                                        "' is not one of debug|info|warning|error"});
+  }
+  if (!c.plc.push.empty()) {
+    auto push = PushClientConfig(c.plc);
+    if (!push.ok()) errors.push_back({"plc.push", "plc: " + push.status().message()});
   }
   if (!c.plc.listen.empty()) {
     plc::ModbusServerConfig m = c.plc.server;

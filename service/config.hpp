@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "plc/modbus_push_client.hpp"
 #include "plc/modbus_server.hpp"
 #include "record/recorder.hpp"
 #include "sensors/lms4000/driver.hpp"
@@ -71,6 +72,11 @@ struct PlcConfig {
   /// `server.handshake.frame`: robot_base needs detect.calibration.enabled (else the PLC gets
   /// result code "not calibrated"), sensor sends sensor-frame poses.
   plc::ModbusServerConfig server;
+  /// Push mode, for PLCs that cannot poll: HOST:PORT of the PLC's own Modbus server; ""
+  /// = off. Stevedore then reads the command block from and writes the result block into the
+  /// PLC's registers (addresses and timing below; handshake settings shared with the server).
+  std::string push;
+  plc::ModbusPushConfig push_client;
 };
 
 struct CellConfig {
@@ -111,6 +117,10 @@ std::vector<FieldError> CheckConfig(const CellConfig& config);
 
 /// The complete configuration as commented YAML; parsing it back gives the same config.
 std::string ToYaml(const CellConfig& config, bool with_comments = true);
+
+/// The push client's settings from plc.push (HOST:PORT) and plc.push_*, with the handshake
+/// settings of the server; INVALID_ARGUMENT naming the field.
+Expected<plc::ModbusPushConfig> PushClientConfig(const PlcConfig& plc);
 
 /// "HOST:PORT" split; INVALID_ARGUMENT naming `field` otherwise.
 Status ParseHostPort(const std::string& text, const std::string& field, std::string& host,

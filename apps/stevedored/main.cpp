@@ -80,7 +80,8 @@ int main(int argc, char** argv) {
     }
   }
   if (print_default) {
-    std::fputs(ToYaml(CellConfig{}).c_str(), stdout);
+    const CellConfig defaults;  // (a named object: GCC 12 warns falsely on the temporary)
+    std::fputs(ToYaml(defaults).c_str(), stdout);
     return 0;
   }
 
@@ -141,6 +142,18 @@ int main(int argc, char** argv) {
     Log(LogLevel::kInfo, "modbus_listening", {F("address", config.plc.listen), F("port", static_cast<int>(modbus->port())),
                                               F("frame", plc::FrameName(mc.handshake.frame))});
   }
+  std::unique_ptr<plc::ModbusPushClient> push;
+  if (!config.plc.push.empty()) {
+    auto pc = PushClientConfig(config.plc);
+    if (!pc.ok()) return Fail(pc.status().message());
+    if (!plc_backend) plc_backend = std::make_unique<EnginePlcBackend>(&engine, pc.value().handshake.frame);
+    auto started = plc::ModbusPushClient::Start(pc.value(), plc_backend.get());
+    if (!started.ok()) return Fail("plc.push: " + started.status().message());
+    push = std::move(started.value());
+    Log(LogLevel::kInfo, "modbus_push", {F("plc", config.plc.push),
+                                         F("command_address", pc.value().command_address),
+                                         F("result_address", pc.value().result_address)});
+  }
   if (!ready_file.empty()) {
     // Line 1: the gRPC port; line 2: the Modbus port (0 = no PLC bridge).
     const std::string tmp = ready_file + ".tmp";
@@ -156,6 +169,7 @@ int main(int argc, char** argv) {
   server.value()->Shutdown(std::chrono::seconds(config.server.shutdown_grace_s));
   Log(LogLevel::kDebug, "grpc_stopped");
   if (modbus) modbus->Stop();  // before the engine: its worker may be waiting for a detection
+  if (push) push->Stop();
   engine.Shutdown();
   engine.FlushRecordings();
   Log(LogLevel::kDebug, "engine_stopped");

@@ -7,6 +7,7 @@
 
 #include "plc/codec.hpp"
 #include "tests/plc/modbus_test_client.hpp"
+#include "tests/plc/stand_in_plc.hpp"
 #include "tests/service/daemon.hpp"
 #include "vision/pose/orientation.hpp"
 
@@ -147,6 +148,42 @@ TEST(PlcBridgeCalibration, RobotBaseFrameWithoutCalibrationSaysNotCalibrated) {
   auto v = plc_client.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 1; });
   EXPECT_EQ(At(v, reg::kState), uint16_t(plc::State::kDoneNotOk));
   EXPECT_EQ(At(v, reg::kResultCode), uint16_t(plc::ResultCode::kNotCalibrated));
+  EXPECT_EQ(d.Stop(), 0);
+}
+
+// Push mode: stevedored is the Modbus client and writes into a PLC that cannot poll (the
+// stand-in PLC: a plain libmodbus mapping server, as the PLC's own Modbus server is to us).
+TEST(PlcBridgePush, StevedoredWritesResultsIntoThePlcsRegisters) {
+  plc::testing::StandInPlc plc_program;
+  ASSERT_TRUE(plc_program.ok());
+  constexpr int kCmd = 500, kRes = 600;
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_plc_push";
+  Daemon d({"--config",
+            WriteConfig(dir, "cell.yaml",
+                        "plc:\n  push: \"127.0.0.1:" + std::to_string(plc_program.port()) +
+                            "\"\n  frame: sensor\n  push_command_address: 500\n"
+                            "  push_result_address: 600\n  push_cycle_ms: 10\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  auto res = [&](int vision_address) { return plc_program.Get(kRes + vision_address - plc::kVisionBlockStart, 1)[0]; };
+  ASSERT_TRUE(plc_program.WaitFor([&](auto&) { return res(reg::kInterfaceVersionReg) == plc::kInterfaceVersion; }))
+      << d.Log();
+  plc_program.Set(kCmd, {uint16_t(Command::kCaptureDetect), 1, 0, 0});
+  ASSERT_TRUE(plc_program.WaitFor([&](auto&) { return res(reg::kDoneSeq) == 1; })) << d.Log();
+  ASSERT_EQ(res(reg::kResultCode), uint16_t(plc::ResultCode::kOk));
+  const int count = res(reg::kObjectCount);
+  ASSERT_GT(count, 0);
+  const auto id_regs = plc_program.Get(kRes + reg::kResultId - plc::kVisionBlockStart, 2);
+  const uint32_t id = plc::GetU32(id_regs.data(), plc::WordOrder::kAbcd);
+  auto stub = d.Stub();
+  grpc::ClientContext ctx;
+  v1::GetResultRequest g;
+  g.set_result_id(id);
+  v1::DetectResult r;
+  ASSERT_TRUE(stub->GetResult(&ctx, g, &r).ok());
+  ASSERT_EQ(r.picks_size(), count);
+  const auto slot = plc_program.Get(kRes + plc::ObjectAddress(0, reg::kObjPose) - plc::kVisionBlockStart, 14);
+  EXPECT_EQ(plc::GetPose(slot.data(), plc::WordOrder::kAbcd),
+            plc::EncodePose(FromProto(r.picks(0).pose_sensor()), EulerConvention::kZyxKukaAbc));
   EXPECT_EQ(d.Stop(), 0);
 }
 
