@@ -64,8 +64,9 @@ class ReplaySource final : public ScanSource {
 class Lms4000Source final : public ScanSource {
  public:
   Lms4000Source(std::string spec, const sensors::lms4000::Lms4000DriverParams& driver,
-                const sensors::lms4000::SweepParams& sweep)
+                const sensors::lms4000::SweepParams& sweep, bool keep_raw)
       : spec_(std::move(spec)),
+        keep_raw_(keep_raw),
         assembler_(sweep),
         sweep_params_{"axis=" + std::string(sweep.axis == sensors::lms4000::SweepParams::Axis::kTilt ? "tilt" : "linear"),
                       "ticks_per_unit=" + std::to_string(sweep.ticks_per_unit),
@@ -137,9 +138,11 @@ class Lms4000Source final : public ScanSource {
     if (!was_in_sweep && assembler_.in_sweep()) {
       ++sweeps_started_;
       current_started_ = sweeps_started_;
-      raw_ = std::make_shared<v1::RawTelegrams>();
-      raw_->set_device("lms4000");
-      for (const std::string& p : sweep_params_) raw_->add_sweep_params(p);
+      if (keep_raw_) {
+        raw_ = std::make_shared<v1::RawTelegrams>();
+        raw_->set_device("lms4000");
+        for (const std::string& p : sweep_params_) raw_->add_sweep_params(p);
+      }
     }
     if (raw_ && (assembler_.in_sweep() || out)) {
       // The telegram as the device sent it (re-serialised from the parse; the parser is
@@ -177,6 +180,7 @@ class Lms4000Source final : public ScanSource {
   }
 
   std::string spec_;
+  bool keep_raw_ = false;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   sensors::lms4000::SweepAssembler assembler_;
@@ -192,7 +196,7 @@ class Lms4000Source final : public ScanSource {
 
 }  // namespace
 
-Expected<std::unique_ptr<ScanSource>> MakeSource(const SourceConfig& config) {
+Expected<std::unique_ptr<ScanSource>> MakeSource(const SourceConfig& config, bool keep_raw) {
   if (Status s = config.Validate(); !s.ok()) return s;
   const size_t colon = config.spec.find(':');
   const std::string kind = config.spec.substr(0, colon);
@@ -227,7 +231,7 @@ Expected<std::unique_ptr<ScanSource>> MakeSource(const SourceConfig& config) {
   sensors::lms4000::Lms4000DriverParams driver = config.driver;
   driver.host = host;
   driver.port = static_cast<uint16_t>(port);
-  auto source = std::make_unique<Lms4000Source>(config.spec, driver, config.sweep);
+  auto source = std::make_unique<Lms4000Source>(config.spec, driver, config.sweep, keep_raw);
   if (Status st = source->Start(); !st.ok()) {
     return Status(st.code(), "source.spec = '" + config.spec + "': " + st.message());
   }

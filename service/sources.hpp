@@ -33,7 +33,9 @@ class ScanSource {
 };
 
 /// The source of a spec; INVALID_ARGUMENT/NOT_FOUND naming source.spec when it cannot work
-/// (unknown scene, empty directory).
-Expected<std::unique_ptr<ScanSource>> MakeSource(const SourceConfig& config);
+/// (unknown scene, empty directory). `keep_raw`: a live sensor keeps each sweep's raw
+/// telegrams for TakeRaw (only worth it when something records them: 600 re-serialised
+/// telegrams a second otherwise thrown away).
+Expected<std::unique_ptr<ScanSource>> MakeSource(const SourceConfig& config, bool keep_raw = false);
 
 }  // namespace stevedore::service

@@ -100,7 +100,7 @@ int main(int argc, char** argv) {
   ParseLogLevel(config.log_level, level);
   SetLogLevel(level);
 
-  auto src = MakeSource(config.source);
+  auto src = MakeSource(config.source, /*keep_raw=*/!config.recording.dir.empty());
   if (!src.ok()) return Fail(src.status().message());
 
   // Signals are taken by sigwait below: block them before any thread starts.

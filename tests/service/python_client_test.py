@@ -182,7 +182,9 @@ class StevedoredFromPython(unittest.TestCase):
         self.assertEqual(err.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
         self.assertIn("scan.xyz_m", err.exception.details())
         # still serving
-        self.assertGreaterEqual(self.stub.GetStatus(service_pb2.GetStatusRequest()).completed, 0)
+        health = health_pb2_grpc.HealthStub(self.channel)
+        self.assertEqual(health.Check(health_pb2.HealthCheckRequest()).status,
+                         health_pb2.HealthCheckResponse.SERVING)
 
 
 if __name__ == "__main__":

@@ -46,6 +46,15 @@ v1::DetectRequest InlineRequest(const Scan& scan) {
   return req;
 }
 
+// `req` with one more "stage.field" = "value" override.
+v1::DetectRequest WithOverride(v1::DetectRequest req, const std::string& name,
+                               const std::string& value) {
+  auto* p = req.add_overrides();
+  p->set_name(name);
+  p->set_value(value);
+  return req;
+}
+
 grpc::Status Upload(v1::Stevedore::Stub& stub, const Scan& scan, std::string& id,
                     size_t points_per_chunk = 100000) {
   grpc::ClientContext ctx;
@@ -155,9 +164,7 @@ TEST_F(ServiceTest, ResultsCarryRefinedPosesAndPicksInTheBaseFrame) {
   for (auto [k, v] : std::vector<std::pair<std::string, std::string>>{
            {"calibration.enabled", "true"}, {"calibration.x_m", "1"},
            {"calibration.qw", std::to_string(h)}, {"calibration.qz", std::to_string(h)}}) {
-    auto* p = req.add_overrides();
-    p->set_name(k);
-    p->set_value(v);
+    req = WithOverride(std::move(req), k, v);
   }
   grpc::ClientContext ctx;
   v1::DetectResult r;
@@ -308,11 +315,7 @@ TEST_F(ServiceTest, ParameterSetsAndOverridesChangeTheResult) {
     grpc::ClientContext ctx;
     v1::DetectRequest req = InlineRequest(scan);
     req.set_parameter_set(set);
-    for (auto& [k, v] : ov) {
-      auto* p = req.add_overrides();
-      p->set_name(k);
-      p->set_value(v);
-    }
+    for (auto& [k, v] : ov) req = WithOverride(std::move(req), k, v);
     return stub->Detect(&ctx, req, &out);
   };
   v1::DetectResult base, coarse, same_as_coarse;
@@ -332,10 +335,11 @@ TEST_F(ServiceTest, ParameterSetsAndOverridesChangeTheResult) {
 TEST_F(ServiceTest, BadRequestsGetPreciseStatusesAndLoseNothing) {
   auto stub = daemon_->Stub();
   const Scan& scan = SimScan("standard", 3, 300);
+  const v1::DetectRequest inline_req = InlineRequest(scan);
   v1::DetectResult earlier;
   {
     grpc::ClientContext ctx;
-    ASSERT_TRUE(stub->Detect(&ctx, InlineRequest(scan), &earlier).ok());
+    ASSERT_TRUE(stub->Detect(&ctx, inline_req, &earlier).ok());
   }
   auto detect = [&](const v1::DetectRequest& req) {
     grpc::ClientContext ctx;
@@ -360,18 +364,18 @@ TEST_F(ServiceTest, BadRequestsGetPreciseStatusesAndLoseNothing) {
     cases.push_back(c);
   }
   {
-    Case c{"xyz too short", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT, "scan.xyz_m"};
+    Case c{"xyz too short", inline_req, grpc::StatusCode::INVALID_ARGUMENT, "scan.xyz_m"};
     c.req.mutable_scan()->mutable_xyz_m()->RemoveLast();
     cases.push_back(c);
   }
   {
-    Case c{"intensity length", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
+    Case c{"intensity length", inline_req, grpc::StatusCode::INVALID_ARGUMENT,
            "scan.intensity"};
     c.req.mutable_scan()->add_intensity(1.0f);
     cases.push_back(c);
   }
   {
-    Case c{"bad status byte", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
+    Case c{"bad status byte", inline_req, grpc::StatusCode::INVALID_ARGUMENT,
            "scan.status"};
     std::string st(scan.size(), '\0');
     st[5] = 9;
@@ -379,36 +383,18 @@ TEST_F(ServiceTest, BadRequestsGetPreciseStatusesAndLoseNothing) {
     cases.push_back(c);
   }
   {
-    Case c{"NaN flood", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT, "none of the"};
+    Case c{"NaN flood", inline_req, grpc::StatusCode::INVALID_ARGUMENT, "none of the"};
     for (auto& v : *c.req.mutable_scan()->mutable_xyz_m()) v = std::numeric_limits<float>::quiet_NaN();
     cases.push_back(c);
   }
+  cases.push_back({"out-of-range parameter", WithOverride(inline_req, "watershed.gaussian_px", "-3"),
+                   grpc::StatusCode::INVALID_ARGUMENT, "watershed.gaussian_px"});
+  cases.push_back({"unknown parameter", WithOverride(inline_req, "watershed.no_such_field", "1"),
+                   grpc::StatusCode::INVALID_ARGUMENT, "watershed.no_such_field"});
+  cases.push_back({"malformed parameter", WithOverride(inline_req, "pile.min_facing", "lots"),
+                   grpc::StatusCode::INVALID_ARGUMENT, "not a number"});
   {
-    Case c{"out-of-range parameter", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
-           "watershed.gaussian_px"};
-    auto* p = c.req.add_overrides();
-    p->set_name("watershed.gaussian_px");
-    p->set_value("-3");
-    cases.push_back(c);
-  }
-  {
-    Case c{"unknown parameter", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
-           "watershed.no_such_field"};
-    auto* p = c.req.add_overrides();
-    p->set_name("watershed.no_such_field");
-    p->set_value("1");
-    cases.push_back(c);
-  }
-  {
-    Case c{"malformed parameter", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
-           "not a number"};
-    auto* p = c.req.add_overrides();
-    p->set_name("pile.min_facing");
-    p->set_value("lots");
-    cases.push_back(c);
-  }
-  {
-    Case c{"unknown parameter set", InlineRequest(scan), grpc::StatusCode::INVALID_ARGUMENT,
+    Case c{"unknown parameter set", inline_req, grpc::StatusCode::INVALID_ARGUMENT,
            "night_shift"};
     c.req.set_parameter_set("night_shift");
     cases.push_back(c);
