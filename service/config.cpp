@@ -94,6 +94,36 @@ std::string DoubleText(double v) {
         [](CellConfig& c, const std::string& t) { return SetBool(NAME, t, c.MEMBER); }         \
   }
 
+// An enum field: text <-> value through the type's own name and parse functions.
+#define E_(NAME, MEMBER, DESC, TO_NAME, PARSE, CHOICES)                                   \
+  CellField {                                                                             \
+    NAME, DESC, [](const CellConfig& c) { return std::string(TO_NAME(c.MEMBER)); },       \
+        [](CellConfig& c, const std::string& t) -> Status {                               \
+          auto v = PARSE(t);                                                              \
+          if (!v.ok()) return InvalidArgument(NAME " = '" + t + "' is not one of " CHOICES); \
+          c.MEMBER = v.value();                                                           \
+          return {};                                                                      \
+        },                                                                                \
+        true                                                                              \
+  }
+
+const char* SweepAxisName(sensors::lms4000::SweepParams::Axis axis) {
+  return axis == sensors::lms4000::SweepParams::Axis::kTilt ? "tilt" : "linear";
+}
+
+Expected<sensors::lms4000::SweepParams::Axis> ParseSweepAxis(std::string_view t) {
+  if (t == "tilt") return sensors::lms4000::SweepParams::Axis::kTilt;
+  if (t == "linear") return sensors::lms4000::SweepParams::Axis::kLinear;
+  return InvalidArgument("not a sweep axis");
+}
+
+// The bridge serves sensor or robot-base poses; the container frame has no source here.
+Expected<plc::Frame> ParseBridgeFrame(std::string_view t) {
+  auto v = plc::ParseFrame(t);
+  if (!v.ok() || v.value() == plc::Frame::kContainer) return InvalidArgument("not a bridge frame");
+  return v.value();
+}
+
 const std::vector<CellField>& CellFields() {
   static const std::vector<CellField> fields = {
       S_("server.listen", server.listen, "gRPC HOST:PORT; port 0 = any free port"),
@@ -137,18 +167,9 @@ const std::vector<CellField>& CellFields() {
          "lms4000: longest reconnect back-off [ms]"),
       B_("source.lms4000.login", source.driver.login,
          "lms4000: log in (SetAccessMode 03) before configuring"),
-      CellField{"source.sweep.axis", "sweep axis: tilt (about sensor y) | linear (along sensor z)",
-                [](const CellConfig& c) {
-                  return std::string(c.source.sweep.axis == sensors::lms4000::SweepParams::Axis::kTilt
-                                         ? "tilt" : "linear");
-                },
-                [](CellConfig& c, const std::string& t) -> Status {
-                  using Axis = sensors::lms4000::SweepParams::Axis;
-                  if (t == "tilt") return c.source.sweep.axis = Axis::kTilt, Status{};
-                  if (t == "linear") return c.source.sweep.axis = Axis::kLinear, Status{};
-                  return InvalidArgument("source.sweep.axis = '" + t + "' is not one of tilt|linear");
-                },
-                true},
+      E_("source.sweep.axis", source.sweep.axis,
+         "sweep axis: tilt (about sensor y) | linear (along sensor z)", SweepAxisName,
+         ParseSweepAxis, "tilt|linear"),
       D_("source.sweep.ticks_per_unit", source.sweep.ticks_per_unit,
          "encoder ticks per degree (tilt) or metre (linear); negative flips the direction"),
       D_("source.sweep.start", source.sweep.start, "first axis position of a sweep [deg or m]"),
@@ -176,34 +197,15 @@ const std::vector<CellField>& CellFields() {
          "close a PLC connection silent this long [ms]; 0 = never"),
       I_("plc.sensor_poll_ms", plc.server.sensor_poll_ms,
          "how often the bridge asks whether the sensor is ok [ms]"),
-      CellField{"plc.word_order", "32-bit word order on the wire: abcd (high word first) | cdab",
-                [](const CellConfig& c) { return std::string(plc::WordOrderName(c.plc.server.handshake.word_order)); },
-                [](CellConfig& c, const std::string& t) -> Status {
-                  auto v = plc::ParseWordOrder(t);
-                  if (!v.ok()) return InvalidArgument("plc.word_order = '" + t + "' is not one of abcd|cdab");
-                  c.plc.server.handshake.word_order = v.value();
-                  return {};
-                },
-                true},
-      CellField{"plc.orientation", "orientation in the pose slots: zyx_kuka_abc | xyz_fixed | quaternion",
-                [](const CellConfig& c) { return std::string(EulerConventionName(c.plc.server.handshake.orientation)); },
-                [](CellConfig& c, const std::string& t) -> Status {
-                  auto v = ParseEulerConvention(t);
-                  if (!v.ok()) return InvalidArgument("plc.orientation = '" + t + "' is not one of zyx_kuka_abc|xyz_fixed|quaternion");
-                  c.plc.server.handshake.orientation = v.value();
-                  return {};
-                },
-                true},
-      CellField{"plc.frame", "frame of the poses: robot_base (needs detect.calibration) | sensor",
-                [](const CellConfig& c) { return std::string(plc::FrameName(c.plc.server.handshake.frame)); },
-                [](CellConfig& c, const std::string& t) -> Status {
-                  auto v = plc::ParseFrame(t);
-                  if (!v.ok() || v.value() == plc::Frame::kContainer)
-                    return InvalidArgument("plc.frame = '" + t + "' is not one of robot_base|sensor");
-                  c.plc.server.handshake.frame = v.value();
-                  return {};
-                },
-                true},
+      E_("plc.word_order", plc.server.handshake.word_order,
+         "32-bit word order on the wire: abcd (high word first) | cdab", plc::WordOrderName,
+         plc::ParseWordOrder, "abcd|cdab"),
+      E_("plc.orientation", plc.server.handshake.orientation,
+         "orientation in the pose slots: zyx_kuka_abc | xyz_fixed | quaternion",
+         EulerConventionName, ParseEulerConvention, "zyx_kuka_abc|xyz_fixed|quaternion"),
+      E_("plc.frame", plc.server.handshake.frame,
+         "frame of the poses: robot_base (needs detect.calibration) | sensor", plc::FrameName,
+         ParseBridgeFrame, "robot_base|sensor"),
       S_("plc.push", plc.push,
          "push mode: HOST:PORT of the PLC's Modbus server to write results into; empty = off"),
       I_("plc.push_unit_id", plc.push_client.unit_id, "push mode: Modbus unit id of the PLC, 0..255"),
