@@ -6,8 +6,6 @@
 //   bench_service_load [--clients 1,4,8] [--seconds 20] [--profiles 1200] [--inline]
 //                      [--workers 1]
 
-#include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -29,6 +27,7 @@
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "stevedore/v1/service.grpc.pb.h"
+#include "tests/service/daemon.hpp"
 #include "vision/detect.hpp"
 
 namespace {
@@ -52,33 +51,15 @@ long RssKb(pid_t pid, const char* key) {
   return 0;
 }
 
-struct Daemon {
-  pid_t pid = -1;
-  int port = 0;
-  std::filesystem::path dir;
-};
-
-Daemon StartDaemon(int workers, int queue_depth) {
-  Daemon d;
-  d.dir = std::filesystem::temp_directory_path() / ("stevedore_load_" + std::to_string(getpid()));
-  std::filesystem::create_directories(d.dir);
-  const std::string cfg = (d.dir / "cell.yaml").string();
-  std::ofstream(cfg) << "server:\n  workers: " << workers << "\n  queue_depth: " << queue_depth
-                     << "\nlog_level: \"warning\"\n";
-  const std::string ready = (d.dir / "port").string();
-  d.pid = fork();
-  if (d.pid == 0) {
-    const std::string bin = std::string(STEVEDORE_BINARY_DIR) + "/apps/stevedored/stevedored";
-    execl(bin.c_str(), bin.c_str(), "--config", cfg.c_str(), "--listen", "127.0.0.1:0",
-          "--ready-file", ready.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  for (int i = 0; i < 3000 && d.port == 0; ++i) {
-    std::ifstream in(ready);
-    in >> d.port;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return d;
+// The daemon as the service tests start it (tests/service/daemon.hpp): a real stevedored on
+// 127.0.0.1:0 with a cell config; RSS is read from /proc of its pid.
+std::unique_ptr<testing::Daemon> StartDaemon(int workers, int queue_depth) {
+  const auto dir = std::filesystem::temp_directory_path() / ("stevedore_load_" + std::to_string(getpid()));
+  std::ostringstream yaml;
+  yaml << "server:\n  workers: " << workers << "\n  queue_depth: " << queue_depth
+       << "\nlog_level: \"warning\"\n";
+  return std::make_unique<testing::Daemon>(
+      std::vector<std::string>{"--config", testing::WriteConfig(dir, "cell.yaml", yaml.str())});
 }
 
 }  // namespace
@@ -128,12 +109,13 @@ int main(int argc, char** argv) {
               "| busy | RSS first/last quarter [MB] | peak RSS [MB] |\n|---|---|---|---|---|---|---|---|---|---|\n");
 
   const int max_clients = *std::max_element(clients.begin(), clients.end());
-  Daemon d = StartDaemon(workers, max_clients);
-  if (d.port == 0) {
+  const auto daemon = StartDaemon(workers, max_clients);
+  const testing::Daemon& d = *daemon;
+  if (!d.running()) {
     std::fprintf(stderr, "stevedored did not start\n");
     return 1;
   }
-  const std::string address = "127.0.0.1:" + std::to_string(d.port);
+  const std::string address = d.address();
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(-1);
   args.SetMaxSendMessageSize(256 << 20);
@@ -161,7 +143,7 @@ int main(int argc, char** argv) {
     std::vector<long> rss;
     std::thread sampler([&] {
       while (!stop) {
-        rss.push_back(RssKb(d.pid, "VmRSS:"));
+        rss.push_back(RssKb(d.pid(), "VmRSS:"));
         std::this_thread::sleep_for(std::chrono::milliseconds(200));
       }
     });
@@ -199,13 +181,12 @@ int main(int argc, char** argv) {
     std::printf("| %d | %s | %zu | %.2f | %.0f | %.0f | %.2f | %d | %.0f / %.0f | %.0f |\n", n,
                 inline_scan ? "inline" : "upload", latencies.size(), latencies.size() / elapsed, p50,
                 Percentile(latencies, 0.99), p50 / ref, busy.load(), first / 1024.0, last / 1024.0,
-                RssKb(d.pid, "VmHWM:") / 1024.0);
+                RssKb(d.pid(), "VmHWM:") / 1024.0);
     if (errors > 0) std::printf("  %d requests failed with other errors\n", errors.load());
     std::fflush(stdout);
   }
-  kill(d.pid, SIGTERM);
-  int status = 0;
-  waitpid(d.pid, &status, 0);
-  std::filesystem::remove_all(d.dir);
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : 1;
+  const int code = daemon->Stop();
+  std::filesystem::remove_all(std::filesystem::temp_directory_path() /
+                              ("stevedore_load_" + std::to_string(getpid())));
+  return code == 0 ? 0 : 1;
 }
