@@ -9,6 +9,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <string>
+#include <vector>
 
 #include "vision/detect.hpp"
 #include "vision/status.hpp"
@@ -22,7 +23,15 @@ Status ApplyDetectYaml(const YAML::Node& detect,
                        DetectParams& params,
                        const std::string& path_prefix = "detect");
 
-/// Reads a cell YAML file and applies its `detect:` mapping (absent: nothing changes), then
+/// The cell YAML's `catalogue:` list, `- {name, width_m, height_m, depth_m, tolerance_m}`
+/// (tolerance_m optional), replacing `catalogue`; null = empty. Errors name `origin`, the line
+/// and the entry: "cell.yaml:5: catalogue[0].width: unknown field (...)". Values are not
+/// range-checked here (ValidateCatalogue, DetectParams::Validate).
+Status ApplyCatalogueYaml(const YAML::Node& node,
+                          const std::string& origin,
+                          std::vector<BoxCatalogueEntry>& catalogue);
+
+/// Reads a cell YAML file and applies its `detect:` mapping and `catalogue:` list (absent: nothing changes), then
 /// validates. Errors start with the file name.
 Status ApplyCellYamlFile(const std::string& path, DetectParams& params);
 

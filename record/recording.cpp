@@ -149,10 +149,19 @@ Status WriteFrames(const CycleRecord& cycle, Sink sink) {
   FrameWriter w(std::move(sink));
   if (Status s = w.FileHeader(); !s.ok()) return s;
   if (Status s = w.Frame(FrameType::kHeader, header.SerializeAsString()); !s.ok()) return s;
-  if (!cycle.config_yaml.empty() || !cycle.detect_params.empty() || !cycle.parameter_set.empty()) {
+  if (!cycle.config_yaml.empty() || !cycle.detect_params.empty() || !cycle.parameter_set.empty() ||
+      !cycle.catalogue.empty()) {
     v1::RecordingConfig config;
     config.set_cell_yaml(cycle.config_yaml);
     for (const std::string& p : cycle.detect_params) config.add_detect_params(p);
+    for (const BoxCatalogueEntry& e : cycle.catalogue) {
+      v1::CatalogueEntry* c = config.add_catalogue();
+      c->set_name(e.name);
+      c->set_width_m(e.width_m);
+      c->set_height_m(e.height_m);
+      c->set_depth_m(e.depth_m);
+      c->set_tolerance_m(e.tolerance_m);
+    }
     config.set_parameter_set(cycle.parameter_set);
     if (Status s = w.Frame(FrameType::kConfig, config.SerializeAsString()); !s.ok()) return s;
   }
@@ -211,6 +220,18 @@ std::string SoftwareVersion() {
          google::protobuf::internal::VersionString(GOOGLE_PROTOBUF_VERSION) + ")";
 }
 
+Expected<DetectParams> StoredParams(const CycleRecord& cycle) {
+  DetectParams p;
+  if (Status s = ApplyDetectOverrides(p, cycle.detect_params); !s.ok()) {
+    return Status(s.code(), "stored parameters: " + s.message());
+  }
+  p.catalogue = cycle.catalogue;
+  if (Status s = ValidateCatalogue(p.catalogue); !s.ok()) {
+    return Status(s.code(), "stored catalogue: " + s.message());
+  }
+  return p;
+}
+
 CycleRecord MakeCycle(std::shared_ptr<const Scan> scan,
                       const DetectParams& params,
                       v1::DetectResult result,
@@ -223,6 +244,7 @@ CycleRecord MakeCycle(std::shared_ptr<const Scan> scan,
   c.native_scan = std::move(scan);
   for (const DetectParamInfo& p : ListDetectParams(params))
     c.detect_params.push_back(p.name + "=" + p.value);
+  c.catalogue = params.catalogue;
   c.config_yaml = std::move(config_yaml);
   c.parameter_set = parameter_set.empty() ? result.parameter_set() : std::move(parameter_set);
   c.has_result = true;
@@ -365,6 +387,10 @@ Expected<CycleRecord> ParseRecording(const std::string& bytes,
         if (s.ok()) {
           out.config_yaml = config.cell_yaml();
           out.detect_params.assign(config.detect_params().begin(), config.detect_params().end());
+          for (const v1::CatalogueEntry& c : config.catalogue()) {
+            out.catalogue.push_back(
+                {c.name(), c.width_m(), c.height_m(), c.depth_m(), c.tolerance_m()});
+          }
           out.parameter_set = config.parameter_set();
         }
         break;

@@ -54,6 +54,7 @@ struct CycleRecord {
   v1::RawTelegrams raw;
   std::string config_yaml;
   std::vector<std::string> detect_params;  ///< "stage.field=value", all of ListDetectParams
+  std::vector<BoxCatalogueEntry> catalogue;  ///< DetectParams::catalogue (a list: not above)
   std::string parameter_set;
   bool has_result = false;
   v1::DetectResult result;
@@ -61,6 +62,10 @@ struct CycleRecord {
 
   bool has_scan() const { return scan.rows() * scan.cols() > 0 || native_scan != nullptr; }
 };
+
+/// The detection parameters a recording was made with: the code's defaults, then every stored
+/// "stage.field=value", then the stored catalogue. INVALID_ARGUMENT naming the bad entry.
+Expected<DetectParams> StoredParams(const CycleRecord& cycle);
 
 /// The cycle the service records after a detection: the header's source, sequence and
 /// result id from `result`, every parameter of `params` (ListDetectParams), the scan handed over

@@ -10,6 +10,7 @@
 
 #include "vision/detect_params.hpp"
 #include "plc/codec.hpp"
+#include "record/detect_yaml.hpp"
 #include "vision/pose/orientation.hpp"
 
 namespace stevedore::service {
@@ -505,44 +506,7 @@ Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig&
     if (path == "parameter_sets" && node.IsNull()) return {};
     if (path == "catalogue") {
       // A list of {name, width_m, height_m, depth_m, tolerance_m}; replaces the running one.
-      if (node.IsNull()) {
-        next.detect.catalogue.clear();
-        return {};
-      }
-      if (!node.IsSequence()) {
-        return InvalidArgument(where + "catalogue: expected a list of {name, width_m, height_m, depth_m, tolerance_m}");
-      }
-      std::vector<BoxCatalogueEntry> entries;
-      for (size_t k = 0; k < node.size(); ++k) {
-        const YAML::Node item = node[k];
-        const std::string field = "catalogue[" + std::to_string(k) + "]";
-        if (!item.IsMap()) return InvalidArgument(Where(origin, item) + field + ": expected a mapping");
-        BoxCatalogueEntry e;
-        for (const auto& kv : item) {
-          const std::string key = kv.first.as<std::string>();
-          const std::string name = field + "." + key;
-          if (!kv.second.IsScalar()) return InvalidArgument(Where(origin, kv.second) + name + ": expected a single value");
-          const std::string text = kv.second.Scalar();
-          Status st;
-          if (key == "name") {
-            e.name = text;
-          } else if (key == "width_m") {
-            st = SetDouble(name, text, e.width_m);
-          } else if (key == "height_m") {
-            st = SetDouble(name, text, e.height_m);
-          } else if (key == "depth_m") {
-            st = SetDouble(name, text, e.depth_m);
-          } else if (key == "tolerance_m") {
-            st = SetDouble(name, text, e.tolerance_m);
-          } else {
-            st = InvalidArgument(name + ": unknown field (name, width_m, height_m, depth_m, tolerance_m)");
-          }
-          if (!st.ok()) return Status(st.code(), Where(origin, kv.second) + st.message());
-        }
-        entries.push_back(std::move(e));
-      }
-      next.detect.catalogue = std::move(entries);
-      return {};
+      return record::ApplyCatalogueYaml(node, origin, next.detect.catalogue);
     }
     if (!node.IsScalar()) {
       return InvalidArgument(where + path + ": expected a single value");

@@ -90,14 +90,11 @@ Status WriteDetectRecording(const std::string& out,
                             const Scan& scan,
                             const DetectParams& params,
                             const Detection& det) {
-  record::CycleRecord cycle;
-  cycle.header.set_source("cli:detect " + input);
-  wire::ScanToProto(scan, &cycle.scan);
-  for (const DetectParamInfo& p : ListDetectParams(params))
-    cycle.detect_params.push_back(p.name + "=" + p.value);
-  cycle.has_result = true;
-  wire::DetectionToProto(det, scan, {}, &cycle.result);
-  cycle.result.set_source(cycle.header.source());
+  v1::DetectResult result;
+  wire::DetectionToProto(det, scan, {}, &result);
+  result.set_source("cli:detect " + input);
+  record::CycleRecord cycle =
+      record::MakeCycle(std::make_shared<const Scan>(scan), params, std::move(result));
   const auto truth = std::filesystem::path(input).parent_path() / "ground_truth.json";
   if (std::filesystem::exists(truth)) {
     std::ifstream in(truth, std::ios::binary);

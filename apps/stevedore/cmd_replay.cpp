@@ -258,10 +258,11 @@ struct Options {
 Expected<DetectParams> ParamsFor(const Options& opt, const record::CycleRecord* rec) {
   // A recording stores every parameter: they start from the code's defaults, not --params.
   const bool stored = rec && !rec->detect_params.empty();
-  DetectParams p = stored ? DetectParams() : opt.base;
+  DetectParams p = opt.base;
   if (stored) {
-    if (Status s = ApplyDetectOverrides(p, rec->detect_params); !s.ok())
-      return Status(s.code(), "stored parameters: " + s.message());
+    auto sp = record::StoredParams(*rec);
+    if (!sp) return sp.status();
+    p = std::move(*sp);
   }
   if (opt.config)
     if (Status s = record::ApplyCellYamlFile(*opt.config, p); !s.ok()) return s;

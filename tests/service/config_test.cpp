@@ -14,14 +14,16 @@ namespace {
 using ::testing::HasSubstr;
 
 TEST(CellConfig, DefaultsValidate) {
-  EXPECT_TRUE(CellConfig{}.Validate().ok());
-  EXPECT_TRUE(CheckConfig(CellConfig{}).empty());
+  const CellConfig defaults;  // named: GCC 12 warns falsely (-Wmaybe-uninitialized) on temporaries
+  EXPECT_TRUE(defaults.Validate().ok());
+  EXPECT_TRUE(CheckConfig(defaults).empty());
 }
 
 TEST(CellConfig, YamlRoundTripsEveryField) {
   CellConfig c;
   ASSERT_TRUE(ApplyYaml(ToYaml(c), "default", c).ok());
-  EXPECT_EQ(ToYaml(c), ToYaml(CellConfig{}));
+  const CellConfig defaults;
+  EXPECT_EQ(ToYaml(c), ToYaml(defaults));
   // Change something in every section, write, read back onto defaults: identical.
   c.server.workers = 2;
   c.server.tls.cert_pem = "/etc/stevedore/server.pem";
@@ -155,7 +157,8 @@ TEST(CellConfig, ExampleConfigIsCurrentAndLoads) {
   std::ifstream in(path);
   std::stringstream text;
   text << in.rdbuf();
-  EXPECT_EQ(text.str(), ToYaml(CellConfig{}))
+  const CellConfig defaults;
+  EXPECT_EQ(text.str(), ToYaml(defaults))
       << "regenerate: build/apps/stevedored/stevedored --print-default-config > "
          "deploy/cell.example.yaml";
 }
