@@ -203,6 +203,12 @@ detect:
     min_side_m: 0.08
     # double; default 0.7
     min_fill: 0.7
+    # double; default 0.3
+    split_min_gap: 0.3
+    # double; default 0.005
+    split_band_m: 0.005
+    # double; default 0.7
+    split_any_gap_below_fill: 0.7
     # double; default 1
     small_sigma_k: 1
     # double; default 0.5

@@ -170,26 +170,34 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   const Eigen::Matrix3d R_sp = det.frame.T_sensor_pile.linear();
   const Eigen::Vector3d pile_x = R_sp.col(0), pile_y = R_sp.col(1), pile_n = R_sp.col(2);
   const BoxGeometryParams& g = params.geometry;
-  // Per accepted box: all its points (rounded edges and veil included: the robust plane and the
+  // Per segment, on all cores (one task a segment; the results are assembled in segment order,
+  // so they do not depend on the thread count): the box or why it was rejected, and for an
+  // accepted box all its points (rounded edges and veil included: the robust plane and the
   // rectangle band deal with them) and its PCA plane, the start of the refinement.
-  std::vector<std::vector<Eigen::Vector3d>> box_points;
-  std::vector<Plane> box_planes;
-  for (const ImageSegment& seg : det.post.segments) {
-    const auto& idx = members[static_cast<size_t>(seg.label)];
+  struct Candidate {
+    bool accepted = false;
+    DetectedBox box;
     RejectedCandidate rej;
+    std::vector<Eigen::Vector3d> all_pts;
+    Plane start;
+  };
+  std::vector<Candidate> candidates(det.post.segments.size());
+  ParallelTasks(candidates.size(), params.normals.threads, [&](size_t k) {
+    const ImageSegment& seg = det.post.segments[k];
+    Candidate& cand = candidates[k];
+    const auto& idx = members[static_cast<size_t>(seg.label)];
+    RejectedCandidate& rej = cand.rej;
     rej.image_label = seg.label;
     rej.num_points = static_cast<int>(idx.size());
     if (static_cast<int>(idx.size()) < g.min_points) {
       rej.reason = "too few points (" + std::to_string(idx.size()) + " < " +
                    std::to_string(g.min_points) + ")";
-      det.rejected.push_back(rej);
-      continue;
+      return;
     }
     std::vector<Eigen::Vector3d> pts;
     pts.reserve(idx.size());
     for (uint32_t i : idx) pts.push_back((*scan.points)[i].getVector3fMap().cast<double>());
-    std::vector<Eigen::Vector3d> all_pts =
-        params.refine.enabled ? pts : std::vector<Eigen::Vector3d>{};
+    if (params.refine.enabled) cand.all_pts = pts;
     // Plane by PCA, then again without the points beyond 3 sigma (rounded edges, veil).
     double rmse = 0;
     auto plane = FitPlane(pts, &rmse);
@@ -206,22 +214,19 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     rej.center = centroid;
     if (!plane) {
       rej.reason = "degenerate points";
-      det.rejected.push_back(rej);
-      continue;
+      return;
     }
     Eigen::Vector3d n = plane->normal;
     if (n.dot(pile_n) < 0) n = -n;
     const double tilt = std::acos(std::clamp(n.dot(pile_n), -1.0, 1.0)) * 180 / M_PI;
     if (tilt > g.max_tilt_deg) {
       rej.reason = "not a front face (tilt " + std::to_string(static_cast<int>(tilt)) + " deg)";
-      det.rejected.push_back(rej);
-      continue;
+      return;
     }
     if (rmse > g.max_plane_rmse_m) {
       rej.reason =
           "not flat (plane RMSE " + std::to_string(rmse * 1000).substr(0, 4) + " mm): a sack?";
-      det.rejected.push_back(rej);
-      continue;
+      return;
     }
     // In-plane axes from the region's rectangle: image x = pile u, image y = -pile v.
     const double ang = seg.rotated.angle * M_PI / 180;
@@ -238,7 +243,7 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
       px.push_back((p - centroid).dot(x_axis)), py.push_back((p - centroid).dot(y_axis));
     const auto [x0, x1] = RobustExtent(px, g.extent_bin_m, g.extent_min_share);
     const auto [y0, y1] = RobustExtent(py, g.extent_bin_m, g.extent_min_share);
-    DetectedBox box;
+    DetectedBox& box = cand.box;
     box.width = x1 - x0;
     box.height = y1 - y0;
     box.center = centroid + 0.5 * (x0 + x1) * x_axis + 0.5 * (y0 + y1) * y_axis;
@@ -249,8 +254,7 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
                    std::to_string(box.height).substr(0, 5) + " m outside [" +
                    std::to_string(g.min_size_m).substr(0, 4) + ", " +
                    std::to_string(g.max_size_m).substr(0, 4) + "]";
-      det.rejected.push_back(rej);
-      continue;
+      return;
     }
     box.normal = n;
     box.x_axis = x_axis;
@@ -273,11 +277,20 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     box.first_width = box.width;
     box.first_height = box.height;
     box.quaternion_wxyz = QuaternionWxyzFromRotation(R_sb);
-    det.boxes.push_back(box);
-    box_points.push_back(std::move(all_pts));
-    Plane start = *plane;
-    if (start.normal.dot(n) < 0) start.normal = -start.normal, start.d = -start.d;
-    box_planes.push_back(start);
+    cand.start = *plane;
+    if (cand.start.normal.dot(n) < 0) cand.start.normal = -cand.start.normal, cand.start.d = -cand.start.d;
+    cand.accepted = true;
+  });
+  std::vector<std::vector<Eigen::Vector3d>> box_points;
+  std::vector<Plane> box_planes;
+  for (Candidate& cand : candidates) {
+    if (!cand.accepted) {
+      det.rejected.push_back(std::move(cand.rej));
+      continue;
+    }
+    det.boxes.push_back(std::move(cand.box));
+    box_points.push_back(std::move(cand.all_pts));
+    box_planes.push_back(cand.start);
   }
   det.timing_ms["geometry"] = MsSince(t_geom);
 
@@ -287,9 +300,8 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     const PoseRefineParams& rp = params.refine;
     std::vector<FaceRefineResult> refined(det.boxes.size());
     if (rp.enabled)
-      ParallelBlocks(det.boxes.size(), rp.threads, [&](size_t b, size_t e) {
-        for (size_t k = b; k < e; ++k)
-          refined[k] = RefineFace(box_points[k], box_planes[k], det.frame.T_sensor_pile, rp);
+      ParallelTasks(det.boxes.size(), rp.threads, [&](size_t k) {
+        refined[k] = RefineFace(box_points[k], box_planes[k], det.frame.T_sensor_pile, rp);
       });
     std::vector<DetectedBox> kept;
     for (size_t k = 0; k < det.boxes.size(); ++k) {

@@ -22,6 +22,9 @@ Status PostProcessParams::Validate() const {
   if (Status s = unit(min_fill, "min_fill"); !s.ok()) return s;
   if (Status s = unit(overlap_iou, "overlap_iou"); !s.ok()) return s;
   if (!(min_side_m >= 0)) return OutOfRange("postprocess.min_side_m must be >= 0");
+  if (Status s = unit(split_min_gap, "split_min_gap"); !s.ok()) return s;
+  if (Status s = unit(split_any_gap_below_fill, "split_any_gap_below_fill"); !s.ok()) return s;
+  if (!(split_band_m >= 0)) return OutOfRange("postprocess.split_band_m must be >= 0");
   if (!(small_sigma_k >= 0)) return OutOfRange("postprocess.small_sigma_k must be >= 0");
   if (!(merge_distance_fraction >= 0))
     return OutOfRange("postprocess.merge_distance_fraction must be >= 0");
@@ -194,6 +197,171 @@ double UnionFill(const Region& a, const Region& b) {
   return area > 0 ? std::min(1.0, (a.area + b.area) / area) : 0.0;
 }
 
+/// Rectangularity of a set of pixels: count / area of their minimum rectangle (pixel extents).
+double PixelFill(const std::vector<cv::Point>& pts) {
+  if (pts.size() < 3) return 0;
+  std::vector<cv::Point> hull;
+  cv::convexHull(pts, hull);
+  const cv::RotatedRect rr = cv::minAreaRect(hull);
+  const double area = (rr.size.width + 1.0) * (rr.size.height + 1.0);
+  return area > 0 ? std::min(1.0, static_cast<double>(pts.size()) / area) : 0.0;
+}
+
+double ShortSide(const std::vector<cv::Point>& pts) {
+  std::vector<cv::Point> hull;
+  cv::convexHull(pts, hull);
+  const cv::RotatedRect rr = cv::minAreaRect(hull);
+  return std::min(rr.size.width, rr.size.height) + 1.0;
+}
+
+/// The best straight cut through a region: in the frame of its minimum rectangle, the row or
+/// column (at least min_part px from either end) with the largest share of positions that are
+/// not region across +-band px. Returns false when no cut reaches min_gap or a part would be
+/// too thin or not rectangular; else fills the two parts.
+bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, double min_part,
+                 double min_fill, double any_gap_below_fill, std::vector<cv::Point>& a,
+                 std::vector<cv::Point>& b) {
+  if (pts.size() < 16) return false;
+  std::vector<cv::Point> hull;
+  cv::convexHull(pts, hull);
+  const cv::RotatedRect rr = cv::minAreaRect(hull);
+  const double whole_fill =
+      static_cast<double>(pts.size()) / ((rr.size.width + 1.0) * (rr.size.height + 1.0));
+  // The cut is searched in the frame of the minimum rectangle and in the image frame (the pile
+  // frame: cartons stand on the floor; an L's minimum rectangle can be tilted).
+  const cv::Point2f center = rr.center;
+  struct Cut {
+    double gap = 0;
+    int pos = -1, x0 = 0, y0 = 0;
+    bool horizontal = true;
+    std::vector<cv::Point> local;
+  };
+  auto search = [&](double angle_deg) {
+    Cut cut;
+    const double ang = angle_deg * M_PI / 180;
+    const double ca = std::cos(ang), sa = std::sin(ang);
+    // Rectangle frame: (x, y) rotated by -angle about the rectangle centre, on a pixel grid.
+    std::vector<cv::Point> local(pts.size());
+    int x0 = INT32_MAX, x1 = INT32_MIN, y0 = INT32_MAX, y1 = INT32_MIN;
+    for (size_t k = 0; k < pts.size(); ++k) {
+      const double dx = pts[k].x - center.x, dy = pts[k].y - center.y;
+      const int lx = static_cast<int>(std::lround(ca * dx + sa * dy));
+      const int ly = static_cast<int>(std::lround(-sa * dx + ca * dy));
+      local[k] = {lx, ly};
+      x0 = std::min(x0, lx), x1 = std::max(x1, lx), y0 = std::min(y0, ly), y1 = std::max(y1, ly);
+    }
+    const int w = x1 - x0 + 1, h = y1 - y0 + 1;
+    if (std::max(w, h) < 2 * min_part) return cut;
+    cv::Mat1b m(h, w, uint8_t{0});
+    for (const cv::Point& q : local) m(q.y - y0, q.x - x0) = 1;
+    // Rotation to the grid leaves single-pixel holes: close them so they do not count as gaps.
+    cv::morphologyEx(m, m, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+    cv::Mat1b across_rows, across_cols;  // region over +-band across a horizontal / vertical cut
+    cv::erode(m, across_rows, cv::getStructuringElement(cv::MORPH_RECT, {1, 2 * band + 1}), {-1, -1},
+              1, cv::BORDER_CONSTANT, 0);
+    cv::erode(m, across_cols, cv::getStructuringElement(cv::MORPH_RECT, {2 * band + 1, 1}), {-1, -1},
+              1, cv::BORDER_CONSTANT, 0);
+    // A cut position is a gap when the region does not span +-band across it. A kept region
+    // (rectangular enough) counts only slits: gaps with region on both sides within `reach`
+    // (a groove, not a notch left by occlusion); a region less rectangular than that counts
+    // every gap (the missing quarter of an L of three cartons).
+    const bool slits_only = whole_fill >= any_gap_below_fill;
+    const int reach = band + static_cast<int>(std::ceil(0.5 * min_part));
+    cv::Mat1i down(h + 1, w, 0), right(h, w + 1, 0);  // prefix counts along columns / rows
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        down(y + 1, x) = down(y, x) + m(y, x);
+        right(y, x + 1) = right(y, x) + m(y, x);
+      }
+    auto span_v = [&](int x, int ya, int yb) {  // region pixels in rows [ya, yb) of column x
+      ya = std::clamp(ya, 0, h), yb = std::clamp(yb, 0, h);
+      return yb > ya ? down(yb, x) - down(ya, x) : 0;
+    };
+    auto span_h = [&](int y, int xa, int xb) {
+      xa = std::clamp(xa, 0, w), xb = std::clamp(xb, 0, w);
+      return xb > xa ? right(y, xb) - right(y, xa) : 0;
+    };
+    double best_gap = 0;
+    int best_pos = -1, best_end = -1;
+    bool best_horizontal = true;
+    const int part = static_cast<int>(std::ceil(min_part));
+    for (int y = part; y < h - part; ++y) {
+      int gaps = 0;
+      for (int x = 0; x < w; ++x)
+        if (!across_rows(y, x) && (!slits_only || (span_v(x, y - reach, y - band) > 0 &&
+                                                   span_v(x, y + band + 1, y + reach + 1) > 0)))
+          ++gaps;
+      const double gap = gaps / static_cast<double>(w);
+      if (gap > best_gap) best_gap = gap, best_pos = y, best_horizontal = true, best_end = y;
+      else if (gap == best_gap && best_horizontal && best_end == y - 1) best_end = y;
+    }
+    for (int x = part; x < w - part; ++x) {
+      int gaps = 0;
+      for (int y = 0; y < h; ++y)
+        if (!across_cols(y, x) && (!slits_only || (span_h(y, x - reach, x - band) > 0 &&
+                                                   span_h(y, x + band + 1, x + reach + 1) > 0)))
+          ++gaps;
+      const double gap = gaps / static_cast<double>(h);
+      if (gap > best_gap) best_gap = gap, best_pos = x, best_horizontal = false, best_end = x;
+      else if (gap == best_gap && !best_horizontal && best_end == x - 1) best_end = x;
+    }
+    best_pos = (best_pos + best_end) / 2;  // the middle of the widest gap, not its first edge
+    cut.gap = best_gap, cut.pos = best_pos, cut.horizontal = best_horizontal;
+    cut.x0 = x0, cut.y0 = y0;
+    cut.local = std::move(local);
+    return cut;
+  };
+  Cut best = search(rr.angle);
+  if (std::abs(std::remainder(rr.angle, 90.0)) > 0.5)
+    if (Cut axis = search(0.0); axis.gap > best.gap) best = std::move(axis);
+  if (best.pos < 0 || best.gap < min_gap) return false;
+  a.clear(), b.clear();
+  for (size_t k = 0; k < pts.size(); ++k) {
+    const int v = best.horizontal ? best.local[k].y - best.y0 : best.local[k].x - best.x0;
+    (v < best.pos ? a : b).push_back(pts[k]);
+  }
+  if (a.size() < 16 || b.size() < 16) return false;
+  if (ShortSide(a) < min_part || ShortSide(b) < min_part) return false;
+  return PixelFill(a) >= min_fill && PixelFill(b) >= min_fill;
+}
+
+/// Splits every region of `labels` along slits (SplitRegion), recursively (an L of three
+/// cartons takes two cuts), giving the new parts fresh labels. Returns the number of cuts.
+int SplitAlongSlits(cv::Mat1i& labels, double pixel_m, const PostProcessParams& params) {
+  if (params.split_min_gap >= 1) return 0;
+  int max_label = 0;
+  for (int r = 0; r < labels.rows; ++r)
+    for (int c = 0; c < labels.cols; ++c) max_label = std::max(max_label, labels(r, c));
+  std::vector<std::vector<cv::Point>> pixels(static_cast<size_t>(max_label) + 1);
+  for (int r = 0; r < labels.rows; ++r)
+    for (int c = 0; c < labels.cols; ++c)
+      if (labels(r, c) > 0) pixels[static_cast<size_t>(labels(r, c))].push_back({c, r});
+  const int band = std::max(1, static_cast<int>(std::lround(params.split_band_m / pixel_m)));
+  const double min_part = params.min_side_m / pixel_m;
+  int cuts = 0;
+  struct Work {
+    int label, depth;
+  };
+  std::vector<Work> work;
+  for (int l = 1; l <= max_label; ++l)
+    if (!pixels[static_cast<size_t>(l)].empty()) work.push_back({l, 0});
+  while (!work.empty()) {
+    const Work w = work.back();
+    work.pop_back();
+    std::vector<cv::Point> a, b;
+    if (!SplitRegion(pixels[static_cast<size_t>(w.label)], params.split_min_gap, band, min_part,
+                     params.min_fill, params.split_any_gap_below_fill, a, b))
+      continue;
+    const int fresh = ++max_label;
+    for (const cv::Point& q : b) labels(q.y, q.x) = fresh;
+    pixels[static_cast<size_t>(w.label)] = std::move(a);
+    pixels.push_back(std::move(b));
+    ++cuts;
+    if (w.depth < 3) work.push_back({w.label, w.depth + 1}), work.push_back({fresh, w.depth + 1});
+  }
+  return cuts;
+}
+
 PostProcessResult Evidence(const WatershedResult& ws,
                            const ZNormalImage& image,
                            const PostProcessParams& params) {
@@ -235,6 +403,7 @@ PostProcessResult Evidence(const WatershedResult& ws,
   }
   std::set<int> none;
   cv::Mat1i merged = Relabel(labels, parent, none);
+  out.split = SplitAlongSlits(merged, image.pixel_size_m, params);
   // Drop what cannot be a carton face.
   const double min_side_px = params.min_side_m / image.pixel_size_m;
   std::vector<int> keep_parent(1, 0);

@@ -7,7 +7,8 @@
 // sharing the overlap half/half without growing either.
 // kEvidence (default): merge two touching regions only when the line between them shows no
 // edge in the thresholded z-normal image and their union is a rectangle; drop regions that
-// are too small, too thin or not rectangular. No area statistics, so mixed sizes are safe.
+// are too small, too thin or not rectangular; before the drop, split regions along straight
+// cuts that are mostly not region (a partly visible groove; the inner corner of an L). No area statistics, so mixed sizes are safe.
 
 #include <opencv2/core.hpp>
 #include <vector>
@@ -26,6 +27,19 @@ struct PostProcessParams {
   double merge_min_fill = 0.85;         ///< and the union fills its rotated rectangle this well
   double min_side_m = 0.08;             ///< regions narrower than this are dropped [m]
   double min_fill = 0.70;               ///< regions filling less of their rectangle are dropped
+  /// Split a region along a straight cut (parallel to a side of its rectangle) when at least
+  /// this share of the cut is not the region: the partly visible groove of two touching
+  /// cartons, or the inner corner of an L of three. Both parts must be >= min_side_m and
+  /// fill >= min_fill. 1 = never split. Ours, measured on 33 simulator scans: 0.3 (inside a
+  /// single face the largest share is < 0.1).
+  double split_min_gap = 0.30;
+  /// Regions filling less of their rectangle than this count every gap on a cut, not only
+  /// slits with the region on both sides (the missing quarter of an L of three faces). Ours,
+  /// measured: 0.70 (= min_fill: only regions that would be dropped); 0.80 also cut an
+  /// occluded carton of mixed_sizes seed 2 in two (F1 0.918 -> 0.871).
+  double split_any_gap_below_fill = 0.70;
+  double split_band_m = 0.005;  ///< a cut position counts as region only if region pixels
+                                ///< span +- this across the cut [m] (ours: rotated cartons)
   // kThesis
   double small_sigma_k = 1.0;            ///< too small: area < mean - k sigma
   double merge_distance_fraction = 0.5;  ///< merge if centre distance < this x mean distance
@@ -38,7 +52,7 @@ struct PostProcessResult {
   cv::Mat1i labels;  ///< final regions 1..N (0 = none)
   std::vector<ImageSegment> segments;
   std::vector<cv::Rect> thesis_rects;  ///< kThesis: the pruned rectangles, by segment
-  int merged = 0, dropped = 0;
+  int merged = 0, dropped = 0, split = 0;
   double elapsed_ms = 0;
 };
 

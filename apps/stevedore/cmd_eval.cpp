@@ -62,6 +62,43 @@ struct PoseErrors {
   }
 };
 
+/// Why a scan scored below 1: the required boxes no detection covers at IoU >= iou and the
+/// detections that cover no box at IoU >= iou, each with its best partner, in the pile frame
+/// (u to the right, v up, metres).
+void Explain(const std::vector<FaceRectangle>& faces,
+             const std::vector<ReferenceBox>& refs,
+             const Eigen::Isometry3d& T,
+             double iou) {
+  auto where = [&](const FaceRectangle& f) {
+    const Eigen::Vector3d q = T.inverse() * f.center;
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%.3f x %.3f m at u %+.3f v %+.3f", f.width, f.height, q.x(),
+                  q.y());
+    return std::string(buf);
+  };
+  for (const ReferenceBox& r : refs) {
+    if (!r.required) continue;
+    double best = 0;
+    int best_k = -1;
+    for (size_t k = 0; k < faces.size(); ++k)
+      if (const double v = FaceIoU(faces[k], r.face, T); v > best) best = v, best_k = static_cast<int>(k);
+    if (best >= iou) continue;
+    std::printf("  miss: box %d, %s; best IoU %.2f%s%s\n", r.id, where(r.face).c_str(), best,
+                best_k >= 0 ? " with detection " : "",
+                best_k >= 0 ? where(faces[static_cast<size_t>(best_k)]).c_str() : "");
+  }
+  for (const FaceRectangle& f : faces) {
+    double best = 0;
+    int best_j = -1;
+    for (size_t j = 0; j < refs.size(); ++j)
+      if (const double v = FaceIoU(f, refs[j].face, T); v > best) best = v, best_j = static_cast<int>(j);
+    if (best >= iou) continue;
+    std::printf("  extra: detection %s; best IoU %.2f%s%s\n", where(f).c_str(), best,
+                best_j >= 0 ? (refs[static_cast<size_t>(best_j)].required ? " with box " : " with optional box ") : "",
+                best_j >= 0 ? (std::to_string(refs[static_cast<size_t>(best_j)].id) + ", " + where(refs[static_cast<size_t>(best_j)].face)).c_str() : "");
+  }
+}
+
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
   const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
@@ -115,10 +152,10 @@ void PrintPoseRow(const std::string& name, const PoseErrors& p) {
 
 int RunEval(int argc, char** argv) {
   const std::string cmd = "eval";
-  Args args(argc, argv, {"help", "pose-table"});
+  Args args(argc, argv, {"help", "pose-table", "explain"});
   if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set",
-                                  "method", "pose-table", "catalogue"});
+                                  "method", "pose-table", "catalogue", "explain"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
@@ -127,11 +164,13 @@ int RunEval(int argc, char** argv) {
         "default|thesis]\n"
         "       [--set STAGE.FIELD=VALUE ...]\n"
         "                      [--profiles N] [--method watershed|SEGMENTER] [--pose-table]\n"
-        "                      [--catalogue FILE.json]\n"
+        "                      [--catalogue FILE.json] [--explain]\n"
         "Simulates each scene, detects, and scores against the ground truth: precision,\n"
         "recall and F1 at IoU 0.8 and 0.5, over/under-segmentation, geometry errors.\n"
         "--pose-table: then the pose errors of the correctly detected boxes (IoU >= 0.8),\n"
-        "refined against unrefined, per scene and over all (docs/pose-accuracy.md).\n");
+        "refined against unrefined, per scene and over all (docs/pose-accuracy.md).\n"
+        "--explain: after each scan, every required box without a detection at IoU >= 0.8\n"
+        "and every detection without a box at IoU >= 0.8, with position and size.\n");
     return kExitOk;
   }
   auto params = ParamsByName(args.GetOr("params", "default"));
@@ -144,6 +183,7 @@ int RunEval(int argc, char** argv) {
     if (Status s = params->Validate(); !s.ok()) return Fail(cmd, s);
   }
   const bool pose_table = args.Has("pose-table");
+  const bool explain = args.Has("explain");
   std::vector<std::pair<std::string, PoseErrors>> pose_rows;
   auto seed0 = args.GetInt("seed", 1);
   auto seeds = args.GetInt("seeds", 1);
@@ -200,6 +240,7 @@ int RunEval(int argc, char** argv) {
           e.strict.precision, e.strict.recall, e.strict.f1, e.loose.f1, e.over_segmented,
           e.under_segmented, e.median_center_error_m * 1000, e.median_normal_error_deg,
           e.median_size_error_m * 1000, ms);
+      if (explain) Explain(faces, refs, T, BoxEvalParams{}.iou_strict);
       std::fflush(stdout);
       f1_sum += e.strict.f1;
       f1_min = std::min(f1_min, e.strict.f1);

@@ -141,6 +141,65 @@ TEST(PostProcess, DropsThinAndNonRectangularRegions) {
   EXPECT_EQ(pp.segments[0].area_px, 100 * 100);
 }
 
+/// Post-processing of a faked watershed whose regions are `labels` (binary = labels > 0).
+PostProcessResult PostProcessLabels(const cv::Mat1i& labels) {
+  WatershedResult ws;
+  ws.labels = labels;
+  ws.binary = labels > 0;
+  ws.segments = DescribeSegments(ws.labels);
+  return PostProcess(ws, Image(labels.rows, labels.cols, {}));
+}
+
+TEST(PostProcess, SplitsTwoFacesAlongAPartlyVisibleGroove) {
+  // Two 20 x 20 cm faces side by side flooded into one region; the groove between them is
+  // seen over 60 % of its length (from the top), 3 px wide.
+  cv::Mat1i labels(140, 240, 0);
+  labels(cv::Rect(20, 20, 200, 100)).setTo(1);
+  labels(cv::Rect(119, 20, 3, 60)).setTo(0);
+  const PostProcessResult pp = PostProcessLabels(labels);
+  EXPECT_EQ(pp.split, 1);
+  ASSERT_EQ(pp.segments.size(), 2u);
+  for (const ImageSegment& s : pp.segments) EXPECT_NEAR(s.bbox.width, 100, 3);
+}
+
+TEST(PostProcess, SplitsAnLOfThreeFacesTwice) {
+  // Top-left and top-right 20 x 20 cm faces, a third below the top-right one but 6 cm further
+  // right, all in one region that fills 65 % of its rectangle (it would be dropped); each
+  // groove is seen over half its length.
+  cv::Mat1i labels(240, 280, 0);
+  labels(cv::Rect(20, 20, 200, 100)).setTo(1);
+  labels(cv::Rect(150, 120, 100, 100)).setTo(1);
+  labels(cv::Rect(119, 20, 3, 50)).setTo(0);   // TL | TR, upper half
+  labels(cv::Rect(185, 119, 35, 3)).setTo(0);  // TR / BR, half of where they meet
+  const PostProcessResult pp = PostProcessLabels(labels);
+  EXPECT_EQ(pp.split, 2);
+  ASSERT_EQ(pp.segments.size(), 3u);
+  // Each part is one face (the cut may take a row of pixels from the neighbour).
+  for (const ImageSegment& s : pp.segments) EXPECT_NEAR(s.area_px, 100 * 100, 400);
+}
+
+TEST(PostProcess, DoesNotSplitAFaceWithAnOcclusionNotchOrAShortScratch) {
+  // A 30 x 30 cm face whose corner (8 x 8 cm) is hidden, and a 20 %-long scratch: one face.
+  cv::Mat1i labels(200, 200, 0);
+  labels(cv::Rect(20, 20, 150, 150)).setTo(1);
+  labels(cv::Rect(20, 20, 40, 40)).setTo(0);
+  labels(cv::Rect(95, 140, 3, 30)).setTo(0);
+  const PostProcessResult pp = PostProcessLabels(labels);
+  EXPECT_EQ(pp.split, 0);
+  EXPECT_EQ(pp.segments.size(), 1u);
+  // The split can be switched off: the two faces of the groove test stay one region.
+  cv::Mat1i pair(140, 240, 0);
+  pair(cv::Rect(20, 20, 200, 100)).setTo(1);
+  pair(cv::Rect(119, 20, 3, 60)).setTo(0);
+  WatershedResult ws;
+  ws.labels = pair;
+  ws.binary = pair > 0;
+  ws.segments = DescribeSegments(pair);
+  PostProcessParams off;
+  off.split_min_gap = 1.0;
+  EXPECT_EQ(PostProcess(ws, Image(140, 240, {}), off).segments.size(), 1u);
+}
+
 TEST(PostProcess, ThesisMergesSmallFragmentsAndPrunesOverlapsHalfHalf) {
   WatershedResult ws;
   ws.labels = cv::Mat1i(300, 400, 0);
