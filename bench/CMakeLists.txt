@@ -8,6 +8,9 @@ stevedore_set_warnings(bench_scan_io)
 add_executable(bench_detect detect_bench.cpp)
 target_link_libraries(bench_detect PRIVATE stevedore_vision stevedore_sim pcl_features pcl_search
   benchmark::benchmark)
+# BM_DetectCommand runs the real `stevedore detect` on a PLY file, as an integrator would.
+target_compile_definitions(bench_detect PRIVATE STEVEDORE_CLI="$<TARGET_FILE:stevedore>")
+add_dependencies(bench_detect stevedore)
 stevedore_set_warnings(bench_detect)
 # The plane segmenters end to end, and methods 1-5 against PCL's own implementations.
 add_executable(bench_segmenters segmenters_bench.cpp)

@@ -1,6 +1,8 @@
-// Box detection on a full simulated LMS4000 sweep (~1 M points): the whole pipeline with
-// per-stage times, with and without the pose refinement, and our organised normals against PCL's
-// NormalEstimationOMP on the same points (the reference measured in the same run).
+// Box detection on a full simulated LMS4000 sweep (1310 profiles x 841 beams = 1.1 M cells, the
+// issue's "~1.1 M-point scan"): the whole pipeline with per-stage times, with and without the
+// pose refinement; the whole `stevedore detect FILE.ply --json` command (a process reading the
+// file, detecting, writing JSON); and our organised normals against PCL's NormalEstimationOMP
+// on the same points (the reference measured in the same run).
 //
 //   build/bench/bench_detect --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -8,11 +10,18 @@
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/search/kdtree.h>
 
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
 #include <map>
 
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "vision/detect.hpp"
+#include "vision/io/scan_io.hpp"
 #include "vision/normals.hpp"
 
 namespace {
@@ -20,8 +29,9 @@ namespace {
 const stevedore::Scan& DefaultScan() {
   static const stevedore::Scan scan = [] {
     const auto& preset = stevedore::sim::DefaultPreset();
-    auto r = stevedore::sim::Simulate(stevedore::sim::BuildScene(preset, 1),
-                                      stevedore::sim::ParamsForPreset(preset), 1);
+    stevedore::sim::SimParams sp = stevedore::sim::ParamsForPreset(preset);
+    sp.sweep.profiles = 1310;  // 1,101,710 cells
+    auto r = stevedore::sim::Simulate(stevedore::sim::BuildScene(preset, 1), sp, 1);
     return r.ok() ? r->scan : stevedore::Scan{};
   }();
   return scan;
@@ -54,6 +64,39 @@ void BM_DetectBoxesUnrefined(benchmark::State& state) {
   RunDetect(state, params);
 }
 BENCHMARK(BM_DetectBoxesUnrefined)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+
+// The command an integrator runs: a fresh process reads the binary PLY, detects and writes the
+// JSON (page faults of a new process included: ~6 us each on this VM).
+void BM_DetectCommand(benchmark::State& state) {
+  static const std::string path = [] {
+    const std::string p = "/tmp/stevedore_bench_detect_" + std::to_string(getpid()) + ".ply";
+    if (!stevedore::WritePly(DefaultScan(), p).ok()) return std::string();
+    return p;
+  }();
+  if (path.empty()) {
+    state.SkipWithError("could not write the scan");
+    return;
+  }
+  const std::string json = path + ".json";
+  for (auto _ : state) {
+    pid_t pid = 0;
+    const char* argv[] = {STEVEDORE_CLI, "detect", path.c_str(), "--json", json.c_str(), nullptr};
+    if (posix_spawn(&pid, STEVEDORE_CLI, nullptr, nullptr, const_cast<char* const*>(argv),
+                    environ) != 0) {
+      state.SkipWithError("posix_spawn failed");
+      break;
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+      state.SkipWithError("stevedore detect failed");
+      break;
+    }
+  }
+  state.counters["points"] = static_cast<double>(DefaultScan().CountValid());
+  std::remove(json.c_str());
+}
+BENCHMARK(BM_DetectCommand)->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
 
 void BM_NormalsOrganised(benchmark::State& state) {
   const stevedore::Scan& scan = DefaultScan();
@@ -96,5 +139,6 @@ int main(int argc, char** argv) {
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
+  std::remove(("/tmp/stevedore_bench_detect_" + std::to_string(getpid()) + ".ply").c_str());
   return 0;
 }

@@ -153,8 +153,8 @@ detect:
   projection:
     # double; default 0
     pixel_size_m: 0
-    # double; default 0.5
-    pixel_per_spacing: 0.5
+    # double; default 0.75
+    pixel_per_spacing: 0.75
     # int; default 5
     footprint_px: 5
     # bool; default false

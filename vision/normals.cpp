@@ -14,10 +14,13 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-/// Running sums of a neighbourhood, centred on the query point for precision.
+/// Running sums of a neighbourhood, centred on the query point for precision. Float: the
+/// offsets are within the 2 cm radius, so 25-100 squared offsets sum to <= 0.04 m^2 with an
+/// error ~1e-9 m^2, three orders below the variance of the sensor noise (0.8 mm)^2; float
+/// halves the cost of the stencil loop. The eigen solve below is in double.
 struct Moments {
-  double n = 0, sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
-  void Add(double x, double y, double z) {
+  float n = 0, sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
+  void Add(float x, float y, float z) {
     n += 1, sx += x, sy += y, sz += z;
     xx += x * x, xy += x * y, xz += x * z, yy += y * y, yz += y * z, zz += z * z;
   }
@@ -26,26 +29,47 @@ struct Moments {
     const double inv = 1.0 / n;
     const double mx = sx * inv, my = sy * inv, mz = sz * inv;
     Eigen::Matrix3d c;
-    c(0, 0) = xx * inv - mx * mx;
-    c(0, 1) = c(1, 0) = xy * inv - mx * my;
-    c(0, 2) = c(2, 0) = xz * inv - mx * mz;
-    c(1, 1) = yy * inv - my * my;
-    c(1, 2) = c(2, 1) = yz * inv - my * mz;
-    c(2, 2) = zz * inv - mz * mz;
-    // Smallest eigenpair in closed form (trigonometric solution of the characteristic cubic,
-    // then the eigenvector as the largest cross product of two rows of C - lambda I): only the
-    // one pair we need, unlike Eigen's computeDirect, which builds all three.
-    const double q = c.trace() / 3;
-    const double p1 = c(0, 1) * c(0, 1) + c(0, 2) * c(0, 2) + c(1, 2) * c(1, 2);
-    const double p2 = (c(0, 0) - q) * (c(0, 0) - q) + (c(1, 1) - q) * (c(1, 1) - q) +
-                      (c(2, 2) - q) * (c(2, 2) - q) + 2 * p1;
-    const double sum = 3 * q;
+    c(0, 0) = double{xx} * inv - mx * mx;
+    c(0, 1) = c(1, 0) = double{xy} * inv - mx * my;
+    c(0, 2) = c(2, 0) = double{xz} * inv - mx * mz;
+    c(1, 1) = double{yy} * inv - my * my;
+    c(1, 2) = c(2, 1) = double{yz} * inv - my * mz;
+    c(2, 2) = double{zz} * inv - mz * mz;
+    // Smallest eigenpair only: the smallest root of the characteristic cubic
+    // f(l) = l^3 - a l^2 + b l - det by Newton's method from l = 0 (f is concave and rising on
+    // [0, lambda_min] since its inflection a/3 is the mean eigenvalue, so the iterates rise
+    // monotonically to the root; 2-4 steps for a plane-like neighbourhood), then the
+    // eigenvector as the largest cross product of two rows of C - lambda I. The trigonometric
+    // closed form (acos + cos) cost a sixth of the normals' time; it stays as the fallback.
+    const double sum = c.trace();
     if (!(sum > 0)) return false;
-    if (p2 <= 1e-30 * sum * sum) return false;  // isotropic: no preferred normal
-    const double pp = std::sqrt(p2 / 6);
-    const Eigen::Matrix3d b = (c - q * Eigen::Matrix3d::Identity()) / pp;
-    const double r = std::clamp(b.determinant() / 2, -1.0, 1.0);
-    const double lambda_min = q + 2 * pp * std::cos(std::acos(r) / 3 + 2 * M_PI / 3);
+    const double b = c(0, 0) * c(1, 1) - c(0, 1) * c(0, 1) + c(0, 0) * c(2, 2) -
+                     c(0, 2) * c(0, 2) + c(1, 1) * c(2, 2) - c(1, 2) * c(1, 2);
+    const double det = c.determinant();
+    double lambda_min = 0;
+    bool converged = false;
+    for (int it = 0; it < 32; ++it) {
+      const double f = ((lambda_min - sum) * lambda_min + b) * lambda_min - det;
+      const double df = (3 * lambda_min - 2 * sum) * lambda_min + b;
+      if (!(df > 0)) break;
+      const double step = f / df;
+      lambda_min -= step;
+      if (std::abs(step) <= 1e-13 * sum) {
+        converged = true;
+        break;
+      }
+    }
+    if (!converged) {
+      const double q = sum / 3;
+      const double p1 = c(0, 1) * c(0, 1) + c(0, 2) * c(0, 2) + c(1, 2) * c(1, 2);
+      const double p2 = (c(0, 0) - q) * (c(0, 0) - q) + (c(1, 1) - q) * (c(1, 1) - q) +
+                        (c(2, 2) - q) * (c(2, 2) - q) + 2 * p1;
+      if (p2 <= 1e-30 * sum * sum) return false;  // isotropic: no preferred normal
+      const double pp = std::sqrt(p2 / 6);
+      const Eigen::Matrix3d bm = (c - q * Eigen::Matrix3d::Identity()) / pp;
+      const double r = std::clamp(bm.determinant() / 2, -1.0, 1.0);
+      lambda_min = q + 2 * pp * std::cos(std::acos(r) / 3 + 2 * M_PI / 3);
+    }
     const Eigen::Matrix3d m = c - lambda_min * Eigen::Matrix3d::Identity();
     const Eigen::Vector3d r0 = m.row(0), r1 = m.row(1), r2 = m.row(2);
     const Eigen::Vector3d c01 = r0.cross(r1), c02 = r0.cross(r2), c12 = r1.cross(r2);

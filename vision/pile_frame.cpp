@@ -67,9 +67,13 @@ Expected<PileFrame> FindPileFrame(const Scan& scan,
     return out;
   }
 
-  // Candidates: points whose normal faces the sensor.
+  // Candidates: points whose normal faces the sensor, from an even subsample of at most
+  // 32 x max_samples points (~130 k by default): the fit of a plane to ~100 k points is as
+  // precise as to a million, and the full pass cost ~25 ms of a 1 M-point scan.
   std::vector<uint32_t> candidates;
-  for (size_t i = 0; i < scan.size(); ++i) {
+  const size_t candidate_stride =
+      std::max<size_t>(1, scan.size() / (32 * static_cast<size_t>(params.max_samples)));
+  for (size_t i = 0; i < scan.size(); i += candidate_stride) {
     const Eigen::Vector3f& n = normals.normal[i];
     if (!std::isfinite(n.x())) continue;
     const Eigen::Vector3f p = (*scan.points)[i].getVector3fMap();

@@ -8,6 +8,8 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 
+#include "vision/parallel.hpp"
+
 namespace stevedore {
 
 Status PostProcessParams::Validate() const {
@@ -197,21 +199,76 @@ double UnionFill(const Region& a, const Region& b) {
   return area > 0 ? std::min(1.0, (a.area + b.area) / area) : 0.0;
 }
 
+/// The leftmost and rightmost pixel of every row of `pts` (pixels in row-major order, as the
+/// label scans collect them): the convex hull of these is the hull of all pixels, at a
+/// fraction of the cost (a carton face is ~40 k pixels, ~400 rows).
+std::vector<cv::Point> RowExtremes(const std::vector<cv::Point>& pts) {
+  std::vector<cv::Point> out;
+  for (size_t k = 0; k < pts.size();) {
+    size_t e = k;
+    while (e + 1 < pts.size() && pts[e + 1].y == pts[k].y) ++e;
+    out.push_back(pts[k]);
+    if (e != k) out.push_back(pts[e]);
+    k = e + 1;
+  }
+  return out;
+}
+
+cv::RotatedRect MinRect(const std::vector<cv::Point>& pts) {
+  std::vector<cv::Point> hull;
+  cv::convexHull(RowExtremes(pts), hull);
+  return cv::minAreaRect(hull);
+}
+
 /// Rectangularity of a set of pixels: count / area of their minimum rectangle (pixel extents).
 double PixelFill(const std::vector<cv::Point>& pts) {
   if (pts.size() < 3) return 0;
-  std::vector<cv::Point> hull;
-  cv::convexHull(pts, hull);
-  const cv::RotatedRect rr = cv::minAreaRect(hull);
+  const cv::RotatedRect rr = MinRect(pts);
   const double area = (rr.size.width + 1.0) * (rr.size.height + 1.0);
   return area > 0 ? std::min(1.0, static_cast<double>(pts.size()) / area) : 0.0;
 }
 
 double ShortSide(const std::vector<cv::Point>& pts) {
-  std::vector<cv::Point> hull;
-  cv::convexHull(pts, hull);
-  const cv::RotatedRect rr = cv::minAreaRect(hull);
+  const cv::RotatedRect rr = MinRect(pts);
   return std::min(rr.size.width, rr.size.height) + 1.0;
+}
+
+/// Gap count of every row of mask m (0/1) as a horizontal cut: positions where m does not span
+/// +-band rows, and (slits_only) has m within `reach` rows on both sides. `prefix` receives the
+/// column prefix counts, padded by reach + 1 rows of zeros above and below (row r + pad holds
+/// the count of m rows < r). Contiguous row loops, no bounds checks.
+std::vector<int> RowGaps(const cv::Mat1b& m, int band, int reach, bool slits_only,
+                         cv::Mat1i& prefix) {
+  const int h = m.rows, w = m.cols, pad = reach + 1;
+  prefix = cv::Mat1i(h + 2 * pad + 1, w, 0);
+  for (int r = 1; r < prefix.rows; ++r) {
+    const int src = r - 1 - pad;
+    const int* prev = prefix[r - 1];
+    int* cur = prefix[r];
+    if (src >= 0 && src < h) {
+      const uint8_t* mr = m[src];
+      for (int x = 0; x < w; ++x) cur[x] = prev[x] + mr[x];
+    } else {
+      for (int x = 0; x < w; ++x) cur[x] = prev[x];
+    }
+  }
+  std::vector<int> gaps(static_cast<size_t>(h), 0);
+  const int full = 2 * band + 1;
+  for (int y = 0; y < h; ++y) {
+    const int Y = y + pad;
+    const int* lo_reach = prefix[Y - reach];
+    const int* lo_band = prefix[Y - band];
+    const int* hi_band = prefix[Y + band + 1];
+    const int* hi_reach = prefix[Y + reach + 1];
+    int count = 0;
+    for (int x = 0; x < w; ++x) {
+      const bool gap = hi_band[x] - lo_band[x] != full;
+      const bool slit = lo_band[x] - lo_reach[x] > 0 && hi_reach[x] - hi_band[x] > 0;
+      count += gap && (!slits_only || slit);
+    }
+    gaps[static_cast<size_t>(y)] = count;
+  }
+  return gaps;
 }
 
 /// The best straight cut through a region: in the frame of its minimum rectangle, the row or
@@ -222,9 +279,11 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
                  double min_fill, double any_gap_below_fill, std::vector<cv::Point>& a,
                  std::vector<cv::Point>& b) {
   if (pts.size() < 16) return false;
-  std::vector<cv::Point> hull;
-  cv::convexHull(pts, hull);
-  const cv::RotatedRect rr = cv::minAreaRect(hull);
+  // The region's own mask over its bounding box: what the frames below sample.
+  const cv::Rect box = cv::boundingRect(pts);
+  cv::Mat1b own(box.size(), uint8_t{0});
+  for (const cv::Point& q : pts) own(q.y - box.y, q.x - box.x) = 1;
+  const cv::RotatedRect rr = MinRect(pts);
   const double whole_fill =
       static_cast<double>(pts.size()) / ((rr.size.width + 1.0) * (rr.size.height + 1.0));
   // The cut is searched in the frame of the minimum rectangle and in the image frame (the pile
@@ -235,6 +294,9 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
     int pos = -1, x0 = 0, y0 = 0;
     bool horizontal = true;
     std::vector<cv::Point> local;
+    /// Prefix counts of the region along the columns of the frame (down) and along its rows
+    /// (right, transposed), padded by `reach` (RowGaps).
+    cv::Mat1i down, right;
   };
   auto search = [&](double angle_deg) {
     Cut cut;
@@ -245,63 +307,49 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
     int x0 = INT32_MAX, x1 = INT32_MIN, y0 = INT32_MAX, y1 = INT32_MIN;
     for (size_t k = 0; k < pts.size(); ++k) {
       const double dx = pts[k].x - center.x, dy = pts[k].y - center.y;
-      const int lx = static_cast<int>(std::lround(ca * dx + sa * dy));
-      const int ly = static_cast<int>(std::lround(-sa * dx + ca * dy));
+      // Round to nearest (|v| < 2^15 px) without a libm call per pixel.
+      const int lx = static_cast<int>(ca * dx + sa * dy + 32768.5) - 32768;
+      const int ly = static_cast<int>(-sa * dx + ca * dy + 32768.5) - 32768;
       local[k] = {lx, ly};
       x0 = std::min(x0, lx), x1 = std::max(x1, lx), y0 = std::min(y0, ly), y1 = std::max(y1, ly);
     }
     const int w = x1 - x0 + 1, h = y1 - y0 + 1;
     if (std::max(w, h) < 2 * min_part) return cut;
+    // The region in that frame, sampled from the label image at each frame pixel (no holes, as
+    // a forward mapping would leave), then prefix counts along columns and rows. No OpenCV
+    // filters here: a call per region costs a thread-pool round trip, ~5 ms on a busy machine.
     cv::Mat1b m(h, w, uint8_t{0});
-    for (const cv::Point& q : local) m(q.y - y0, q.x - x0) = 1;
-    // Rotation to the grid leaves single-pixel holes: close them so they do not count as gaps.
-    cv::morphologyEx(m, m, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-    cv::Mat1b across_rows, across_cols;  // region over +-band across a horizontal / vertical cut
-    cv::erode(m, across_rows, cv::getStructuringElement(cv::MORPH_RECT, {1, 2 * band + 1}), {-1, -1},
-              1, cv::BORDER_CONSTANT, 0);
-    cv::erode(m, across_cols, cv::getStructuringElement(cv::MORPH_RECT, {2 * band + 1, 1}), {-1, -1},
-              1, cv::BORDER_CONSTANT, 0);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const double lx = x + x0, ly = y + y0;
+        const int c = static_cast<int>(ca * lx - sa * ly + center.x + 32768.5) - 32768;
+        const int r = static_cast<int>(sa * lx + ca * ly + center.y + 32768.5) - 32768;
+        if (r >= box.y && r < box.y + box.height && c >= box.x && c < box.x + box.width &&
+            own(r - box.y, c - box.x))
+          m(y, x) = 1;
+      }
     // A cut position is a gap when the region does not span +-band across it. A kept region
     // (rectangular enough) counts only slits: gaps with region on both sides within `reach`
     // (a groove, not a notch left by occlusion); a region less rectangular than that counts
     // every gap (the missing quarter of an L of three cartons).
     const bool slits_only = whole_fill >= any_gap_below_fill;
     const int reach = band + static_cast<int>(std::ceil(0.5 * min_part));
-    cv::Mat1i down(h + 1, w, 0), right(h, w + 1, 0);  // prefix counts along columns / rows
+    cv::Mat1b mt(w, h);
     for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) {
-        down(y + 1, x) = down(y, x) + m(y, x);
-        right(y, x + 1) = right(y, x) + m(y, x);
-      }
-    auto span_v = [&](int x, int ya, int yb) {  // region pixels in rows [ya, yb) of column x
-      ya = std::clamp(ya, 0, h), yb = std::clamp(yb, 0, h);
-      return yb > ya ? down(yb, x) - down(ya, x) : 0;
-    };
-    auto span_h = [&](int y, int xa, int xb) {
-      xa = std::clamp(xa, 0, w), xb = std::clamp(xb, 0, w);
-      return xb > xa ? right(y, xb) - right(y, xa) : 0;
-    };
+      for (int x = 0; x < w; ++x) mt(x, y) = m(y, x);
+    const std::vector<int> row_gaps = RowGaps(m, band, reach, slits_only, cut.down);
+    const std::vector<int> col_gaps = RowGaps(mt, band, reach, slits_only, cut.right);
     double best_gap = 0;
     int best_pos = -1, best_end = -1;
     bool best_horizontal = true;
     const int part = static_cast<int>(std::ceil(min_part));
     for (int y = part; y < h - part; ++y) {
-      int gaps = 0;
-      for (int x = 0; x < w; ++x)
-        if (!across_rows(y, x) && (!slits_only || (span_v(x, y - reach, y - band) > 0 &&
-                                                   span_v(x, y + band + 1, y + reach + 1) > 0)))
-          ++gaps;
-      const double gap = gaps / static_cast<double>(w);
+      const double gap = row_gaps[static_cast<size_t>(y)] / static_cast<double>(w);
       if (gap > best_gap) best_gap = gap, best_pos = y, best_horizontal = true, best_end = y;
       else if (gap == best_gap && best_horizontal && best_end == y - 1) best_end = y;
     }
     for (int x = part; x < w - part; ++x) {
-      int gaps = 0;
-      for (int y = 0; y < h; ++y)
-        if (!across_cols(y, x) && (!slits_only || (span_h(y, x - reach, x - band) > 0 &&
-                                                   span_h(y, x + band + 1, x + reach + 1) > 0)))
-          ++gaps;
-      const double gap = gaps / static_cast<double>(h);
+      const double gap = col_gaps[static_cast<size_t>(x)] / static_cast<double>(h);
       if (gap > best_gap) best_gap = gap, best_pos = x, best_horizontal = false, best_end = x;
       else if (gap == best_gap && !best_horizontal && best_end == x - 1) best_end = x;
     }
@@ -311,18 +359,40 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
     cut.local = std::move(local);
     return cut;
   };
-  Cut best = search(rr.angle);
-  if (std::abs(std::remainder(rr.angle, 90.0)) > 0.5)
-    if (Cut axis = search(0.0); axis.gap > best.gap) best = std::move(axis);
-  if (best.pos < 0 || best.gap < min_gap) return false;
-  a.clear(), b.clear();
-  for (size_t k = 0; k < pts.size(); ++k) {
-    const int v = best.horizontal ? best.local[k].y - best.y0 : best.local[k].x - best.x0;
-    (v < best.pos ? a : b).push_back(pts[k]);
+  // Both frames' best cuts, the larger gap first; the first whose parts pass is taken.
+  std::vector<Cut> cuts;
+  cuts.push_back(search(rr.angle));
+  if (std::abs(std::remainder(rr.angle, 90.0)) > 3.0) cuts.push_back(search(0.0));
+  std::sort(cuts.begin(), cuts.end(), [](const Cut& p, const Cut& q) { return p.gap > q.gap; });
+  for (const Cut& cut : cuts) {
+    if (cut.pos < 0 || cut.gap < min_gap) continue;
+    // Each pixel goes to its side of the cut, except a pixel of the thin band beside the cut
+    // whose line across the cut has no more region on its side: that is the edge of the
+    // other part (a cut one pixel off the groove would leave the neighbour a sliver).
+    const int reach = band + static_cast<int>(std::ceil(0.5 * min_part));
+    auto region_between = [&](int u, int va, int vb) {  // region pixels at v in [va, vb) on line u
+      const cv::Mat1i& pre = cut.horizontal ? cut.down : cut.right;  // row v + pad, column u
+      const int pad = reach + 1;
+      va = std::clamp(va + pad, 0, pre.rows - 1), vb = std::clamp(vb + pad, 0, pre.rows - 1);
+      return vb > va ? pre(vb, u) - pre(va, u) : 0;
+    };
+    a.clear(), b.clear();
+    for (size_t k = 0; k < pts.size(); ++k) {
+      const int x = cut.local[k].x - cut.x0, y = cut.local[k].y - cut.y0;
+      const int v = cut.horizontal ? y : x, u = cut.horizontal ? x : y;
+      bool first = v < cut.pos;
+      if (first && v >= cut.pos - band && region_between(u, cut.pos - reach, cut.pos - band) == 0)
+        first = false;
+      else if (!first && v <= cut.pos + band &&
+               region_between(u, cut.pos + band + 1, cut.pos + reach + 1) == 0)
+        first = true;
+      (first ? a : b).push_back(pts[k]);
+    }
+    if (a.size() < 16 || b.size() < 16) continue;
+    if (ShortSide(a) < min_part || ShortSide(b) < min_part) continue;
+    if (PixelFill(a) >= min_fill && PixelFill(b) >= min_fill) return true;
   }
-  if (a.size() < 16 || b.size() < 16) return false;
-  if (ShortSide(a) < min_part || ShortSide(b) < min_part) return false;
-  return PixelFill(a) >= min_fill && PixelFill(b) >= min_fill;
+  return false;
 }
 
 /// Splits every region of `labels` along slits (SplitRegion), recursively (an L of three
@@ -338,27 +408,39 @@ int SplitAlongSlits(cv::Mat1i& labels, double pixel_m, const PostProcessParams& 
       if (labels(r, c) > 0) pixels[static_cast<size_t>(labels(r, c))].push_back({c, r});
   const int band = std::max(1, static_cast<int>(std::lround(params.split_band_m / pixel_m)));
   const double min_part = params.min_side_m / pixel_m;
-  int cuts = 0;
-  struct Work {
-    int label, depth;
-  };
-  std::vector<Work> work;
+  // Each region is cut on its own (all cores; a region's parts depend only on its pixels),
+  // recursively: an L of three cartons takes two cuts. Then the parts get fresh labels.
+  std::vector<int> regions;
   for (int l = 1; l <= max_label; ++l)
-    if (!pixels[static_cast<size_t>(l)].empty()) work.push_back({l, 0});
-  while (!work.empty()) {
-    const Work w = work.back();
-    work.pop_back();
-    std::vector<cv::Point> a, b;
-    if (!SplitRegion(pixels[static_cast<size_t>(w.label)], params.split_min_gap, band, min_part,
-                     params.min_fill, params.split_any_gap_below_fill, a, b))
-      continue;
-    const int fresh = ++max_label;
-    for (const cv::Point& q : b) labels(q.y, q.x) = fresh;
-    pixels[static_cast<size_t>(w.label)] = std::move(a);
-    pixels.push_back(std::move(b));
-    ++cuts;
-    if (w.depth < 3) work.push_back({w.label, w.depth + 1}), work.push_back({fresh, w.depth + 1});
-  }
+    if (!pixels[static_cast<size_t>(l)].empty()) regions.push_back(l);
+  std::vector<std::vector<std::vector<cv::Point>>> parts(regions.size());
+  ParallelTasks(regions.size(), 0, [&](size_t k) {
+    struct Work {
+      std::vector<cv::Point> pts;
+      int depth;
+    };
+    std::vector<Work> work;
+    work.push_back({std::move(pixels[static_cast<size_t>(regions[k])]), 0});
+    while (!work.empty()) {
+      Work w = std::move(work.back());
+      work.pop_back();
+      std::vector<cv::Point> a, b;
+      if (w.depth > 3 || !SplitRegion(w.pts, params.split_min_gap, band, min_part,
+                                      params.min_fill, params.split_any_gap_below_fill, a, b)) {
+        parts[k].push_back(std::move(w.pts));
+        continue;
+      }
+      work.push_back({std::move(b), w.depth + 1});
+      work.push_back({std::move(a), w.depth + 1});
+    }
+  });
+  int cuts = 0;
+  for (size_t k = 0; k < regions.size(); ++k)
+    for (size_t j = 1; j < parts[k].size(); ++j) {
+      const int fresh = ++max_label;
+      for (const cv::Point& q : parts[k][j]) labels(q.y, q.x) = fresh;
+      ++cuts;
+    }
   return cuts;
 }
 

@@ -22,7 +22,10 @@ namespace stevedore {
 struct ProjectionParams {
   double pixel_size_m = 0.0;       ///< image pixel edge [m]; 0 = pixel_per_spacing x the measured
                                    ///< point spacing on the face, clamped to [1.5, 10] mm
-  double pixel_per_spacing = 0.5;  ///< see pixel_size_m; (0, 4]
+  double pixel_per_spacing = 0.75;  ///< see pixel_size_m; (0, 4]. Ours, measured (eval --scene
+                                    ///< all --seeds 3, mean / min F1@0.8): 0.5: 0.987 / 0.918,
+                                    ///< 0.75: 0.988 / 0.923, 1.0: 0.987 / 0.923; 0.75 has 2.25x
+                                    ///< fewer pixels than 0.5 for the image stages
   int footprint_px = 5;            ///< laser footprint, square side [px] (thesis 4.1.5: k = 5); odd
   bool adaptive_footprint = false;  ///< footprint from the local point spacing instead of k
                                     ///< (the thesis's "deformable projection", 7.3)

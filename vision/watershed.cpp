@@ -86,10 +86,21 @@ cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers,
 cv::Mat1i GrowRegions(const cv::Mat1i& labels, const cv::Mat1b& mask, int max_steps) {
   cv::Mat1i out = labels.clone();
   std::vector<cv::Point> frontier, next;
-  for (int r = 0; r < out.rows; ++r)
-    for (int c = 0; c < out.cols; ++c)
-      if (out(r, c) > 0) frontier.push_back({c, r});
   static const int dr[] = {-1, 1, 0, 0}, dc[] = {0, 0, -1, 1};
+  // The first frontier: labelled pixels with a free mask pixel beside them (not the interior,
+  // which is most of the image).
+  for (int r = 0; r < out.rows; ++r)
+    for (int c = 0; c < out.cols; ++c) {
+      if (out(r, c) <= 0) continue;
+      for (int k = 0; k < 4; ++k) {
+        const int rr = r + dr[k], cc = c + dc[k];
+        if (rr < 0 || rr >= out.rows || cc < 0 || cc >= out.cols) continue;
+        if (out(rr, cc) == 0 && mask(rr, cc)) {
+          frontier.push_back({c, r});
+          break;
+        }
+      }
+    }
   for (int step = 0; step < max_steps && !frontier.empty(); ++step) {
     next.clear();
     for (const cv::Point& p : frontier) {

@@ -101,7 +101,7 @@ TEST(Replay, ARecordedDetectionReplaysBitIdentically) {
   // The same recording replayed with its parameter changed back to the default differs.
   const CliRun changed = RunStevedore("replay " + path +
                                       " --compare --no-pictures --set "
-                                      "geometry.max_plane_rmse_m=0.002 --out " +
+                                      "geometry.max_plane_rmse_m=0.0012 --out " +
                                       dir.File("out2"));
   EXPECT_EQ(changed.exit_code, 3) << changed.out;
   EXPECT_NE(changed.out.find("changed beyond tolerance: cycle"), std::string::npos) << changed.out;
@@ -143,7 +143,7 @@ TEST(Replay, ADirectoryOfSimulatorScansGivesAReportAndCompareCatchesAChange) {
   // A deliberately changed parameter: a flatter-face threshold rejects some boxes.
   const CliRun changed =
       RunStevedore("replay " + scans + " --no-pictures --out " + dir.File("changed") +
-                   " --compare-to " + dir.File("base") + " --set geometry.max_plane_rmse_m=0.002");
+                   " --compare-to " + dir.File("base") + " --set geometry.max_plane_rmse_m=0.0012");
   EXPECT_EQ(changed.exit_code, 3) << changed.out;
   const auto cs = nlohmann::json::parse(Slurp(dir.File("changed/summary.json")));
   std::string names;
@@ -158,7 +158,7 @@ TEST(Replay, ADirectoryOfSimulatorScansGivesAReportAndCompareCatchesAChange) {
   EXPECT_NE(changed.out.find("changed beyond tolerance:" + names), std::string::npos)
       << changed.out;
   // The same change through a cell YAML's detect: mapping gives the same results.
-  std::ofstream(dir.File("cell.yaml")) << "detect:\n  geometry: {max_plane_rmse_m: 0.002}\n";
+  std::ofstream(dir.File("cell.yaml")) << "detect:\n  geometry: {max_plane_rmse_m: 0.0012}\n";
   const CliRun yaml =
       RunStevedore("replay " + scans + " --no-pictures --out " + dir.File("yaml") +
                    " --compare-to " + dir.File("changed") + " --config " + dir.File("cell.yaml"));
@@ -192,7 +192,7 @@ TEST(Replay, ADirectoryOfSimulatorScansGivesAReportAndCompareCatchesAChange) {
   // A tolerance that admits the change passes the gate.
   const CliRun tolerant = RunStevedore(
       "replay " + scans + " --no-pictures --out " + dir.File("tol") + " --compare-to " +
-      dir.File("base") + " --set geometry.max_plane_rmse_m=0.002 --tolerance-boxes 100");
+      dir.File("base") + " --set geometry.max_plane_rmse_m=0.0012 --tolerance-boxes 100");
   EXPECT_EQ(tolerant.exit_code, 0) << tolerant.out;
 }
 

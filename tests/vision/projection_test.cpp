@@ -48,7 +48,7 @@ TEST(Projection, PixelsMapBackToTheirPointsWithinHalfAPixel) {
   auto img = ProjectZNormals(scan, n, Frame());
   ASSERT_TRUE(img.ok()) << img.status().ToString();
   EXPECT_NEAR(img->spacing_m, 0.004, 0.0005);
-  EXPECT_NEAR(img->pixel_size_m, 0.002, 0.0003) << "half the measured spacing";
+  EXPECT_NEAR(img->pixel_size_m, 0.003, 0.0004) << "0.75 x the measured spacing";
   const Eigen::Isometry3d T_ps = img->T_sensor_pile.inverse();
   const int cols = img->znormal.cols;
   for (size_t i = 0; i < scan.size(); ++i) {

@@ -159,7 +159,8 @@ TEST(PostProcess, SplitsTwoFacesAlongAPartlyVisibleGroove) {
   const PostProcessResult pp = PostProcessLabels(labels);
   EXPECT_EQ(pp.split, 1);
   ASSERT_EQ(pp.segments.size(), 2u);
-  for (const ImageSegment& s : pp.segments) EXPECT_NEAR(s.bbox.width, 100, 3);
+  // Where the groove is not seen, the cut may sit anywhere within +-band (5 mm = 2.5 px) of it.
+  for (const ImageSegment& s : pp.segments) EXPECT_NEAR(s.bbox.width, 100, 5);
 }
 
 TEST(PostProcess, SplitsAnLOfThreeFacesTwice) {
