@@ -83,6 +83,28 @@ std::vector<ScenePreset> MakePresets() {
   sacks.sack_rows = 2;
   add("sacks", "two bottom rows of sacks under cartons (thesis dataset 9)", sacks);
 
+  // Depth from top and side faces (issue 4): a container loaded to 1.8 m, partly unloaded, seen
+  // from a sensor near the roof pitched down, so the top faces of the top row and of the
+  // unloaded columns are seen at 12-30 deg and the side faces of the columns standing above an
+  // unloaded neighbour show their whole depth. Range: the bottom corner of the pile is ~3.1 m
+  // away (LMS4000: 3.15 m).
+  WallParams high = standard;
+  high.max_height = 1.80;
+  high.unload_fraction = 0.6;
+  high.unload_max_rows = 2;
+  SensorPlacement roof;
+  roof.distance = 1.7;
+  roof.y = 0.2;
+  roof.z = 2.25;
+  roof.yaw_deg = -4.0;
+  roof.pitch_deg = 22.0;
+  roof.sweep_start_deg = -28.0;
+  roof.sweep_end_deg = 32.0;
+  add("high_mount",
+      "sensor near the roof pitched down over a pile loaded to 1.8 m, partly unloaded: top and "
+      "side faces show the carton depth",
+      high, roof);
+
   return p;
 }
 
@@ -119,6 +141,8 @@ void BuildWall(Scene& scene,
   const Container& c = scene.container;
   std::uniform_int_distribution<size_t> pick(0, wall.catalogue.size() - 1);
   const size_t column_type = pick(rng);  // kUniform uses catalogue[0]
+  const double top =
+      wall.max_height > 0 ? std::min(wall.max_height, c.height - 0.04) : c.height - 0.04;
   double y_left = c.width / 2 - Uniform(rng, 0.0, 0.02);
   for (int column = 0;; ++column) {
     const size_t type_index =
@@ -145,7 +169,7 @@ void BuildWall(Scene& scene,
         t = wall.catalogue[fits[std::uniform_int_distribution<size_t>(0, fits.size() - 1)(rng)]];
       }
       if (sack) t = {column_width - 0.01, 0.20, 0.45};
-      if (z + t.height > c.height - 0.04) break;
+      if (z + t.height > top) break;
       o.kind = sack ? SceneObject::Kind::kSack : SceneObject::Kind::kBox;
       o.id = next_id++;
       o.layer = layer;

@@ -79,6 +79,8 @@ struct WallParams {
   int misaligned_column = -1;      ///< index of a column shifted towards the sensor; -1 = none
   double misaligned_shift = 0.12;  ///< how far that column stands proud [m]
   bool back_layer = true;          ///< a second wall behind the first
+  double max_height = 0.0;         ///< cartons are stacked up to this height [m]; 0 = up to
+                                   ///< 4 cm below the roof (a container loaded to the top)
 };
 
 /// Sensor placement and sweep of a scene preset.

@@ -303,5 +303,41 @@ TEST(WriteSimulation, WritesEverythingAndTheScanReadsBack) {
   std::filesystem::remove_all(dir);
 }
 
+// high_mount (issue 4, depth from top and side faces): appended last, so the default and the
+// other presets keep their order; the pile stays below 1.8 m, the sensor near the roof sees
+// many top faces with hundreds of points, and every box's depth is in the ground truth.
+TEST(Presets, HighMountShowsTopFacesAndKeepsThePresetOrder) {
+  const std::vector<std::string> first = {"standard",          "uniform_large",  "uniform_medium",
+                                          "uniform_small",     "mixed_sizes",    "touching",
+                                          "rotated",           "sparse_far_corner",
+                                          "unloaded_rows",     "misaligned_column", "sacks"};
+  const auto& presets = ScenePresets();
+  ASSERT_EQ(presets.size(), first.size() + 1);
+  for (size_t i = 0; i < first.size(); ++i) EXPECT_EQ(presets[i].name, first[i]);
+  EXPECT_EQ(presets.back().name, "high_mount");
+  const Scene scene = BuildScene(presets.back(), 1);
+  for (const auto& o : scene.objects)
+    EXPECT_LE(o.T_container_object.translation().z() + o.size.z() / 2, 1.80 + 1e-9);
+  EXPECT_NEAR(scene.T_container_sensor.translation().z(), 2.25, 1e-9);
+
+  const SimResult r = RunSim("high_mount", 1, 600);
+  std::map<int, int> top_points, side_points;  // box id -> points on its top / side faces
+  for (const PlaneTruth& p : r.truth.planes) {
+    if (p.kind != "box_face") continue;
+    if (p.face == "top") top_points[p.box_id] += p.num_points;
+    if (p.face == "left" || p.face == "right") side_points[p.box_id] += p.num_points;
+  }
+  int tops = 0, sides = 0;
+  for (const BoxTruth& b : r.truth.boxes) {
+    EXPECT_GT(b.depth, 0.2) << b.id;
+    if (b.layer != 0) continue;
+    tops += top_points[b.id] >= 300;
+    sides += side_points[b.id] >= 300;
+  }
+  // Measured at 600 profiles (half the preset's density), seed 1.
+  EXPECT_GE(tops, 6);
+  EXPECT_GE(sides, 2);
+}
+
 }  // namespace
 }  // namespace stevedore::sim
