@@ -273,6 +273,41 @@ detect:
     confidence_rmse_m: 0.003
     # int; default 0
     threads: 0
+  depth:
+    # bool; default true
+    enabled: true
+    # double; default 1
+    max_depth_m: 1
+    # double; default 0.02
+    band_m: 0.02
+    # double; default 0.02
+    span_margin_m: 0.02
+    # double; default 20
+    max_normal_deg: 20
+    # double; default 0.005
+    ray_tolerance_m: 0.005
+    # int; default 150
+    min_points: 150
+    # double; default 10
+    min_view_deg: 10
+    # double; default 0.08
+    min_depth_m: 0.08
+    # double; default 0.03
+    max_start_m: 0.03
+    # double; default 0.015
+    max_gap_m: 0.015
+    # double; default 0.02
+    extent_quantile: 0.02
+    # int; default 10
+    min_break_rays: 10
+    # double; default 0.015
+    far_band_m: 0.015
+    # int; default 5
+    min_open_rays: 5
+    # double; default 0.6
+    min_open_share: 0.6
+    # int; default 400
+    max_solve_points: 400
   picks:
     # enum top_down|highest_first|nearest_first|left_to_right; default top_down
     policy: "top_down"

@@ -21,6 +21,7 @@ add_library(stevedore_vision STATIC
   pose/plane_fit.cpp
   pose/rectangle_fit.cpp
   pose/refine.cpp
+  pose/depth.cpp
 )
 target_include_directories(stevedore_vision PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(stevedore_vision PUBLIC stevedore_pcl ${OpenCV_LIBS} Threads::Threads)

@@ -28,7 +28,7 @@ Status BoxGeometryParams::Validate() const {
 Status DetectParams::Validate() const {
   for (const Status& s :
        {normals.Validate(), pile.Validate(), projection.Validate(), watershed.Validate(),
-        post.Validate(), geometry.Validate(), refine.Validate(), picks.Validate(),
+        post.Validate(), geometry.Validate(), refine.Validate(), depth.Validate(), picks.Validate(),
         calibration.Validate(), ValidateCatalogue(catalogue)})
     if (!s.ok()) return s;
   return {};
@@ -58,6 +58,45 @@ DetectParams ThesisParams() {
 }
 
 namespace {
+
+/// Scan points whose pile-image pixel lies under one of the three slabs a top or side face of
+/// `face` can occupy (MeasureDepth selects them in 3D): the slab along each edge, band_m across
+/// it, from the front plane to max_depth_m behind it.
+std::vector<uint32_t> PointsNearFace(const ZNormalImage& image,
+                                     const FaceRefineResult& face,
+                                     const DepthParams& params) {
+  std::vector<uint32_t> out;
+  const int cols = image.znormal.cols, rows = image.znormal.rows;
+  if (image.pixel_offsets.size() != static_cast<size_t>(rows) * cols + 1) return out;
+  const Eigen::Isometry3d T_pile_sensor = image.T_sensor_pile.inverse();
+  const double hw = 0.5 * face.width, hh = 0.5 * face.height, b = params.band_m;
+  // (u0, u1, v0, v1) in the face frame for the top, left and right slabs.
+  const double slabs[3][4] = {
+      {-hw, hw, hh - b, hh + b}, {-hw - b, -hw + b, -hh, hh}, {hw - b, hw + b, -hh, hh}};
+  for (const auto& s : slabs) {
+    double c0 = 1e18, c1 = -1e18, r0 = 1e18, r1 = -1e18;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d p = face.center + s[k & 1] * face.x_axis +
+                                s[2 + ((k >> 1) & 1)] * face.y_axis -
+                                ((k >> 2) ? params.max_depth_m : 0.0) * face.normal;
+      const Eigen::Vector3d q = T_pile_sensor * p;
+      const double c = (q.x() - image.u_min) / image.pixel_size_m;
+      const double r = (image.v_max - q.y()) / image.pixel_size_m;
+      c0 = std::min(c0, c), c1 = std::max(c1, c), r0 = std::min(r0, r), r1 = std::max(r1, r);
+    }
+    const int ca = std::max(0, static_cast<int>(std::floor(c0)));
+    const int cb = std::min(cols - 1, static_cast<int>(std::floor(c1)));
+    const int ra = std::max(0, static_cast<int>(std::floor(r0)));
+    const int rb = std::min(rows - 1, static_cast<int>(std::floor(r1)));
+    for (int r = ra; r <= rb; ++r)
+      for (int c = ca; c <= cb; ++c) {
+        const size_t p = static_cast<size_t>(r) * cols + c;
+        for (uint32_t k = image.pixel_offsets[p]; k < image.pixel_offsets[p + 1]; ++k)
+          out.push_back(image.pixel_points[k]);
+      }
+  }
+  return out;
+}
 
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -286,10 +325,16 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   {
     const PoseRefineParams& rp = params.refine;
     std::vector<FaceRefineResult> refined(det.boxes.size());
+    std::vector<DepthResult> depths(det.boxes.size());
     if (rp.enabled)
       ParallelBlocks(det.boxes.size(), rp.threads, [&](size_t b, size_t e) {
-        for (size_t k = b; k < e; ++k)
+        for (size_t k = b; k < e; ++k) {
           refined[k] = RefineFace(box_points[k], box_planes[k], det.frame.T_sensor_pile, rp);
+          if (refined[k].status.ok() && params.depth.enabled)
+            depths[k] = MeasureDepth(scan, &det.normals,
+                                     PointsNearFace(det.image, refined[k], params.depth),
+                                     refined[k], params.depth);
+        }
       });
     std::vector<DetectedBox> kept;
     for (size_t k = 0; k < det.boxes.size(); ++k) {
@@ -332,6 +377,11 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
           reject(why);
           continue;
         }
+        box.depth_min_m = depths[k].depth_min_m;
+        if (std::isfinite(depths[k].depth_m)) {
+          box.depth_m = depths[k].depth_m;
+          box.depth_source = depths[k].source;
+        }
       }
       if (!params.catalogue.empty()) {
         const CatalogueMatch m = MatchCatalogue(params.catalogue, box.width, box.height);
@@ -344,8 +394,10 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
         const BoxCatalogueEntry& e = params.catalogue[static_cast<size_t>(m.index)];
         box.catalogue_entry = e.name;
         box.confidence *= 1.0 - 0.5 * m.error_m / e.tolerance_m;
-        box.depth_m = m.depth_m;
-        box.depth_source = "catalogue";
+        if (!std::isfinite(box.depth_m)) {  // a measured depth comes first
+          box.depth_m = m.depth_m;
+          box.depth_source = "catalogue";
+        }
       }
       kept.push_back(box);
     }

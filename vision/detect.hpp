@@ -12,6 +12,7 @@
 #include "vision/normals.hpp"
 #include "vision/picks.hpp"
 #include "vision/pile_frame.hpp"
+#include "vision/pose/depth.hpp"
 #include "vision/pose/refine.hpp"
 #include "vision/postprocess.hpp"
 #include "vision/projection.hpp"
@@ -43,6 +44,8 @@ struct DetectParams {
   PostProcessParams post;
   BoxGeometryParams geometry;
   PoseRefineParams refine;        ///< issue 4: robust plane, rectangle, confidence, gates
+  DepthParams depth;              ///< issue 4: depth from a visible top or side face (needs
+                                  ///< refine.enabled); the catalogue is the fallback
   PickParams picks;               ///< issue 4: pick order, workspace, gripper fit
   CalibrationParams calibration;  ///< T_base_sensor for picks in the robot base frame
   /// Expected carton sizes (issue 4); empty: the gates fall back to geometry.min/max_size_m.
@@ -81,8 +84,12 @@ struct DetectedBox {
   Eigen::Vector4d quaternion_wxyz = Eigen::Vector4d(1, 0, 0, 0);  ///< rotation [x y normal] in
                                                                   ///< the sensor frame, w >= 0
   double depth_m = std::numeric_limits<double>::quiet_NaN();      ///< box depth [m]; NaN = unknown
-  std::string depth_source = "unknown";  ///< "catalogue" | "unknown"; "top_face" | "side_face"
-                                         ///< are reserved (measured depth: not implemented)
+  std::string depth_source = "unknown";  ///< "top_face" | "side_face" (measured on a face whose
+                                         ///< far edge is seen, vision/pose/depth.hpp), else
+                                         ///< "catalogue" | "unknown"
+  /// Lower bound of the depth [m]: the longest extent of a top/side face seen, trusted or not
+  /// (an occluded far end); NaN = none seen. Not in the JSON or the proto.
+  double depth_min_m = std::numeric_limits<double>::quiet_NaN();
   int inlier_count = 0;                  ///< points within refine.inlier_threshold_m of the plane
   double coverage = 0;                   ///< share of the fitted rectangle covered by points [0, 1]
   std::string catalogue_entry;  ///< matched BoxCatalogueEntry::name, "" = none / no catalogue

@@ -3,10 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "tests/vision/pose_test_faces.hpp"
+#include "vision/normals.hpp"
+#include "vision/pose/depth.hpp"
 #include "vision/pose/orientation.hpp"
 #include "vision/pose/refine.hpp"
+#include "vision/scan.hpp"
 
 namespace stevedore {
 namespace {
@@ -213,6 +217,163 @@ TEST(Gates, ALeaningFaceIsRejected) {
   EXPECT_NEAR(TiltDeg(r), 40, 0.5);
   EXPECT_NE(ImplausibleReason(r, TiltDeg(r), {}, 0.08, 1.5, {}).find("tilted 40"),
             std::string::npos);
+}
+
+// Depth from a visible top face (vision/pose/depth.hpp). A tilt-sweep scan, sensor at the
+// origin looking along +x and down, cast against axis-aligned boxes and a wall, LMS4000-like:
+// 0.04 deg between profiles, 0.0833 deg between beams, 0.8 mm range noise, 3.15 m range.
+struct AxisBox {
+  Eigen::Vector3d lo, hi;
+};
+
+Scan CastScan(const std::vector<AxisBox>& boxes, unsigned seed) {
+  constexpr double kDeg = M_PI / 180.0;
+  const int rows = 500, cols = 193;
+  Scan scan = Scan::Organised(rows, cols);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.0008);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const double el = (-10.0 - 0.04 * r) * kDeg, az = (-8.0 + 0.0833 * c) * kDeg;
+      const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
+                              std::sin(el));
+      double best = 2.9 / d.x();  // a wall 2.9 m ahead (the next carton wall, far behind)
+      for (const AxisBox& b : boxes) {
+        double t0 = 0, t1 = 1e9;
+        for (int k = 0; k < 3; ++k) {
+          double a = (b.lo[k] - 0) / d[k], e = (b.hi[k] - 0) / d[k];
+          if (a > e) std::swap(a, e);
+          t0 = std::max(t0, a), t1 = std::min(t1, e);
+        }
+        if (t0 <= t1 && t0 > 0) best = std::min(best, t0);
+      }
+      if (best > 3.15) continue;
+      const Eigen::Vector3d p = (best + noise(rng)) * d;
+      (*scan.points)[static_cast<size_t>(r) * cols + c] = pcl::PointXYZ(
+          static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+      scan.status[static_cast<size_t>(r) * cols + c] = ReturnStatus::kValid;
+    }
+  return scan;
+}
+
+/// The front face of a box of AxisBox b, as RefineFace reports it (x right = -y, y up = z).
+FaceRefineResult FrontOf(const AxisBox& b) {
+  FaceRefineResult f;
+  f.status = Status::Ok();
+  f.normal = -Eigen::Vector3d::UnitX();
+  f.x_axis = -Eigen::Vector3d::UnitY();
+  f.y_axis = Eigen::Vector3d::UnitZ();
+  f.center = Eigen::Vector3d(b.lo.x(), 0.5 * (b.lo.y() + b.hi.y()), 0.5 * (b.lo.z() + b.hi.z()));
+  f.width = b.hi.y() - b.lo.y();
+  f.height = b.hi.z() - b.lo.z();
+  f.plane = {f.normal, -f.normal.dot(f.center)};
+  return f;
+}
+
+DepthResult Depth(const Scan& scan, const AxisBox& box, const DepthParams& params = {}) {
+  auto normals = EstimateNormals(scan);
+  EXPECT_TRUE(normals.ok()) << normals.status().ToString();
+  std::vector<uint32_t> all(scan.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<uint32_t>(i);
+  return MeasureDepth(scan, &*normals, all, FrontOf(box), params);
+}
+
+// A 0.40 x 0.30 m face 2 m ahead, its top 0.6 m below the sensor (seen at 14-17 deg), 0.40 m
+// deep, nothing behind it but a wall 0.5 m further: the top face gives the depth.
+const AxisBox kBox{{2.0, -0.2, -0.9}, {2.4, 0.2, -0.6}};
+
+TEST(Depth, DefaultsValidateAndBadValuesNameTheField) {
+  EXPECT_TRUE(DepthParams{}.Validate().ok());
+  DepthParams p;
+  p.max_gap_m = 0;
+  EXPECT_NE(p.Validate().message().find("depth.max_gap_m = 0"), std::string::npos);
+  p = {};
+  p.min_open_share = 1.5;
+  EXPECT_NE(p.Validate().message().find("depth.min_open_share"), std::string::npos);
+  const Scan scan = CastScan({kBox}, 1);
+  EXPECT_EQ(MeasureDepth(scan, nullptr, {}, FrontOf(kBox), p).status.code(),
+            StatusCode::kInvalidArgument);
+  // No candidates: ok, nothing measured.
+  const DepthResult none = MeasureDepth(scan, nullptr, {}, FrontOf(kBox));
+  EXPECT_TRUE(none.status.ok());
+  EXPECT_TRUE(std::isnan(none.depth_m));
+  EXPECT_EQ(none.source, "unknown");
+}
+
+TEST(Depth, AVisibleTopFaceGivesTheDepth) {
+  for (double depth : {0.30, 0.40, 0.55}) {
+    AxisBox box = kBox;
+    box.hi.x() = box.lo.x() + depth;
+    const DepthResult r = Depth(CastScan({box}, 2), box);
+    ASSERT_TRUE(r.status.ok());
+    ASSERT_EQ(r.faces.size(), 3u);
+    const FaceDepth& top = r.faces[0];
+    EXPECT_TRUE(top.status.ok()) << top.status.message();
+    EXPECT_TRUE(top.far_edge_seen) << top.reason;
+    EXPECT_EQ(r.source, "top_face") << depth;
+    EXPECT_NEAR(r.depth_m, depth, 0.010) << depth;
+    EXPECT_LT(top.normal_error_deg, 1.0);
+    // The sides face away from the sensor's line of sight or are not seen at all.
+    EXPECT_FALSE(r.faces[1].far_edge_seen && r.faces[2].far_edge_seen);
+  }
+}
+
+// A taller carton right behind (touching): the top face ends at a concave corner, as it would
+// if it ran on under an occluder. The extent is only a lower bound: no depth is reported.
+TEST(Depth, AnOccludedFarEdgeGivesNoDepthOnlyALowerBound) {
+  const AxisBox behind{{2.4, -0.25, -0.9}, {2.8, 0.25, -0.3}};
+  const DepthResult r = Depth(CastScan({kBox, behind}, 3), kBox);
+  ASSERT_TRUE(r.status.ok());
+  const FaceDepth& top = r.faces[0];
+  EXPECT_TRUE(top.status.ok()) << top.status.message();
+  EXPECT_FALSE(top.far_edge_seen);
+  EXPECT_GT(top.occluded_rays + top.continued_rays, top.open_rays) << top.reason;
+  EXPECT_TRUE(std::isnan(r.depth_m));
+  EXPECT_EQ(r.source, "unknown");
+  EXPECT_NEAR(r.depth_min_m, 0.40, 0.015);
+  // An occluder hovering over the far half of the top face (as a carton nearer the sensor
+  // would): the visible part ends where the occluder's shadow begins, far short of 0.40 m.
+  const AxisBox shade{{1.2, -0.3, -0.33}, {1.3, 0.3, -0.1}};
+  const DepthResult s = Depth(CastScan({kBox, shade}, 4), kBox);
+  ASSERT_TRUE(s.status.ok());
+  EXPECT_FALSE(s.faces[0].far_edge_seen) << s.faces[0].reason;
+  EXPECT_TRUE(std::isnan(s.depth_m)) << s.depth_m;
+  if (std::isfinite(s.depth_min_m)) {
+    EXPECT_LT(s.depth_min_m, 0.35);
+  }
+}
+
+// A second carton behind with its top flush, 1.5 cm back: the face ends at the gap and its far
+// edge is seen through it; the extent must not run on over the second top.
+TEST(Depth, AFlushCartonBehindAGapDoesNotLengthenTheDepth) {
+  const AxisBox behind{{2.415, -0.2, -0.9}, {2.8, 0.2, -0.6}};
+  const DepthResult r = Depth(CastScan({kBox, behind}, 5), kBox);
+  ASSERT_TRUE(r.status.ok());
+  ASSERT_TRUE(r.faces[0].status.ok()) << r.faces[0].status.message();
+  EXPECT_NEAR(r.faces[0].extent_m, 0.40, 0.012);
+  if (std::isfinite(r.depth_m)) {
+    EXPECT_NEAR(r.depth_m, 0.40, 0.012);
+  }
+}
+
+// The rays are the points themselves: an unorganised scan gives the same depth. A flat view
+// (below min_view_deg) is not trusted.
+TEST(Depth, UnorganisedScansWorkAndFlatViewsGiveNoDepth) {
+  DepthParams p;
+  const Scan scan = CastScan({kBox}, 6);
+  Scan unorganised = Scan::Unorganised(scan.size());
+  *unorganised.points = *scan.points;
+  unorganised.points->width = static_cast<uint32_t>(scan.size());
+  unorganised.points->height = 1;
+  unorganised.status = scan.status;
+  const DepthResult u = Depth(unorganised, kBox);
+  ASSERT_TRUE(u.status.ok());
+  EXPECT_EQ(u.source, "top_face") << u.faces[0].reason;
+  EXPECT_NEAR(u.depth_m, 0.40, 0.010);
+  p.min_view_deg = 30;  // the top face is seen at 14-17 deg
+  const DepthResult f = Depth(scan, kBox, p);
+  EXPECT_TRUE(std::isnan(f.depth_m));
+  EXPECT_NE(f.faces[0].reason.find("seen at"), std::string::npos) << f.faces[0].reason;
 }
 
 }  // namespace

@@ -5,8 +5,8 @@
 // height, with the diagnostics a robot needs to trust it (fit RMSE, inliers, coverage,
 // confidence). Plus the box catalogue: the carton sizes a cell expects, for plausibility gates
 // (a merged pair, a half box, a sack or a wall patch matches no entry) and for the depth, which
-// a front face alone does not show (measuring it on a visible top or side face is not
-// implemented).
+// a front face alone does not show (where a top or side face is seen, vision/pose/depth.hpp
+// measures it; the catalogue's is the fallback).
 
 #include <Eigen/Geometry>
 #include <string>
