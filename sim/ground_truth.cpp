@@ -195,6 +195,7 @@ std::vector<ReferenceBox> ReferencesFromTruth(const GroundTruth& truth,
     r.face.y_axis = b.visible.y_axis;
     r.face.width = b.visible.width;
     r.face.height = b.visible.height;
+    r.depth = b.depth;
     r.required = b.visible_fraction >= rules.min_visible_fraction &&
                  std::min(b.visible.width, b.visible.height) >= rules.min_visible_side_m;
     out.push_back(r);

@@ -25,6 +25,7 @@ struct ReferenceBox {
   FaceRectangle face;
   /// Required boxes must be found; the others (barely visible) may be found without penalty.
   bool required = true;
+  double depth = 0;  ///< true box depth behind the face [m]; 0 = unknown (pose tables only)
 };
 
 struct BoxEvalParams {

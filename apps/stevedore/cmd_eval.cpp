@@ -51,7 +51,13 @@ namespace {
 /// for the refined pose (the box fields) and the unrefined first estimate (first_*).
 struct PoseErrors {
   std::vector<double> center_mm[2], normal_deg[2], in_plane_deg[2], size_mm[2];
+  // Depth (refined boxes): signed error of a measured depth (top/side face) [mm], and of
+  // the lower bound (depth_min_m) of every box that has one.
+  std::vector<double> depth_top_mm, depth_side_mm, bound_mm;
   void Add(const PoseErrors& o) {
+    depth_top_mm.insert(depth_top_mm.end(), o.depth_top_mm.begin(), o.depth_top_mm.end());
+    depth_side_mm.insert(depth_side_mm.end(), o.depth_side_mm.begin(), o.depth_side_mm.end());
+    bound_mm.insert(bound_mm.end(), o.bound_mm.begin(), o.bound_mm.end());
     for (int k = 0; k < 2; ++k) {
       center_mm[k].insert(center_mm[k].end(), o.center_mm[k].begin(), o.center_mm[k].end());
       normal_deg[k].insert(normal_deg[k].end(), o.normal_deg[k].begin(), o.normal_deg[k].end());
@@ -89,6 +95,11 @@ PoseErrors MeasurePose(const Detection& det,
     const Eigen::Vector3d c[2] = {b.center, b.first_center}, n[2] = {b.normal, b.first_normal},
                           x[2] = {b.x_axis, b.first_x_axis};
     const double w[2] = {b.width, b.first_width}, h[2] = {b.height, b.first_height};
+    if (ref.depth > 0 && (b.depth_source == "top_face" || b.depth_source == "side_face"))
+      (b.depth_source == "top_face" ? out.depth_top_mm : out.depth_side_mm)
+          .push_back((b.depth_m - ref.depth) * 1000);
+    if (ref.depth > 0 && std::isfinite(b.depth_min_m))
+      out.bound_mm.push_back((b.depth_min_m - ref.depth) * 1000);
     for (int k = 0; k < 2; ++k) {
       out.center_mm[k].push_back((c[k] - t.center).norm() * 1000);
       out.normal_deg[k].push_back(std::acos(std::clamp(n[k].dot(t.normal), -1.0, 1.0)) * 180 /
@@ -111,6 +122,27 @@ void PrintPoseRow(const std::string& name, const PoseErrors& p) {
                 Quantile(p.size_mm[k], 0.95));
 }
 
+/// Depth row: boxes (correct detections), measured depths by face, the signed error's median
+/// (measured - true) and |error| median / p95 / max over both faces, how many are off by more
+/// than 20 mm, and the lower bounds: how many, and how many exceed the true depth by more than
+/// 20 mm (a bound that lies).
+void PrintDepthRow(const std::string& name, const PoseErrors& p) {
+  std::vector<double> abs_err;
+  for (const auto* v : {&p.depth_top_mm, &p.depth_side_mm})
+    for (double e : *v) abs_err.push_back(std::abs(e));
+  size_t wrong = 0, bound_wrong = 0;
+  for (double e : abs_err) wrong += e > 20;
+  for (double e : p.bound_mm) bound_wrong += e > 20;
+  const double mx =
+      abs_err.empty() ? std::nan("") : *std::max_element(abs_err.begin(), abs_err.end());
+  std::vector<double> signed_err = p.depth_top_mm;
+  signed_err.insert(signed_err.end(), p.depth_side_mm.begin(), p.depth_side_mm.end());
+  std::printf("| %s | %zu | %zu | %zu | %.1f | %.1f | %.1f | %.1f | %zu | %zu | %zu |\n",
+              name.c_str(), p.center_mm[0].size(), p.depth_top_mm.size(), p.depth_side_mm.size(),
+              Quantile(signed_err, 0.5), Quantile(abs_err, 0.5), Quantile(abs_err, 0.95), mx, wrong,
+              p.bound_mm.size(), bound_wrong);
+}
+
 }  // namespace
 
 int RunEval(int argc, char** argv) {
@@ -131,7 +163,8 @@ int RunEval(int argc, char** argv) {
         "Simulates each scene, detects, and scores against the ground truth: precision,\n"
         "recall and F1 at IoU 0.8 and 0.5, over/under-segmentation, geometry errors.\n"
         "--pose-table: then the pose errors of the correctly detected boxes (IoU >= 0.8),\n"
-        "refined against unrefined, per scene and over all (docs/pose-accuracy.md).\n");
+        "refined against unrefined, per scene and over all, and the depth measured on top\n"
+        "and side faces against the true depth (docs/pose-accuracy.md).\n");
     return kExitOk;
   }
   auto params = ParamsByName(args.GetOr("params", "default"));
@@ -219,6 +252,12 @@ int RunEval(int argc, char** argv) {
       all.Add(p);
     }
     PrintPoseRow("**all**", all);
+    std::printf(
+        "\n| scene | boxes | depth top_face | depth side_face | signed error median mm | abs error "
+        "median mm | p95 mm | max mm | error > 20 mm | lower bounds | bound > truth + 20 mm |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (const auto& [name, p] : pose_rows) PrintDepthRow(name, p);
+    PrintDepthRow("**all**", all);
   }
   return kExitOk;
 }

@@ -307,10 +307,10 @@ TEST(WriteSimulation, WritesEverythingAndTheScanReadsBack) {
 // other presets keep their order; the pile stays below 1.8 m, the sensor near the roof sees
 // many top faces with hundreds of points, and every box's depth is in the ground truth.
 TEST(Presets, HighMountShowsTopFacesAndKeepsThePresetOrder) {
-  const std::vector<std::string> first = {"standard",          "uniform_large",  "uniform_medium",
-                                          "uniform_small",     "mixed_sizes",    "touching",
-                                          "rotated",           "sparse_far_corner",
-                                          "unloaded_rows",     "misaligned_column", "sacks"};
+  const std::vector<std::string> first = {
+      "standard",      "uniform_large",     "uniform_medium", "uniform_small",
+      "mixed_sizes",   "touching",          "rotated",        "sparse_far_corner",
+      "unloaded_rows", "misaligned_column", "sacks"};
   const auto& presets = ScenePresets();
   ASSERT_EQ(presets.size(), first.size() + 1);
   for (size_t i = 0; i < first.size(); ++i) EXPECT_EQ(presets[i].name, first[i]);
