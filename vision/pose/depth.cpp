@@ -77,7 +77,12 @@ FaceDepth MeasureFace(const Scan& scan,
   std::vector<Eigen::Vector3d> sub;
   for (size_t k = 0; k < pts.size(); k += stride) sub.push_back(pts[k]);
   const Plane start{side.axis, -side.axis.dot(c + side.edge * side.axis)};
+  // One solve of at most 10 iterations (as refine's defaults): the start is the ideal adjacent
+  // plane, already in the right basin; the graduated default would cost up to 6 x 50
+  // iterations, twice per face.
   PlaneFitParams pf;
+  pf.graduated = false;
+  pf.max_iterations = 10;
   const PlaneFitResult fit = FitPlaneRobust(sub, pf, &start);
   if (!fit.status.ok()) {
     f.status = fit.status;
