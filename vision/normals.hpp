@@ -39,6 +39,28 @@ struct Normals {
 /// Dispatches on scan.IsOrganised().
 Expected<Normals> EstimateNormals(const Scan& scan, const NormalParams& params = {});
 Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams& params = {});
+
+/// Organised scans: half-widths [cells] of the grid window around point i that holds every
+/// point within radius_m of it, from the distance of the point to its grid neighbours' rays
+/// (the sensor geometry, not the surface: a depth jump beside the point does not shrink it);
+/// at most max_half. `valid` as Scan::IsValid per cell.
+struct GridWindow {
+  int rows = 0, cols = 0;
+};
+GridWindow RadiusWindow(
+    const Scan& scan, const std::vector<uint8_t>& valid, size_t i, double radius_m, int max_half);
+
+/// Organised scans, radius-search normals: the PCA plane of *every* valid point within
+/// radius_m of the point in 3D, the neighbourhood of PCL's NormalEstimation::setRadiusSearch
+/// (and of EstimateNormalsUnorganised), found through the grid instead of a tree. The cells
+/// searched are those whose rays pass within radius_m of the point, sized from the sensor
+/// geometry (the distance of the point to its grid neighbours' rays), not from the spacing of
+/// the surface, so a depth jump next to the point cannot shrink the search the way it shrinks
+/// the EstimateNormalsOrganised stencil. Blocks of grid cells whose bounding box lies inside
+/// the ball are added whole, those outside it skipped, the rest tested point by point: the
+/// result is exact, not sampled (RadiusWindow bounds the search). max_stencil_half caps the
+/// searched half-width [cells]; samples_per_axis is not used. Same output contract as above.
+Expected<Normals> EstimateRadiusNormalsOrganised(const Scan& scan, const NormalParams& params = {});
 Expected<Normals> EstimateNormalsUnorganised(const Scan& scan, const NormalParams& params = {});
 
 /// Where the sensor was when point i was measured (sensor frame): the origin for tilt sweeps,

@@ -187,3 +187,65 @@ TEST(Normals, NeighboursAcrossADepthJumpAreRejected) {
 
 }  // namespace
 }  // namespace stevedore
+
+namespace stevedore {
+namespace {
+
+// A plane with a 2 cm step (less than both radii, so the stencil's spacing sees it), a tilted
+// half and holes: the grid radius search must find exactly the neighbours of a radius search.
+TEST(Normals, RadiusOrganisedEqualsTheRadiusSearch) {
+  const int rows = 60, cols = 80;
+  Scan scan = PlaneScan(Eigen::Vector3f(-1, 0.1f, 0.05f), rows, cols, 0.0005f, 9);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      auto& p = (*scan.points)[static_cast<size_t>(r) * cols + c];
+      if (c >= 40) p.x += 0.02f;
+      if (r >= 45) p.x += 0.004f * static_cast<float>(r - 45);  // a second face, bent 53 deg
+      if ((r * 7 + c * 3) % 23 == 0)
+        scan.Invalidate(static_cast<size_t>(r) * cols + c, ReturnStatus::kNoEcho);
+    }
+  for (const double radius : {0.015, 0.075}) {
+    SCOPED_TRACE(radius);
+    NormalParams p;
+    p.radius_m = radius;
+    p.max_stencil_half = 64;
+    auto grid = EstimateRadiusNormalsOrganised(scan, p);
+    auto search = EstimateNormalsUnorganised(scan, p);
+    auto stencil = EstimateNormalsOrganised(scan, p);
+    ASSERT_TRUE(grid.ok() && search.ok() && stencil.ok());
+    EXPECT_TRUE(grid->organised_path);
+    EXPECT_EQ(grid->estimated, search->estimated);
+    double worst = 0, worst_stencil = 0;
+    for (size_t i = 0; i < scan.size(); ++i) {
+      ASSERT_EQ(std::isfinite(grid->normal[i].x()), std::isfinite(search->normal[i].x())) << i;
+      if (!std::isfinite(search->normal[i].x())) continue;
+      EXPECT_NEAR(grid->normal[i].norm(), 1.0f, 1e-5f);
+      worst = std::max(worst, AngleDeg(grid->normal[i], search->normal[i]));
+      EXPECT_NEAR(grid->curvature[i], search->curvature[i], 1e-4f) << i;
+      if (std::isfinite(stencil->normal[i].x()))
+        worst_stencil = std::max(worst_stencil, AngleDeg(stencil->normal[i], search->normal[i]));
+    }
+    EXPECT_LT(worst, 0.05);  // same neighbourhood, same fit: float rounding only
+    // The scene does exercise the case: beside the 2 cm step the sampled stencil shrinks to a
+    // few cells, far from a 7.5 cm radius search.
+    if (radius > 0.05) {
+      EXPECT_GT(worst_stencil, 1.0);
+    }
+  }
+}
+
+TEST(Normals, RadiusOrganisedNeedsAnOrganisedScanAndValidParams) {
+  EXPECT_EQ(EstimateRadiusNormalsOrganised(Scan::Unorganised(10)).status().code(),
+            StatusCode::kFailedPrecondition);
+  NormalParams p;
+  p.radius_m = 0;
+  EXPECT_EQ(EstimateRadiusNormalsOrganised(Scan::Organised(4, 4), p).status().code(),
+            StatusCode::kOutOfRange);
+  auto nan = EstimateRadiusNormalsOrganised(Scan::Organised(4, 4));
+  ASSERT_TRUE(nan.ok());
+  EXPECT_EQ(nan->estimated, 0u);
+  for (const auto& n : nan->normal) EXPECT_TRUE(std::isnan(n.x()));
+}
+
+}  // namespace
+}  // namespace stevedore

@@ -304,3 +304,32 @@ TEST(Segmenters, RunOnTheRealMosdScanWithItsLabels) {
 
 }  // namespace
 }  // namespace stevedore
+
+namespace stevedore {
+namespace {
+
+// DoN takes radius normals at both scales (001 eq. 4) and clusters over a radius graph on
+// organised and unorganised scans alike, through the grid or a k-d tree: the same points must
+// give the same partition either way.
+TEST(Segmenters, DifferenceOfNormalsIsTheSameOnTheGridAndOnTheUnorganisedCopy) {
+  const auto organised = testing::MakeSyntheticScene();
+  const auto flat = testing::Unorganised(organised);
+  const auto& e = Expectations().at("difference_of_normals");
+  const PlaneSegmentation a = RunSegmenter("difference_of_normals", organised.scan, e.overrides);
+  const PlaneSegmentation b = RunSegmenter("difference_of_normals", flat.scan, e.overrides);
+  ASSERT_TRUE(a.status.ok() && b.status.ok());
+  std::vector<uint32_t> a_flat;  // organised labels in the unorganised copy's point order
+  for (size_t i = 0; i < organised.scan.size(); ++i)
+    if (organised.scan.IsValid(i)) a_flat.push_back(a.labels[i]);
+  ASSERT_EQ(a_flat.size(), b.labels.size());
+  EXPECT_EQ(a.segments.size(), b.segments.size());
+  EXPECT_EQ(a.labelled_points, b.labelled_points);
+  const auto ab = EvaluateSegmentation(a_flat, b.labels),
+             ba = EvaluateSegmentation(b.labels, a_flat);
+  ASSERT_TRUE(ab.status.ok() && ba.status.ok());
+  EXPECT_GE(ab.pointwise_accuracy, 0.999);
+  EXPECT_GE(ba.pointwise_accuracy, 0.999);
+}
+
+}  // namespace
+}  // namespace stevedore

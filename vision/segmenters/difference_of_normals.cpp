@@ -1,5 +1,6 @@
 #include "vision/segmenters/difference_of_normals.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "vision/normals.hpp"
@@ -11,7 +12,6 @@ namespace stevedore {
 namespace {
 
 using segmenters::AtLeast;
-using segmenters::Closed;
 using segmenters::OpenClosed;
 
 const segmenters::FieldTable<DifferenceOfNormalsParams>& Fields() {
@@ -28,8 +28,6 @@ const segmenters::FieldTable<DifferenceOfNormalsParams>& Fields() {
        "smaller clusters dropped [points] (PCL DoN tutorial: 50)"},
       {"max_cluster_size", &DifferenceOfNormalsParams::max_cluster_size, AtLeast(1),
        "larger clusters dropped [points] (ours: 1e6)"},
-      {"samples_per_axis", &DifferenceOfNormalsParams::samples_per_axis, Closed(3, 15),
-       "organised scans: stencil samples per axis (odd)"},
       {"threads", &DifferenceOfNormalsParams::threads, AtLeast(0), "0 = all cores"},
   };
   return table;
@@ -40,9 +38,14 @@ Expected<Normals> NormalsAt(const Scan& scan, double radius, const DifferenceOfN
   np.radius_m = radius;
   np.threads = p.threads;
   if (!scan.IsOrganised()) return EstimateNormalsUnorganised(scan, np);
-  np.samples_per_axis = p.samples_per_axis;
-  np.max_stencil_half = 256;  // the stencil must reach r_l on dense sweeps
-  return EstimateNormalsOrganised(scan, np);
+  // 001 eq. (4) takes n(p, r) over every point within r, as PCL's radius search does. The
+  // sampled grid stencil of EstimateNormalsOrganised is not that at r_l = 7.5 cm: it sizes
+  // itself from the spacing to the next cell, which a depth jump next to the point (carton
+  // to carton, a veil point) inflates, so at the very edges DoN must find, the "large" normal
+  // shrank to a few cells and matched the small one (full LMS4000 sweep: p99 deviation from
+  // the radius normal 80 deg, accuracy 17.9 % vs PCL's 39.7 %).
+  np.max_stencil_half = 256;  // r_l spans ~35 rows of a 1200-profile sweep
+  return EstimateRadiusNormalsOrganised(scan, np);
 }
 
 }  // namespace
@@ -54,9 +57,6 @@ Status DifferenceOfNormalsParams::Validate() const {
     return OutOfRange(
         "difference_of_normals.small_radius_m = " + segmenters::FormatNumber(small_radius_m) +
         ", must be < large_radius_m (" + segmenters::FormatNumber(large_radius_m) + ")");
-  if (samples_per_axis % 2 == 0)
-    return OutOfRange("difference_of_normals.samples_per_axis = " +
-                      std::to_string(samples_per_axis) + ", must be odd");
   if (max_cluster_size < min_cluster_size)
     return OutOfRange(
         "difference_of_normals.max_cluster_size = " + std::to_string(max_cluster_size) +
@@ -90,12 +90,35 @@ PlaneSegmentation SegmentDifferenceOfNormals(const Scan& scan,
     if (!(don <= thr)) keep[i] = 0;  // NaN (no normal) is removed too
   }
   clock.Mark(r, "don_filter");
-  const segmenters::Neighbours nb =
-      segmenters::WithinRadius(scan, keep, params.cluster_tolerance_m, 0, params.threads);
   segmenters::UnionFind uf(scan.size());
-  for (size_t i = 0; i < scan.size(); ++i)
-    for (const uint32_t* j = nb.begin(i); j != nb.end(i); ++j)
-      if (*j > i) uf.Union(static_cast<uint32_t>(i), *j);
+  if (scan.IsOrganised()) {
+    // The same radius graph as below, its pairs found in each point's grid window instead of
+    // a k-d tree (RadiusWindow holds every point within the tolerance), forward half only.
+    const std::vector<uint8_t> valid = segmenters::ValidMask(scan);
+    const auto& pts = scan.points->points;
+    const int rows = scan.rows(), cols = scan.cols();
+    const float tol2 = static_cast<float>(params.cluster_tolerance_m * params.cluster_tolerance_m);
+    for (size_t i = 0; i < scan.size(); ++i) {
+      if (!keep[i]) continue;
+      const GridWindow w = RadiusWindow(scan, valid, i, params.cluster_tolerance_m, 256);
+      const int row = static_cast<int>(i / static_cast<size_t>(cols));
+      const int col = static_cast<int>(i % static_cast<size_t>(cols));
+      const Eigen::Vector3f p = pts[i].getVector3fMap();
+      for (int rr = row; rr <= std::min(rows - 1, row + w.rows); ++rr)
+        for (int cc = rr == row ? col + 1 : std::max(0, col - w.cols);
+             cc <= std::min(cols - 1, col + w.cols); ++cc) {
+          const size_t j = static_cast<size_t>(rr) * cols + cc;
+          if (keep[j] && (pts[j].getVector3fMap() - p).squaredNorm() <= tol2)
+            uf.Union(static_cast<uint32_t>(i), static_cast<uint32_t>(j));
+        }
+    }
+  } else {
+    const segmenters::Neighbours nb =
+        segmenters::WithinRadius(scan, keep, params.cluster_tolerance_m, 0, params.threads);
+    for (size_t i = 0; i < scan.size(); ++i)
+      for (const uint32_t* j = nb.begin(i); j != nb.end(i); ++j)
+        if (*j > i) uf.Union(static_cast<uint32_t>(i), *j);
+  }
   for (size_t i = 0; i < scan.size(); ++i) {
     if (!keep[i]) continue;
     const uint32_t root = uf.Find(static_cast<uint32_t>(i));
@@ -118,7 +141,7 @@ Entry DifferenceOfNormalsEntry() {
   info.source =
       "001 sec. 2.4, eq. (4) (Ioannou et al. 2012); reference "
       "pcl::DifferenceOfNormalsEstimation + ConditionalRemoval + EuclideanClusterExtraction";
-  info.input_note = "any scan; large-scale normals are sampled on the grid for organised scans";
+  info.input_note = "any scan; radius normals through the grid on organised scans";
   return MakeEntry(info, Fields(), [](const Scan& s, const DifferenceOfNormalsParams& p) {
     return SegmentDifferenceOfNormals(s, p);
   });

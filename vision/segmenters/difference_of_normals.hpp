@@ -4,10 +4,10 @@
 // (n(r_s) - n(r_l)) / 2 (eq. 4), removal of the points whose |DoN| exceeds the threshold (the
 // edges between planes; PCL's ConditionalRemoval), then Euclidean clustering of the rest.
 //
-// Normals: unorganised scans take every point within each radius (vision/normals.hpp voxel
-// path, as PCL's radius search); organised scans take a sampled grid stencil spanning each
-// radius (samples_per_axis^2 points), which keeps the 7.5 cm scale cheap on dense sweeps.
-// Points without a normal at either scale are removed with the edges.
+// Normals: both scales are radius-search normals as in PCL's DoN and 001 eq. (4), n(p, r) =
+// the PCA plane of every point within r: on unorganised scans through a voxel grid, on
+// organised scans through the scan grid (vision/normals.hpp EstimateRadiusNormalsOrganised;
+// exact, not sampled). Points without a normal at either scale are removed with the edges.
 
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -26,8 +26,6 @@ struct DifferenceOfNormalsParams {
                                        ///< 50); >= 1
   int max_cluster_size = 1000000;      ///< larger clusters dropped [points] (PCL's tutorial 1e5;
                                        ///< ours 1e6 as 001's CEC, walls are larger); >= min
-  int samples_per_axis = 7;            ///< organised scans: stencil samples per axis for both
-                                       ///< scales; odd, [3, 15]
   int threads = 0;                     ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
