@@ -98,6 +98,10 @@ Status SimParams::Validate() const {
   if (Status s = lidar.Validate(); !s.ok()) return s;
   if (Status s = sweep.Validate(); !s.ok()) return s;
   if (threads < 0) return OutOfRange("threads = " + std::to_string(threads) + ", must be >= 0");
+  if (!(colour_noise >= 0 && colour_noise <= 64))
+    return OutOfRange("colour_noise = " + std::to_string(colour_noise) + ", must be in [0, 64]");
+  if (!(colour_shading >= 0 && colour_shading <= 1))
+    return OutOfRange("colour_shading = " + std::to_string(colour_shading) + ", must be in [0, 1]");
   return {};
 }
 
@@ -136,6 +140,10 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
       std::mt19937_64 rng(Mix(seed, static_cast<uint64_t>(k)));
       std::normal_distribution<double> range_noise(0.0, lidar.range_noise_m);
       std::normal_distribution<double> rssi_noise(0.0, lidar.rssi_noise);
+      // Colour noise has its own stream (profile k + 2^32), so colour settings leave the
+      // range and RSSI draws of a seed as they were.
+      std::mt19937_64 colour_rng(Mix(seed, (uint64_t{1} << 32) + static_cast<uint64_t>(k)));
+      std::normal_distribution<double> colour_noise(0.0, 1.0);
 
       ProfileInfo& info = scan.profiles[static_cast<size_t>(k)];
       info.device_time_us = static_cast<int64_t>(std::llround(k * 1e6 / lidar.profile_rate_hz));
@@ -153,6 +161,9 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
         // Noise is drawn for every beam so that the stream does not depend on the scene.
         const double noise = lidar.range_noise_m > 0 ? range_noise(rng) : 0.0;
         const double rssi_n = lidar.rssi_noise > 0 ? rssi_noise(rng) : 0.0;
+        double colour_n[3] = {0, 0, 0};
+        if (params.colour)
+          for (double& v : colour_n) v = params.colour_noise * colour_noise(colour_rng);
         if (hit.kind == SurfaceKind::kNone) continue;  // stays kNoEcho
         double r = hit.t + noise;
         if (lidar.range_quantum_m > 0)
@@ -170,7 +181,15 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
             lidar.rssi_gain * hit.reflectivity * (0.3 + 0.7 * cos_i) * (2.5 / r) * (2.5 / r) +
             rssi_n;
         scan.intensity[i] = static_cast<float>(std::clamp(std::round(rssi), 1.0, 65534.0));
-        if (params.colour) scan.rgb[i] = {hit.r, hit.g, hit.b};
+        if (params.colour) {
+          const double shade = 1.0 - params.colour_shading * (1.0 - cos_i);
+          auto channel = [&](uint8_t albedo, double noise_counts) {
+            return static_cast<uint8_t>(
+                std::clamp(std::round(albedo * shade + noise_counts), 0.0, 255.0));
+          };
+          scan.rgb[i] = {channel(hit.r, colour_n[0]), channel(hit.g, colour_n[1]),
+                         channel(hit.b, colour_n[2])};
+        }
         cells[i] = {static_cast<float>(r), hit.object_index, static_cast<uint8_t>(hit.kind),
                     static_cast<uint8_t>(hit.face), false};
       }

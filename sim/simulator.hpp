@@ -50,7 +50,17 @@ struct SimParams {
   LidarParams lidar;
   SweepParams sweep;
   bool colour = false;  ///< also fill scan.rgb from surface colours (for colour segmenters)
-  int threads = 0;      ///< 0 = hardware concurrency; the result does not depend on it
+  /// Coloured scans: what a colour camera registered to the lidar adds to the surface colour.
+  /// Each channel is albedo * shading + Gaussian noise, rounded and clamped to [0, 255];
+  /// shading = 1 - colour_shading * (1 - cos i), i = angle between the beam and the surface
+  /// normal (Lambertian light at the sensor). Drawn from their own per-profile streams, so the
+  /// geometry and intensity of a seed do not change with these settings.
+  double colour_noise = 3.0;    ///< per-channel sigma [8-bit counts] (ours: the 2-4 counts of
+                                ///< an 8-bit industrial colour camera in good light); [0, 64]
+  double colour_shading = 0.3;  ///< depth of the cos-incidence shading (ours: a carton side
+                                ///< at 60 deg comes out 15 % darker than its front); [0, 1];
+                                ///< 0 with colour_noise 0 = the noise-free surface colour
+  int threads = 0;              ///< 0 = hardware concurrency; the result does not depend on it
   Status Validate() const;
 };
 

@@ -305,3 +305,71 @@ TEST(WriteSimulation, WritesEverythingAndTheScanReadsBack) {
 
 }  // namespace
 }  // namespace stevedore::sim
+
+namespace stevedore::sim {
+namespace {
+
+SimResult RunColour(uint64_t seed, double noise, double shading) {
+  const auto& preset = DefaultPreset();
+  SimParams params = ParamsForPreset(preset);
+  params.sweep.profiles = 150;
+  params.colour = true;
+  params.colour_noise = noise;
+  params.colour_shading = shading;
+  auto r = Simulate(BuildScene(preset, seed), params, seed);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  return std::move(r).value();
+}
+
+// Colour noise and shading: deterministic per seed, independent of the geometry, the
+// configured spread on the cartons, and off (the clean surface colour) when both are 0.
+TEST(Simulate, ColourNoiseIsSeededLeavesTheGeometryAndHasTheConfiguredSpread) {
+  EXPECT_TRUE(SimParams{}.Validate().ok());
+  SimParams bad;
+  bad.colour_noise = -1;
+  EXPECT_NE(bad.Validate().message().find("colour_noise = -1"), std::string::npos);
+  bad = {};
+  bad.colour_shading = 1.5;
+  EXPECT_NE(bad.Validate().message().find("colour_shading"), std::string::npos);
+
+  const SimParams defaults;
+  const SimResult a = RunColour(4, defaults.colour_noise, defaults.colour_shading);
+  const SimResult again = RunColour(4, defaults.colour_noise, defaults.colour_shading);
+  const SimResult clean = RunColour(4, 0, 0);
+  const SimResult other = RunColour(5, defaults.colour_noise, defaults.colour_shading);
+  EXPECT_EQ(a.scan.rgb, again.scan.rgb);
+  ASSERT_EQ(a.scan.size(), clean.scan.size());
+  size_t differs = 0, n = 0;
+  // Cartons without label or tape: albedo (181, 140, 96). Residual of the shaded albedo.
+  const SceneObject carton;
+  double sum[3] = {0, 0, 0}, sum2[3] = {0, 0, 0};
+  for (size_t i = 0; i < a.scan.size(); ++i) {
+    ASSERT_EQ(a.scan.status[i], clean.scan.status[i]);
+    if (!a.scan.IsValid(i)) continue;
+    const auto &p = (*a.scan.points)[i], &q = (*clean.scan.points)[i];
+    ASSERT_TRUE(p.x == q.x && p.y == q.y && p.z == q.z) << "colour settings moved point " << i;
+    ASSERT_EQ(a.scan.intensity[i], clean.scan.intensity[i]);
+    differs += !(a.scan.rgb[i] == other.scan.rgb[i]);
+    const Rgb& c = clean.scan.rgb[i];
+    if (!(c == Rgb{carton.r, carton.g, carton.b})) continue;
+    const Rgb& noisy = a.scan.rgb[i];
+    const double shade = static_cast<double>(noisy.r + noisy.g + noisy.b) / (c.r + c.g + c.b);
+    EXPECT_GE(shade, 1.0 - defaults.colour_shading - 0.1);
+    EXPECT_LE(shade, 1.0 + 0.1);
+    // Residual against the shaded albedo, with the shade of this point from its brightness.
+    const double res[3] = {noisy.r - shade * c.r, noisy.g - shade * c.g, noisy.b - shade * c.b};
+    for (int k = 0; k < 3; ++k) sum[k] += res[k], sum2[k] += res[k] * res[k];
+    ++n;
+  }
+  EXPECT_GT(differs, a.scan.CountValid() / 2) << "another seed must give other colour noise";
+  ASSERT_GT(n, 3'000u);
+  for (int k = 0; k < 3; ++k) {
+    const double sd = std::sqrt(sum2[k] / n - (sum[k] / n) * (sum[k] / n));
+    // Fitting the shade per point absorbs one of three degrees of freedom: sd ~ sigma sqrt(2/3).
+    EXPECT_GT(sd, 0.6 * defaults.colour_noise) << "channel " << k;
+    EXPECT_LT(sd, 1.1 * defaults.colour_noise) << "channel " << k;
+  }
+}
+
+}  // namespace
+}  // namespace stevedore::sim

@@ -58,11 +58,14 @@ std::map<std::string, Expectation> MakeExpectations() {
   e["supervoxel"].mosd_overrides = {{"seed_resolution_m", "0.1"}};
   // Same-coloured box front and top with a smooth normal transition at the edge join
   // through the hybrid case (3) at the default epsilon_2; 0.01 keeps them apart. On the
-  // simulator (one noise-free carton colour) case (1) joins touching cartons.
+  // simulator (one carton colour) case (1) joins touching cartons.
   e["color_region_growing"].planes = all;
   e["color_region_growing"].overrides = {{"colour_loose", "0.01"}};
   e["color_region_growing"].sim_min_accuracy = 0.1;
   e["graph_segmentation"].planes = all;
+  // With the simulator's colour noise and shading (sim::SimParams) the colour term cuts
+  // cartons into pieces: 26 % on this 150-profile scan (64 % on clean colour at 300 profiles).
+  e["graph_segmentation"].sim_min_accuracy = 0.2;
   e["grg"].planes = all;
   e["grg"].unorganised = false;
   // The thesis's method finds the surfaces that face along its axis only: the wall and the
