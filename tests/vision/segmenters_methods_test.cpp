@@ -58,11 +58,14 @@ std::map<std::string, Expectation> MakeExpectations() {
   e["supervoxel"].mosd_overrides = {{"seed_resolution_m", "0.1"}};
   // Same-coloured box front and top with a smooth normal transition at the edge join
   // through the hybrid case (3) at the default epsilon_2; 0.01 keeps them apart. On the
-  // simulator (one noise-free carton colour) case (1) joins touching cartons.
+  // simulator (one carton colour) case (1) joins touching cartons.
   e["color_region_growing"].planes = all;
   e["color_region_growing"].overrides = {{"colour_loose", "0.01"}};
   e["color_region_growing"].sim_min_accuracy = 0.1;
   e["graph_segmentation"].planes = all;
+  // With the simulator's colour noise and shading (sim::SimParams) the colour term cuts
+  // cartons into pieces: 26 % on this 150-profile scan (64 % on clean colour at 300 profiles).
+  e["graph_segmentation"].sim_min_accuracy = 0.2;
   e["grg"].planes = all;
   e["grg"].unorganised = false;
   // The thesis's method finds the surfaces that face along its axis only: the wall and the
@@ -300,6 +303,35 @@ TEST(Segmenters, RunOnTheRealMosdScanWithItsLabels) {
     // over-segmentation is expected; the table (the largest truth region) must be found.
     EXPECT_GT(metrics.pointwise_accuracy, 0.3) << m.name;
   }
+}
+
+}  // namespace
+}  // namespace stevedore
+
+namespace stevedore {
+namespace {
+
+// DoN takes radius normals at both scales (001 eq. 4) and clusters over a radius graph on
+// organised and unorganised scans alike, through the grid or a k-d tree: the same points must
+// give the same partition either way.
+TEST(Segmenters, DifferenceOfNormalsIsTheSameOnTheGridAndOnTheUnorganisedCopy) {
+  const auto organised = testing::MakeSyntheticScene();
+  const auto flat = testing::Unorganised(organised);
+  const auto& e = Expectations().at("difference_of_normals");
+  const PlaneSegmentation a = RunSegmenter("difference_of_normals", organised.scan, e.overrides);
+  const PlaneSegmentation b = RunSegmenter("difference_of_normals", flat.scan, e.overrides);
+  ASSERT_TRUE(a.status.ok() && b.status.ok());
+  std::vector<uint32_t> a_flat;  // organised labels in the unorganised copy's point order
+  for (size_t i = 0; i < organised.scan.size(); ++i)
+    if (organised.scan.IsValid(i)) a_flat.push_back(a.labels[i]);
+  ASSERT_EQ(a_flat.size(), b.labels.size());
+  EXPECT_EQ(a.segments.size(), b.segments.size());
+  EXPECT_EQ(a.labelled_points, b.labelled_points);
+  const auto ab = EvaluateSegmentation(a_flat, b.labels),
+             ba = EvaluateSegmentation(b.labels, a_flat);
+  ASSERT_TRUE(ab.status.ok() && ba.status.ok());
+  EXPECT_GE(ab.pointwise_accuracy, 0.999);
+  EXPECT_GE(ba.pointwise_accuracy, 0.999);
 }
 
 }  // namespace
