@@ -95,6 +95,9 @@ std::vector<uint32_t> PointsNearFace(const ZNormalImage& image,
           out.push_back(image.pixel_points[k]);
       }
   }
+  // The slabs' rectangles overlap at the top corners: each point once.
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
 }
 
@@ -209,8 +212,8 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   const Eigen::Matrix3d R_sp = det.frame.T_sensor_pile.linear();
   const Eigen::Vector3d pile_x = R_sp.col(0), pile_y = R_sp.col(1), pile_n = R_sp.col(2);
   const BoxGeometryParams& g = params.geometry;
-  // Per segment, on all cores (one task a segment; the results are assembled in segment order,
-  // so they do not depend on the thread count): the box or why it was rejected, and for an
+  // Per segment, on refine.threads cores like the refinement (one task a segment; the results
+  // are assembled in segment order, so they do not depend on the thread count): the box or why it was rejected, and for an
   // accepted box all its points (rounded edges and veil included: the robust plane and the
   // rectangle band deal with them) and its PCA plane, the start of the refinement.
   struct Candidate {
@@ -221,7 +224,7 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     Plane start;
   };
   std::vector<Candidate> candidates(det.post.segments.size());
-  ParallelTasks(candidates.size(), params.normals.threads, [&](size_t k) {
+  ParallelTasks(candidates.size(), params.refine.threads, [&](size_t k) {
     const ImageSegment& seg = det.post.segments[k];
     Candidate& cand = candidates[k];
     const auto& idx = members[static_cast<size_t>(seg.label)];

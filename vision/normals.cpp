@@ -16,8 +16,9 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 /// Running sums of a neighbourhood, centred on the query point for precision. Float: the
 /// offsets are within the 2 cm radius, so 25-100 squared offsets sum to <= 0.04 m^2 with an
-/// error ~1e-9 m^2, three orders below the variance of the sensor noise (0.8 mm)^2; float
-/// halves the cost of the stencil loop. The eigen solve below is in double.
+/// error ~1e-9 m^2, three orders below the variance of the sensor noise (0.8 mm)^2. (Measured:
+/// no change of the organised normals' time against double sums, 112-125 ms either way on
+/// the 1.1 M-point bench; DoN's accuracy unchanged.) The eigen solve below is in double.
 struct Moments {
   float n = 0, sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
   void Add(float x, float y, float z) {
@@ -51,7 +52,7 @@ struct Moments {
     // [0, lambda_min] since its inflection a/3 is the mean eigenvalue, so the iterates rise
     // monotonically to the root; 2-4 steps for a plane-like neighbourhood), then the
     // eigenvector as the largest cross product of two rows of C - lambda I. The trigonometric
-    // closed form (acos + cos) cost a sixth of the normals' time; it stays as the fallback.
+    // closed form (acos + cos: a sixth of the normals' perf samples) stays as the fallback.
     const double sum = c.trace();
     if (!(sum > 0)) return false;
     const double b = c(0, 0) * c(1, 1) - c(0, 1) * c(0, 1) + c(0, 0) * c(2, 2) -
@@ -100,6 +101,13 @@ void Orient(Eigen::Vector3f& n, const Eigen::Vector3f& p, const Eigen::Vector3f&
 
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// 1 where the point is valid: the organised paths test it for every neighbour.
+std::vector<uint8_t> ValidMask(const Scan& scan) {
+  std::vector<uint8_t> valid(scan.size());
+  for (size_t i = 0; i < scan.size(); ++i) valid[i] = scan.IsValid(i);
+  return valid;
 }
 
 Normals Empty(size_t n) {
@@ -152,8 +160,7 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
   const float r2 = static_cast<float>(params.radius_m * params.radius_m);
   const int half_samples = params.samples_per_axis / 2;
 
-  std::vector<uint8_t> valid(scan.size());
-  for (size_t i = 0; i < scan.size(); ++i) valid[i] = scan.IsValid(i);
+  const std::vector<uint8_t> valid = ValidMask(scan);
 
   // Spacing to the next valid cell along an axis, used to size the stencil per point.
   auto spacing = [&](int r, int c, int dr, int dc) -> float {
@@ -341,8 +348,7 @@ Expected<Normals> EstimateRadiusNormalsOrganised(const Scan& scan, const NormalP
   out.organised_path = true;
   const auto& pts = scan.points->points;
   const float r2 = static_cast<float>(params.radius_m * params.radius_m);
-  std::vector<uint8_t> valid(scan.size());
-  for (size_t i = 0; i < scan.size(); ++i) valid[i] = scan.IsValid(i);
+  const std::vector<uint8_t> valid = ValidMask(scan);
 
   // A pyramid of 2 x 2, 4 x 4, 8 x 8 and 16 x 16 cell blocks. Blocks inside the ball are
   // added whole, blocks outside skipped, straddling ones split; only the points of

@@ -220,17 +220,18 @@ cv::RotatedRect MinRect(const std::vector<cv::Point>& pts) {
   return cv::minAreaRect(hull);
 }
 
-/// Rectangularity of a set of pixels: count / area of their minimum rectangle (pixel extents).
-double PixelFill(const std::vector<cv::Point>& pts) {
-  if (pts.size() < 3) return 0;
-  const cv::RotatedRect rr = MinRect(pts);
+/// Rectangularity of `count` pixels whose minimum rectangle is rr (pixel extents: +1).
+double RectFill(size_t count, const cv::RotatedRect& rr) {
   const double area = (rr.size.width + 1.0) * (rr.size.height + 1.0);
-  return area > 0 ? std::min(1.0, static_cast<double>(pts.size()) / area) : 0.0;
+  return area > 0 ? std::min(1.0, static_cast<double>(count) / area) : 0.0;
 }
 
-double ShortSide(const std::vector<cv::Point>& pts) {
+/// A part of a cut is a face candidate: enough pixels, short side >= min_part, rectangular.
+bool PartIsFace(const std::vector<cv::Point>& pts, double min_part, double min_fill) {
+  if (pts.size() < 16) return false;
   const cv::RotatedRect rr = MinRect(pts);
-  return std::min(rr.size.width, rr.size.height) + 1.0;
+  return std::min(rr.size.width, rr.size.height) + 1.0 >= min_part &&
+         RectFill(pts.size(), rr) >= min_fill;
 }
 
 /// Gap count of every row of mask m (0/1) as a horizontal cut: positions where m does not span
@@ -284,8 +285,13 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
   cv::Mat1b own(box.size(), uint8_t{0});
   for (const cv::Point& q : pts) own(q.y - box.y, q.x - box.x) = 1;
   const cv::RotatedRect rr = MinRect(pts);
-  const double whole_fill =
-      static_cast<double>(pts.size()) / ((rr.size.width + 1.0) * (rr.size.height + 1.0));
+  const double whole_fill = RectFill(pts.size(), rr);
+  // A cut position is a gap when the region does not span +-band across it. A kept region
+  // (rectangular enough) counts only slits: gaps with region on both sides within `reach`
+  // (a groove, not a notch left by occlusion); a region less rectangular than that counts
+  // every gap (the missing quarter of an L of three cartons).
+  const bool slits_only = whole_fill >= any_gap_below_fill;
+  const int reach = band + static_cast<int>(std::ceil(0.5 * min_part));
   // The cut is searched in the frame of the minimum rectangle and in the image frame (the pile
   // frame: cartons stand on the floor; an L's minimum rectangle can be tilted).
   const cv::Point2f center = rr.center;
@@ -295,7 +301,7 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
     bool horizontal = true;
     std::vector<cv::Point> local;
     /// Prefix counts of the region along the columns of the frame (down) and along its rows
-    /// (right, transposed), padded by `reach` (RowGaps).
+    /// (right, transposed), padded by reach + 1 rows of zeros (RowGaps).
     cv::Mat1i down, right;
   };
   auto search = [&](double angle_deg) {
@@ -315,8 +321,8 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
     }
     const int w = x1 - x0 + 1, h = y1 - y0 + 1;
     if (std::max(w, h) < 2 * min_part) return cut;
-    // The region in that frame, sampled from the label image at each frame pixel (no holes, as
-    // a forward mapping would leave), then prefix counts along columns and rows. No OpenCV
+    // The region in that frame, sampled from its own mask at each frame pixel (no holes, as a
+    // forward mapping would leave), then prefix counts along columns and rows. No OpenCV
     // filters here: a call per region costs a thread-pool round trip, ~5 ms on a busy machine.
     cv::Mat1b m(h, w, uint8_t{0});
     for (int y = 0; y < h; ++y)
@@ -328,12 +334,6 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
             own(r - box.y, c - box.x))
           m(y, x) = 1;
       }
-    // A cut position is a gap when the region does not span +-band across it. A kept region
-    // (rectangular enough) counts only slits: gaps with region on both sides within `reach`
-    // (a groove, not a notch left by occlusion); a region less rectangular than that counts
-    // every gap (the missing quarter of an L of three cartons).
-    const bool slits_only = whole_fill >= any_gap_below_fill;
-    const int reach = band + static_cast<int>(std::ceil(0.5 * min_part));
     cv::Mat1b mt(w, h);
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) mt(x, y) = m(y, x);
@@ -369,7 +369,6 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
     // Each pixel goes to its side of the cut, except a pixel of the thin band beside the cut
     // whose line across the cut has no more region on its side: that is the edge of the
     // other part (a cut one pixel off the groove would leave the neighbour a sliver).
-    const int reach = band + static_cast<int>(std::ceil(0.5 * min_part));
     auto region_between = [&](int u, int va, int vb) {  // region pixels at v in [va, vb) on line u
       const cv::Mat1i& pre = cut.horizontal ? cut.down : cut.right;  // row v + pad, column u
       const int pad = reach + 1;
@@ -388,9 +387,7 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
         first = true;
       (first ? a : b).push_back(pts[k]);
     }
-    if (a.size() < 16 || b.size() < 16) continue;
-    if (ShortSide(a) < min_part || ShortSide(b) < min_part) continue;
-    if (PixelFill(a) >= min_fill && PixelFill(b) >= min_fill) return true;
+    if (PartIsFace(a, min_part, min_fill) && PartIsFace(b, min_part, min_fill)) return true;
   }
   return false;
 }

@@ -75,33 +75,40 @@ void Explain(const std::vector<FaceRectangle>& faces,
              const std::vector<ReferenceBox>& refs,
              const Eigen::Isometry3d& T,
              double iou) {
+  const Eigen::Isometry3d T_pile_sensor = T.inverse();
   auto where = [&](const FaceRectangle& f) {
-    const Eigen::Vector3d q = T.inverse() * f.center;
+    const Eigen::Vector3d q = T_pile_sensor * f.center;
     char buf[96];
     std::snprintf(buf, sizeof buf, "%.3f x %.3f m at u %+.3f v %+.3f", f.width, f.height, q.x(),
                   q.y());
     return std::string(buf);
   };
+  // The best IoU of `f` among `n` candidates (face k = get(k)), and which (-1: none overlaps).
+  auto best_of = [&](const FaceRectangle& f, size_t n, auto get) {
+    std::pair<double, int> best{0.0, -1};
+    for (size_t k = 0; k < n; ++k)
+      if (const double v = FaceIoU(f, get(k), T); v > best.first) best = {v, static_cast<int>(k)};
+    return best;
+  };
   for (const ReferenceBox& r : refs) {
     if (!r.required) continue;
-    double best = 0;
-    int best_k = -1;
-    for (size_t k = 0; k < faces.size(); ++k)
-      if (const double v = FaceIoU(faces[k], r.face, T); v > best) best = v, best_k = static_cast<int>(k);
-    if (best >= iou) continue;
-    std::printf("  miss: box %d, %s; best IoU %.2f%s%s\n", r.id, where(r.face).c_str(), best,
-                best_k >= 0 ? " with detection " : "",
-                best_k >= 0 ? where(faces[static_cast<size_t>(best_k)]).c_str() : "");
+    const auto [v, k] = best_of(r.face, faces.size(), [&](size_t i) { return faces[i]; });
+    if (v >= iou) continue;
+    std::string partner;
+    if (k >= 0) partner = " with detection " + where(faces[static_cast<size_t>(k)]);
+    std::printf("  miss: box %d, %s; best IoU %.2f%s\n", r.id, where(r.face).c_str(), v,
+                partner.c_str());
   }
   for (const FaceRectangle& f : faces) {
-    double best = 0;
-    int best_j = -1;
-    for (size_t j = 0; j < refs.size(); ++j)
-      if (const double v = FaceIoU(f, refs[j].face, T); v > best) best = v, best_j = static_cast<int>(j);
-    if (best >= iou) continue;
-    std::printf("  extra: detection %s; best IoU %.2f%s%s\n", where(f).c_str(), best,
-                best_j >= 0 ? (refs[static_cast<size_t>(best_j)].required ? " with box " : " with optional box ") : "",
-                best_j >= 0 ? (std::to_string(refs[static_cast<size_t>(best_j)].id) + ", " + where(refs[static_cast<size_t>(best_j)].face)).c_str() : "");
+    const auto [v, j] = best_of(f, refs.size(), [&](size_t i) { return refs[i].face; });
+    if (v >= iou) continue;
+    std::string partner;
+    if (j >= 0) {
+      const ReferenceBox& r = refs[static_cast<size_t>(j)];
+      partner = std::string(r.required ? " with box " : " with optional box ") +
+                std::to_string(r.id) + ", " + where(r.face);
+    }
+    std::printf("  extra: detection %s; best IoU %.2f%s\n", where(f).c_str(), v, partner.c_str());
   }
 }
 

@@ -232,4 +232,20 @@ TEST(Cli, DetectBadInputAndBadParameters) {
   fs::remove_all(ply);
 }
 
+TEST(Cli, EvalExplainNamesTheMissedBoxesAndTheExtraDetections) {
+  // rotated seed 2 without the slit split: a half-visible groove merges boxes 11 and 12 into
+  // one 0.51 m tall detection (docs/detection.md); --explain names both and the merged face.
+  const CliRun merged =
+      Stevedore("eval --scene rotated --seed 2 --explain --set post.split_min_gap=1");
+  ASSERT_EQ(merged.exit_code, 0) << merged.out;
+  EXPECT_NE(merged.out.find("  miss: box 11, 0.290 x 0.255 m"), std::string::npos) << merged.out;
+  EXPECT_NE(merged.out.find("  miss: box 12, 0.290 x 0.255 m"), std::string::npos) << merged.out;
+  EXPECT_NE(merged.out.find("  extra: detection 0.296 x 0.514 m"), std::string::npos) << merged.out;
+  // With the split (the default) every box is found: nothing to explain.
+  const CliRun split = Stevedore("eval --scene rotated --seed 2 --explain");
+  ASSERT_EQ(split.exit_code, 0) << split.out;
+  EXPECT_EQ(split.out.find("  miss:"), std::string::npos) << split.out;
+  EXPECT_EQ(split.out.find("  extra:"), std::string::npos) << split.out;
+}
+
 }  // namespace

@@ -142,12 +142,12 @@ TEST(PostProcess, DropsThinAndNonRectangularRegions) {
 }
 
 /// Post-processing of a faked watershed whose regions are `labels` (binary = labels > 0).
-PostProcessResult PostProcessLabels(const cv::Mat1i& labels) {
+PostProcessResult PostProcessLabels(const cv::Mat1i& labels, const PostProcessParams& params = {}) {
   WatershedResult ws;
   ws.labels = labels;
   ws.binary = labels > 0;
   ws.segments = DescribeSegments(ws.labels);
-  return PostProcess(ws, Image(labels.rows, labels.cols, {}));
+  return PostProcess(ws, Image(labels.rows, labels.cols, {}), params);
 }
 
 TEST(PostProcess, SplitsTwoFacesAlongAPartlyVisibleGroove) {
@@ -192,13 +192,9 @@ TEST(PostProcess, DoesNotSplitAFaceWithAnOcclusionNotchOrAShortScratch) {
   cv::Mat1i pair(140, 240, 0);
   pair(cv::Rect(20, 20, 200, 100)).setTo(1);
   pair(cv::Rect(119, 20, 3, 60)).setTo(0);
-  WatershedResult ws;
-  ws.labels = pair;
-  ws.binary = pair > 0;
-  ws.segments = DescribeSegments(pair);
   PostProcessParams off;
   off.split_min_gap = 1.0;
-  EXPECT_EQ(PostProcess(ws, Image(140, 240, {}), off).segments.size(), 1u);
+  EXPECT_EQ(PostProcessLabels(pair, off).segments.size(), 1u);
 }
 
 TEST(PostProcess, ThesisMergesSmallFragmentsAndPrunesOverlapsHalfHalf) {
