@@ -21,7 +21,11 @@ find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(MPI COMPONENTS C)  # must precede PCL (see above)
 find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search features io octree sample_consensus filters segmentation)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs)
+# No imgcodecs in the product: it loads ~110 more shared objects (GDAL, Poppler, HDF5, ...) into
+# every process; pictures are written with libpng (vision/io/png.hpp). Tests read them back
+# with OpenCV's decoder (the opencv_imgcodecs target).
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
+find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 # PCL's config sets include dirs and definitions globally-free via PCL_INCLUDE_DIRS; wrap the

@@ -5,10 +5,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "vision/io/png.hpp"
 #include "vision/io/scan_io.hpp"
 
 namespace stevedore::sim {
@@ -93,14 +93,9 @@ Status WritePictures(const SimResult& result, const std::string& dir) {
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c)
       if (range8.at<uint8_t>(r, c) == 0) range_colour.at<cv::Vec3b>(r, c) = {0, 0, 0};
-  try {
-    if (!cv::imwrite(dir + "/range.png", range_colour) ||
-        !cv::imwrite(dir + "/intensity.png", intensity) || !cv::imwrite(dir + "/truth.png", truth))
-      return DataLoss(dir + ": cannot write the pictures");
-  } catch (const cv::Exception& e) {
-    return DataLoss(dir + ": " + e.what());
-  }
-  return {};
+  if (Status s = WritePng(range_colour, dir + "/range.png"); !s.ok()) return s;
+  if (Status s = WritePng(intensity, dir + "/intensity.png"); !s.ok()) return s;
+  return WritePng(truth, dir + "/truth.png");
 }
 
 }  // namespace

@@ -6,6 +6,7 @@ add_library(stevedore_vision STATIC
   io/ply.cpp
   io/pcd.cpp
   io/scan_io.cpp
+  io/png.cpp
   geometry.cpp
   normals.cpp
   pile_frame.cpp
@@ -24,7 +25,7 @@ add_library(stevedore_vision STATIC
   pose/depth.cpp
 )
 target_include_directories(stevedore_vision PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(stevedore_vision PUBLIC stevedore_pcl ${OpenCV_LIBS} Threads::Threads)
+target_link_libraries(stevedore_vision PUBLIC stevedore_pcl ${OpenCV_LIBS} Threads::Threads PRIVATE PNG::PNG)
 # Issue 4: DetectBoxes refines every face with the pose pieces (Ceres), so they are built here;
 # stevedore_pose (vision/pose) stays as a name for code that links only them.
 find_package(Ceres 2.1 REQUIRED)

@@ -4,7 +4,6 @@
 #include <fstream>
 #include <sstream>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
@@ -14,6 +13,7 @@
 #include "record/recording.hpp"
 #include "vision/detect.hpp"
 #include "vision/detect_params.hpp"
+#include "vision/io/png.hpp"
 #include "vision/io/scan_io.hpp"
 #include "vision/pictures.hpp"
 
@@ -64,7 +64,7 @@ Status WriteDebug(const Scan& scan, const Detection& det, const std::string& dir
   if (ec) return NotFound(dir + ": cannot create directory: " + ec.message());
   for (const auto& [stem, image] : RenderDetectionImages(det)) {
     const std::string path = dir + "/" + stem + ".png";
-    if (!cv::imwrite(path, image)) return DataLoss(path + ": cannot write");
+    if (Status s = WritePng(image, path); !s.ok()) return s;
   }
   PlyWriteOptions options;
   options.organised = false;

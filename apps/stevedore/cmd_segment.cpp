@@ -7,12 +7,12 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
 #include "sim/ground_truth.hpp"
+#include "vision/io/png.hpp"
 #include "vision/io/scan_io.hpp"
 #include "vision/pictures.hpp"
 #include "vision/segmenters/metrics.hpp"
@@ -177,9 +177,7 @@ Status WriteOutputs(const std::string& dir,
   options.organised = false;
   if (Status s = WritePly(ColourByLabels(scan, r.labels), dir + "/segments.ply", options); !s.ok())
     return s;
-  if (!cv::imwrite(dir + "/segments.png", Picture(scan, r.labels)))
-    return DataLoss(dir + "/segments.png: cannot write");
-  return {};
+  return WritePng(Picture(scan, r.labels), dir + "/segments.png");
 }
 
 void PrintMetrics(const SegmentationMetrics& m) {
