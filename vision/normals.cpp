@@ -25,6 +25,14 @@ struct Moments {
     n += 1, sx += x, sy += y, sz += z;
     xx += x * x, xy += x * y, xz += x * z, yy += y * y, yz += y * z, zz += z * z;
   }
+  /// Add() if `in`, else adds zeros (x, y, z may then be NaN): no branch for the organised
+  /// stencil, whose rejections follow the scene, not a pattern the CPU can predict.
+  void AddMasked(bool in, float x, float y, float z) {
+    const float w = in ? 1.0f : 0.0f;
+    x = in ? x : 0.0f, y = in ? y : 0.0f, z = in ? z : 0.0f;
+    n += w, sx += x, sy += y, sz += z;
+    xx += x * x, xy += x * y, xz += x * z, yy += y * y, yz += y * z, zz += z * z;
+  }
   /// Adds `b`, whose sums are centred on a point at offset `o` from this one's centre.
   void AddShifted(const Moments& b, double ox, double oy, double oz) {
     n += b.n;
@@ -160,19 +168,37 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
   const float r2 = static_cast<float>(params.radius_m * params.radius_m);
   const int half_samples = params.samples_per_axis / 2;
 
-  const std::vector<uint8_t> valid = ValidMask(scan);
+  // The grid as three float planes with a NaN border as wide as the farthest sample
+  // (half_samples * step <= max_stencil_half): no bounds test in the loops below, and an
+  // invalid cell is NaN, so "valid and within the radius" is one comparison (NaN fails it).
+  const int pad = params.max_stencil_half;
+  const int pcols = cols + 2 * pad;
+  const size_t plane_size = static_cast<size_t>(rows + 2 * pad) * static_cast<size_t>(pcols);
+  std::vector<float> gx(plane_size, kNaN), gy(plane_size, kNaN), gz(plane_size, kNaN);
+  auto at = [&](int r, int c) {
+    return static_cast<size_t>(r + pad) * static_cast<size_t>(pcols) + static_cast<size_t>(c + pad);
+  };
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const size_t i = static_cast<size_t>(r) * cols + c;
+      if (!scan.IsValid(i)) continue;
+      const size_t g = at(r, c);
+      gx[g] = pts[i].x, gy[g] = pts[i].y, gz[g] = pts[i].z;
+    }
 
-  // Spacing to the next valid cell along an axis, used to size the stencil per point.
-  auto spacing = [&](int r, int c, int dr, int dc) -> float {
+  // Spacing to the next valid cell along an axis, used to size the stencil per point. (The
+  // border is 2 cells deep at least: max_stencil_half >= 1 and k <= 2 stops at a NaN or the
+  // first valid cell; a cell beyond the border is never read because pad >= 1 and the loop
+  // breaks on the grid's edge first.)
+  auto spacing = [&](int r, int c, int dr, int dc, size_t g0) -> float {
     for (int k = 1; k <= 2; ++k) {
       const int rr = r + k * dr, cc = c + k * dc;
       if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) break;
-      const size_t j = static_cast<size_t>(rr) * cols + cc;
-      if (!valid[j]) continue;
-      const float d =
-          (pts[j].getVector3fMap() - pts[static_cast<size_t>(r) * cols + c].getVector3fMap())
-              .norm();
-      if (d * d < r2) return d / static_cast<float>(k);
+      const size_t j = at(rr, cc);
+      const float dx = gx[j] - gx[g0], dy = gy[j] - gy[g0], dz = gz[j] - gz[g0];
+      const float d2 = dx * dx + dy * dy + dz * dz;
+      if (std::isnan(d2)) continue;
+      if (d2 < r2) return std::sqrt(d2) / static_cast<float>(k);
     }
     return 0.0f;
   };
@@ -182,40 +208,44 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
                       params.max_stencil_half);
   };
 
-  std::vector<size_t> counts(static_cast<size_t>(rows), 0);
-  ParallelBlocks(static_cast<size_t>(rows), params.threads, [&](size_t r0, size_t r1) {
-    for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
+  // Rows in chunks handed out one at a time: the valid points are not spread evenly over the
+  // sweep (floor and no-echo rows), so two fixed halves left one core idle.
+  constexpr int kChunkRows = 16;
+  const size_t chunks = static_cast<size_t>((rows + kChunkRows - 1) / kChunkRows);
+  std::vector<size_t> counts(chunks, 0);
+  ParallelTasks(chunks, params.threads, [&](size_t chunk) {
+    const int r_end = std::min(rows, static_cast<int>(chunk + 1) * kChunkRows);
+    for (int r = static_cast<int>(chunk) * kChunkRows; r < r_end; ++r) {
       for (int c = 0; c < cols; ++c) {
-        const size_t i = static_cast<size_t>(r) * cols + c;
-        if (!valid[i]) continue;
-        const Eigen::Vector3f p = pts[i].getVector3fMap();
-        const float sc = std::max(spacing(r, c, 0, 1), spacing(r, c, 0, -1));
-        const float sr = std::max(spacing(r, c, 1, 0), spacing(r, c, -1, 0));
+        const size_t g0 = at(r, c);
+        const float px = gx[g0], py = gy[g0], pz = gz[g0];
+        if (std::isnan(px)) continue;
+        const float sc = std::max(spacing(r, c, 0, 1, g0), spacing(r, c, 0, -1, g0));
+        const float sr = std::max(spacing(r, c, 1, 0, g0), spacing(r, c, -1, 0, g0));
         const int hc = half_width(sc), hr = half_width(sr);
         const int step_c = std::max(1, hc / half_samples);  // outermost sample within hc
         const int step_r = std::max(1, hr / half_samples);
+        // Same samples, same order and same float sums as a branchy loop over valid,
+        // in-radius neighbours: a rejected sample adds exact zeros.
         Moments m;
         for (int dr = -half_samples * step_r; dr <= half_samples * step_r; dr += step_r) {
-          const int rr = r + dr;
-          if (rr < 0 || rr >= rows) continue;
+          const size_t row = g0 + static_cast<size_t>(static_cast<ptrdiff_t>(dr) * pcols);
           for (int dc = -half_samples * step_c; dc <= half_samples * step_c; dc += step_c) {
-            const int cc = c + dc;
-            if (cc < 0 || cc >= cols) continue;
-            const size_t j = static_cast<size_t>(rr) * cols + cc;
-            if (!valid[j]) continue;
-            const Eigen::Vector3f d = pts[j].getVector3fMap() - p;
-            if (d.squaredNorm() > r2) continue;
-            m.Add(d.x(), d.y(), d.z());
+            const size_t j = row + static_cast<size_t>(static_cast<ptrdiff_t>(dc));
+            const float dx = gx[j] - px, dy = gy[j] - py, dz = gz[j] - pz;
+            const bool in = dx * dx + dy * dy + dz * dz <= r2;  // false for NaN
+            m.AddMasked(in, dx, dy, dz);
           }
         }
         if (m.n < params.min_neighbours) continue;
         Eigen::Vector3f n;
         float curv;
         if (!m.Fit(n, curv)) continue;
-        Orient(n, p, ViewpointOf(scan, i));
+        const size_t i = static_cast<size_t>(r) * cols + c;
+        Orient(n, Eigen::Vector3f(px, py, pz), ViewpointOf(scan, i));
         out.normal[i] = n;
         out.curvature[i] = curv;
-        ++counts[static_cast<size_t>(r)];
+        ++counts[chunk];
       }
     }
   });
