@@ -6,7 +6,7 @@ stevedore_set_warnings(bench_scan_io)
 
 # pcl_features: PCL's NormalEstimationOMP is the reference for our organised normals.
 add_executable(bench_detect detect_bench.cpp)
-target_link_libraries(bench_detect PRIVATE stevedore_vision stevedore_sim pcl_features pcl_search
+target_link_libraries(bench_detect PRIVATE stevedore_vision stevedore_sim stevedore_scan_heap pcl_features pcl_search
   benchmark::benchmark)
 # BM_DetectCommand runs the real `stevedore detect` on a PLY file, as an integrator would.
 target_compile_definitions(bench_detect PRIVATE STEVEDORE_CLI="$<TARGET_FILE:stevedore>")

@@ -6,7 +6,6 @@
 //
 //   build/bench/bench_detect --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
-#include <malloc.h>
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/search/kdtree.h>
 
@@ -18,11 +17,14 @@
 #include <cstdio>
 #include <map>
 
+#include "apps/common/scan_heap.hpp"
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "vision/detect.hpp"
 #include "vision/io/scan_io.hpp"
 #include "vision/normals.hpp"
+#include "vision/pile_frame.hpp"
+#include "vision/projection.hpp"
 
 namespace {
 
@@ -108,6 +110,25 @@ void BM_NormalsOrganised(benchmark::State& state) {
 }
 BENCHMARK(BM_NormalsOrganised)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 
+// The projection stage alone (normals and pile frame computed once), more iterations than the
+// whole pipeline: its changes are measured here.
+void BM_Projection(benchmark::State& state) {
+  const stevedore::Scan& scan = DefaultScan();
+  static const auto normals = stevedore::EstimateNormalsOrganised(scan);
+  static const auto frame =
+      normals.ok() ? stevedore::FindPileFrame(scan, *normals)
+                   : stevedore::Expected<stevedore::PileFrame>(normals.status());
+  if (!frame.ok()) {
+    state.SkipWithError("no pile frame");
+    return;
+  }
+  for (auto _ : state) {
+    auto img = stevedore::ProjectZNormals(scan, *normals, *frame);
+    benchmark::DoNotOptimize(img);
+  }
+}
+BENCHMARK(BM_Projection)->Unit(benchmark::kMillisecond)->Iterations(10)->UseRealTime();
+
 // The reference: PCL's NormalEstimationOMP, same points (valid ones), same 2 cm radius,
 // both cores.
 void BM_NormalsPclOmp(benchmark::State& state) {
@@ -132,9 +153,8 @@ BENCHMARK(BM_NormalsPclOmp)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRe
 }  // namespace
 
 int main(int argc, char** argv) {
-  // As the stevedore binaries do (apps/stevedore/main.cpp): keep freed memory in the heap.
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  // As the stevedore binaries do: scan buffers in one huge-page heap.
+  stevedore::ConfigureScanHeap();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

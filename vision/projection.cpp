@@ -96,22 +96,50 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   const Eigen::Vector3f t = frame.T_sensor_pile.translation().cast<float>();
   const Eigen::Vector3f f = frame.T_sensor_pile.linear().col(2).cast<float>();
 
-  // Points in the pile frame.
+  // Points in the pile frame, in blocks on all cores; the blocks are joined in scan order, so
+  // the result does not depend on the number of threads.
   const size_t n = scan.size();
+  struct Part {
+    std::vector<uint32_t> kept;
+    std::vector<float> u, v, h, zn;
+    std::vector<uint8_t> edge_point;
+  };
+  constexpr size_t kBlock = size_t{1} << 16;
+  std::vector<Part> parts((n + kBlock - 1) / kBlock);
+  const float edge_curvature = static_cast<float>(params.edge_curvature);
+  const float edge_znormal = static_cast<float>(params.edge_znormal);
+  const float front = static_cast<float>(params.front_m), behind = static_cast<float>(params.behind_m);
+  ParallelTasks(parts.size(), 0, [&](size_t b) {
+    Part& part = parts[b];
+    const size_t i0 = b * kBlock, i1 = std::min(n, i0 + kBlock);
+    for (size_t i = i0; i < i1; ++i) {
+      if (!scan.IsValid(i) || !std::isfinite(normals.normal[i].x())) continue;
+      const Eigen::Vector3f q = R * ((*scan.points)[i].getVector3fMap() - t);
+      if (q.z() > front || q.z() < -behind) continue;
+      const float z = std::clamp(normals.normal[i].dot(f), 0.0f, 1.0f);
+      part.kept.push_back(static_cast<uint32_t>(i));
+      part.u.push_back(q.x()), part.v.push_back(q.y()), part.h.push_back(q.z());
+      part.zn.push_back(z);
+      part.edge_point.push_back(normals.curvature[i] > edge_curvature || z < edge_znormal);
+    }
+  });
   std::vector<uint32_t> kept;
-  kept.reserve(n);
   std::vector<float> u, v, h, zn;
   std::vector<uint8_t> edge_point;
-  u.reserve(n), v.reserve(n), h.reserve(n), zn.reserve(n);
-  for (size_t i = 0; i < n; ++i) {
-    if (!scan.IsValid(i) || !std::isfinite(normals.normal[i].x())) continue;
-    const Eigen::Vector3f q = R * ((*scan.points)[i].getVector3fMap() - t);
-    if (q.z() > params.front_m || q.z() < -params.behind_m) continue;
-    kept.push_back(static_cast<uint32_t>(i));
-    u.push_back(q.x()), v.push_back(q.y()), h.push_back(q.z());
-    zn.push_back(std::clamp(normals.normal[i].dot(f), 0.0f, 1.0f));
-    edge_point.push_back(normals.curvature[i] > static_cast<float>(params.edge_curvature) ||
-                         zn.back() < static_cast<float>(params.edge_znormal));
+  {
+    size_t total = 0;
+    for (const Part& part : parts) total += part.kept.size();
+    kept.reserve(total), u.reserve(total), v.reserve(total), h.reserve(total), zn.reserve(total);
+    edge_point.reserve(total);
+    for (Part& part : parts) {
+      kept.insert(kept.end(), part.kept.begin(), part.kept.end());
+      u.insert(u.end(), part.u.begin(), part.u.end());
+      v.insert(v.end(), part.v.begin(), part.v.end());
+      h.insert(h.end(), part.h.begin(), part.h.end());
+      zn.insert(zn.end(), part.zn.begin(), part.zn.end());
+      edge_point.insert(edge_point.end(), part.edge_point.begin(), part.edge_point.end());
+      part = Part{};
+    }
   }
   img.point_pixel.assign(n, -1);
   img.point_front.assign(n, 0);
@@ -151,10 +179,12 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
 
   // Footprint per point: k, or (adaptive) the local spacing in pixels, odd, >= k.
   const int k0 = params.footprint_px;
+  // Per-point loops index the images by the flat pixel index: every image here is freshly
+  // allocated, hence continuous (checked), and a division per point cost ~10 ms.
   cv::Mat1f depth0(rows, cols, kEmpty), depth;
-  for (size_t k = 0; k < kept.size(); ++k) {
-    float& d = depth0(pix[k] / cols, pix[k] % cols);
-    d = std::max(d, h[k]);
+  {
+    float* d0 = depth0.ptr<float>();
+    for (size_t k = 0; k < kept.size(); ++k) d0[pix[k]] = std::max(d0[pix[k]], h[k]);
   }
   std::vector<int> footprint;
   if (params.adaptive_footprint) {
@@ -200,25 +230,32 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   // Occlusion: a point far behind the front-most surface at its pixel paints nothing.
   cv::Mat1f z0(rows, cols, 0.0f), z;
   cv::Mat1f edge_count(rows, cols, 0.0f), all_count(rows, cols, 0.0f);
-  for (size_t k = 0; k < kept.size(); ++k) {
-    const int r = pix[k] / cols, c = pix[k] % cols;
-    const size_t i = kept[k];
-    img.point_pixel[i] = pix[k];
-    if (h[k] < depth(r, c) - static_cast<float>(params.occlusion_m)) continue;
-    img.point_front[i] = 1;
-    if (!paint.empty() && !paint[k]) continue;  // density equalisation: labelled, not painted
-    all_count(r, c) += 1;
-    if (edge_point[k]) {
-      edge_count(r, c) += 1;
-      continue;
-    }
-    if (params.adaptive_footprint) {
-      const int half = footprint[k] / 2;
-      for (int rr = std::max(0, r - half); rr <= std::min(rows - 1, r + half); ++rr)
-        for (int cc = std::max(0, c - half); cc <= std::min(cols - 1, c + half); ++cc)
-          z0(rr, cc) = std::max(z0(rr, cc), zn[k]);
-    } else {
-      z0(r, c) = std::max(z0(r, c), zn[k]);
+  CV_Assert(depth.isContinuous() && z0.isContinuous() && edge_count.isContinuous() &&
+            all_count.isContinuous());
+  {
+    const float* dp = depth.ptr<float>();
+    float *z0p = z0.ptr<float>(), *ep = edge_count.ptr<float>(), *ap = all_count.ptr<float>();
+    const float occlusion = static_cast<float>(params.occlusion_m);
+    for (size_t k = 0; k < kept.size(); ++k) {
+      const int32_t p = pix[k];
+      const size_t i = kept[k];
+      img.point_pixel[i] = p;
+      if (h[k] < dp[p] - occlusion) continue;
+      img.point_front[i] = 1;
+      if (!paint.empty() && !paint[k]) continue;  // density equalisation: labelled, not painted
+      ap[p] += 1;
+      if (edge_point[k]) {
+        ep[p] += 1;
+        continue;
+      }
+      if (params.adaptive_footprint) {
+        const int r = p / cols, c = p % cols, half = footprint[k] / 2;
+        for (int rr = std::max(0, r - half); rr <= std::min(rows - 1, r + half); ++rr)
+          for (int cc = std::max(0, c - half); cc <= std::min(cols - 1, c + half); ++cc)
+            z0(rr, cc) = std::max(z0(rr, cc), zn[k]);
+      } else {
+        z0p[p] = std::max(z0p[p], zn[k]);
+      }
     }
   }
   if (params.adaptive_footprint)
@@ -233,9 +270,12 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     cv::boxFilter(all_count, a, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
     img.edges = cv::Mat1b(rows, cols, uint8_t{0});
     const float share = static_cast<float>(params.edge_share);
-    for (int r = 0; r < rows; ++r)
+    for (int r = 0; r < rows; ++r) {
+      const float *er = e.ptr<float>(r), *ar = a.ptr<float>(r);
+      uint8_t* out = img.edges.ptr<uint8_t>(r);
       for (int c = 0; c < cols; ++c)
-        if (e(r, c) >= 2.0f && e(r, c) >= share * a(r, c)) img.edges(r, c) = 255;
+        if (er[c] >= 2.0f && er[c] >= share * ar[c]) out[c] = 255;
+    }
     if (params.edge_min_length_m > 0) {
       // Grooves and edges are lines; noise gives blobs. Keep edge pixels that belong to a
       // horizontal or vertical run at least edge_min_length_m long.
@@ -253,19 +293,24 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   // Depth edges: neighbouring pixels whose front surfaces differ by more than depth_edge_m.
   img.boundary = cv::Mat1b(rows, cols, uint8_t{0});
   const float edge = static_cast<float>(params.depth_edge_m);
-  for (int r = 0; r < rows; ++r)
+  for (int r = 0; r < rows; ++r) {
+    const float* d = depth.ptr<float>(r);
+    const float* below = r + 1 < rows ? depth.ptr<float>(r + 1) : nullptr;
+    uint8_t* b = img.boundary.ptr<uint8_t>(r);
+    uint8_t* b_below = below ? img.boundary.ptr<uint8_t>(r + 1) : nullptr;
     for (int c = 0; c < cols; ++c) {
-      const float d = depth(r, c);
-      if (d == kEmpty) continue;
-      if (c + 1 < cols && depth(r, c + 1) != kEmpty && std::abs(d - depth(r, c + 1)) > edge)
-        img.boundary(r, c) = img.boundary(r, c + 1) = 255;
-      if (r + 1 < rows && depth(r + 1, c) != kEmpty && std::abs(d - depth(r + 1, c)) > edge)
-        img.boundary(r, c) = img.boundary(r + 1, c) = 255;
+      if (d[c] == kEmpty) continue;
+      if (c + 1 < cols && d[c + 1] != kEmpty && std::abs(d[c] - d[c + 1]) > edge)
+        b[c] = b[c + 1] = 255;
+      if (below && below[c] != kEmpty && std::abs(d[c] - below[c]) > edge) b[c] = b_below[c] = 255;
     }
+  }
   z.setTo(0.0f, img.boundary);
-  for (int r = 0; r < rows; ++r)
+  for (int r = 0; r < rows; ++r) {
+    float* d = depth.ptr<float>(r);
     for (int c = 0; c < cols; ++c)
-      if (depth(r, c) == kEmpty) depth(r, c) = std::numeric_limits<float>::quiet_NaN();
+      if (d[c] == kEmpty) d[c] = std::numeric_limits<float>::quiet_NaN();
+  }
   img.znormal = z;
   img.depth = depth;
 

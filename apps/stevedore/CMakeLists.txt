@@ -12,7 +12,7 @@ add_executable(stevedore
   cmd_lms4000_emulator.cpp
   cmd_segment.cpp
 )
-target_link_libraries(stevedore PRIVATE stevedore_sim stevedore_vision nlohmann_json::nlohmann_json)
+target_link_libraries(stevedore PRIVATE stevedore_sim stevedore_vision stevedore_scan_heap nlohmann_json::nlohmann_json)
 target_link_libraries(stevedore PRIVATE stevedore_sensors stevedore_sensors_emulator)
 stevedore_set_warnings(stevedore)
 target_link_libraries(stevedore PRIVATE stevedore_segmenters)

@@ -1,10 +1,10 @@
 // stevedore: the command-line tool. A thin dispatcher; each subcommand lives in cmd_*.cpp.
-#include <malloc.h>
 
 #include <cstdio>
 #include <cstring>
 #include <string>
 
+#include "apps/common/scan_heap.hpp"
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
 
@@ -43,11 +43,7 @@ void PrintUsage(std::FILE* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Keep freed memory in the heap: a scan's images and buffers are tens of MB, and returning
-  // them to the OS after every scan makes the next one pay a page fault per 4 KB (measured on
-  // the 2-core cell VM: the projection stage 256 ms -> 80 ms on repeated scans).
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  stevedore::ConfigureScanHeap();  // scan buffers in one huge-page heap (apps/common/scan_heap.hpp)
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
     PrintUsage(argc < 2 ? stderr : stdout);
     return argc < 2 ? stevedore::cli::kExitUsage : stevedore::cli::kExitOk;

@@ -1,3 +1,3 @@
 add_executable(stevedored main.cpp)
-target_link_libraries(stevedored PRIVATE stevedore_service)
+target_link_libraries(stevedored PRIVATE stevedore_service stevedore_scan_heap)
 stevedore_set_warnings(stevedored)

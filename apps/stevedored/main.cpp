@@ -5,7 +5,6 @@
 // Exit codes: 0 clean shutdown (SIGTERM/SIGINT), 2 bad configuration or usage (one line on
 // stderr), 1 the server could not start.
 
-#include <malloc.h>
 #include <signal.h>
 
 #include <chrono>
@@ -14,6 +13,7 @@
 #include <fstream>
 #include <string>
 
+#include "apps/common/scan_heap.hpp"
 #include "service/config.hpp"
 #include "service/engine.hpp"
 #include "service/grpc_server.hpp"
@@ -40,15 +40,10 @@ int Fail(const std::string& line) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // As in the CLI: keep freed scan-sized buffers in the heap instead of returning them to the
-  // OS after every detection, so the next one does not pay a page fault per 4 KB (p50 at one
-  // client 565 -> 404 ms). One malloc arena: with glibc's default of 8 per core, 20 MB inline
-  // scans arriving on different gRPC threads fragmented a heap per thread and RSS kept rising
-  // (4 clients, 60 s: 712 -> 815 MB); with one arena 455 -> 475 MB at the same throughput
-  // (bench/service_load.cpp --inline).
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 128 << 20);
-  mallopt(M_ARENA_MAX, 1);
+  // Scan-sized buffers stay in one huge-page heap (apps/common/scan_heap.hpp): p50 at one
+  // client 565 -> 404 ms when freed buffers stopped going back to the OS; one arena kept RSS
+  // flat under 4 clients (bench/service_load.cpp --inline).
+  const ScanHeapReport heap = ConfigureScanHeap();
   std::string config_path, listen, modbus_listen, source, log_level, ready_file;
   bool print_default = false;
   for (int i = 1; i < argc; ++i) {
@@ -99,6 +94,7 @@ int main(int argc, char** argv) {
   LogLevel level = LogLevel::kInfo;
   ParseLogLevel(config.log_level, level);
   SetLogLevel(level);
+  Log(LogLevel::kInfo, "heap", {F("detail", heap.detail)});
 
   auto src = MakeSource(config.source, /*keep_raw=*/!config.recording.dir.empty());
   if (!src.ok()) return Fail(src.status().message());

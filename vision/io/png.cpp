@@ -62,9 +62,6 @@ bool Encode(const cv::Mat& image, std::vector<uint8_t>& out, std::string& error)
     return false;
   }
   png_set_write_fn(png, &out, Append, Flush);
-  // Pictures are written during a scan's debug output; level 3 is ~3x faster than zlib's
-  // default 6 for a few % larger files.
-  png_set_compression_level(png, 3);
   png_set_IHDR(png, info, static_cast<png_uint_32>(image.cols), static_cast<png_uint_32>(image.rows),
                bits, colour, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
                PNG_FILTER_TYPE_DEFAULT);
