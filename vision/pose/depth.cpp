@@ -46,6 +46,26 @@ FaceDepth MeasureFace(const Scan& scan,
   const double cos_normal = std::cos(params.max_normal_deg * kDeg);
   auto point = [&](uint32_t i) { return (*scan.points)[i].getVector3fMap().cast<double>().eval(); };
 
+  // 0. The ideal adjacent face (perpendicular to the front face, through the edge) with every
+  // candidate's viewpoint behind it cannot be seen: the check of step 2 on the fitted plane
+  // would refuse it after the slab and a robust fit (a third of the sides of the default scene,
+  // ~0.4 ms each). The two tests differ only for a side face leaning out of the perpendicular
+  // towards the sensor; `eval --scene all --seeds 3 --pose-table` gives the same depths and
+  // bounds with and without this one.
+  {
+    const Plane ideal{side.axis, -side.axis.dot(c + side.edge * side.axis)};
+    bool seen = false;
+    for (uint32_t i : candidates)
+      if (ideal.Distance(ViewpointOf(scan, i).cast<double>()) > 0) {
+        seen = true;
+        break;
+      }
+    if (!seen) {
+      f.status = FailedPrecondition("the plane faces away from the sensor");
+      return f;
+    }
+  }
+
   // 1. Slab along the edge, normals along the outward axis.
   std::vector<uint32_t> slab;
   std::vector<Eigen::Vector3d> pts;

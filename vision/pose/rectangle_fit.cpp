@@ -162,8 +162,10 @@ RectangleFitResult FitRectangle(const std::vector<Eigen::Vector3d>& points,
     calipers(hull);
   } else {
     // Robust, three steps. (1) Approximate angle: trimmed area over [0, 90) deg (a rectangle
-    // repeats every 90 deg), 0.5 deg sweep on a strided subset, then 0.05 deg steps. Trimming
-    // hides the corners, so this minimum is flat to about +-1 deg. (2) Drop the points more
+    // repeats every 90 deg) on a strided subset, 2 deg steps, then 0.25 deg within +-2 deg,
+    // then 0.05 deg within +-0.25 deg (73 evaluations; a 0.5 deg sweep took 201 and was 4 %
+    // of the detection's CPU). Trimming hides the corners, so this minimum is flat to about
+    // +-1 deg, and step (3) sets the angle anyway. (2) Drop the points more
     // than 5 % of the longer side beyond that rectangle (the stray ones). (3) Exact calipers on
     // the hull of the rest give the angle; the extents are the trimmed ones along it.
     std::vector<Vec2> sub;
@@ -172,14 +174,17 @@ RectangleFitResult FitRectangle(const std::vector<Eigen::Vector3d>& points,
     for (size_t i = 0; i < q.size(); i += stride) sub.push_back(q[i]);
     constexpr double kDeg = M_PI / 180.0;
     double best_angle = 0;
-    for (double a = 0; a < 90.0; a += 0.5) {
-      const double before = best_area;
-      consider({std::cos(a * kDeg), std::sin(a * kDeg)}, sub, params.trim_fraction);
-      if (best_area < before) best_angle = a;
-    }
-    const double coarse = best_angle;
-    for (double a = coarse - 0.5; a <= coarse + 0.5; a += 0.05)
-      consider({std::cos(a * kDeg), std::sin(a * kDeg)}, sub, params.trim_fraction);
+    auto sweep = [&](double from, double to, double step) {
+      const int steps = static_cast<int>(std::lround((to - from) / step));
+      for (int k = 0; k <= steps; ++k) {
+        const double a = from + k * step, before = best_area;
+        consider({std::cos(a * kDeg), std::sin(a * kDeg)}, sub, params.trim_fraction);
+        if (best_area < before) best_angle = a;
+      }
+    };
+    sweep(0.0, 88.0, 2.0);
+    sweep(best_angle - 2.0, best_angle + 2.0, 0.25);
+    sweep(best_angle - 0.25, best_angle + 0.25, 0.05);
     const Eigen::Vector4d e = Extents(q, best_u, params.trim_fraction, su, sv);
     const double margin = 0.05 * std::max(e(1) - e(0), e(3) - e(2));
     const Vec2 v(-best_u.y(), best_u.x());
