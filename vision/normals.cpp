@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <numeric>
 
@@ -103,6 +105,59 @@ struct Moments {
   }
 };
 
+/// Points of the organised stencil handled side by side.
+constexpr int kLanes = 4;
+
+/// The Moments of kLanes neighbouring points of a grid row that share their stencil steps,
+/// as arrays the compiler vectorises. Per lane the same operations in the same order as
+/// Moments::AddMasked over the same samples.
+struct LaneMoments {
+  float n[kLanes] = {}, sx[kLanes] = {}, sy[kLanes] = {}, sz[kLanes] = {};
+  float xx[kLanes] = {}, xy[kLanes] = {}, xz[kLanes] = {}, yy[kLanes] = {}, yz[kLanes] = {},
+        zz[kLanes] = {};
+  /// Planes x, y, z with row stride `stride`; the points at g0 .. g0 + kLanes - 1 (a NaN point
+  /// gets n = 0); samples at (dr, dc) = k (step_r, step_c), |k| <= half.
+  void Sum(const float* x, const float* y, const float* z, size_t g0, int stride, int half,
+           int step_r, int step_c, float r2) {
+    // GCC/Clang vector types (SSE2 on x86-64, NEON on arm64): plain loops were left scalar
+    // ("control flow in loop": the NaN comparison may trap, so it is not if-converted).
+    using V = float __attribute__((vector_size(4 * kLanes)));
+    using M = int32_t __attribute__((vector_size(4 * kLanes)));
+    auto load = [](const float* p) {
+      V v;
+      std::memcpy(&v, p, sizeof(v));
+      return v;
+    };
+    auto keep = [](V v, M m) { return reinterpret_cast<V>(reinterpret_cast<M>(v) & m); };
+    const V px = load(x + g0), py = load(y + g0), pz = load(z + g0);
+    const V rr = V{} + r2, one = V{} + 1.0f;
+    V an{}, asx{}, asy{}, asz{}, axx{}, axy{}, axz{}, ayy{}, ayz{}, azz{};
+    for (int dr = -half * step_r; dr <= half * step_r; dr += step_r) {
+      const ptrdiff_t row = static_cast<ptrdiff_t>(g0) + static_cast<ptrdiff_t>(dr) * stride;
+      for (int dc = -half * step_c; dc <= half * step_c; dc += step_c) {
+        const V dx0 = load(x + row + dc) - px, dy0 = load(y + row + dc) - py,
+                dz0 = load(z + row + dc) - pz;
+        const M in = dx0 * dx0 + dy0 * dy0 + dz0 * dz0 <= rr;  // all-zero lanes for NaN
+        const V dx = keep(dx0, in), dy = keep(dy0, in), dz = keep(dz0, in);
+        an += keep(one, in), asx += dx, asy += dy, asz += dz;
+        axx += dx * dx, axy += dx * dy, axz += dx * dz;
+        ayy += dy * dy, ayz += dy * dz, azz += dz * dz;
+      }
+    }
+    for (int l = 0; l < kLanes; ++l) {
+      n[l] = an[l], sx[l] = asx[l], sy[l] = asy[l], sz[l] = asz[l];
+      xx[l] = axx[l], xy[l] = axy[l], xz[l] = axz[l], yy[l] = ayy[l], yz[l] = ayz[l],
+      zz[l] = azz[l];
+    }
+  }
+  Moments Lane(int l) const {
+    Moments m;
+    m.n = n[l], m.sx = sx[l], m.sy = sy[l], m.sz = sz[l];
+    m.xx = xx[l], m.xy = xy[l], m.xz = xz[l], m.yy = yy[l], m.yz = yz[l], m.zz = zz[l];
+    return m;
+  }
+};
+
 void Orient(Eigen::Vector3f& n, const Eigen::Vector3f& p, const Eigen::Vector3f& viewpoint) {
   if (n.dot(viewpoint - p) < 0) n = -n;
 }
@@ -172,7 +227,7 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
   // (half_samples * step <= max_stencil_half): no bounds test in the loops below, and an
   // invalid cell is NaN, so "valid and within the radius" is one comparison (NaN fails it).
   const int pad = params.max_stencil_half;
-  const int pcols = cols + 2 * pad;
+  const int pcols = cols + 2 * pad + kLanes;  // kLanes more on the right: a row's last block
   const size_t plane_size = static_cast<size_t>(rows + 2 * pad) * static_cast<size_t>(pcols);
   std::vector<float> gx(plane_size, kNaN), gy(plane_size, kNaN), gz(plane_size, kNaN);
   auto at = [&](int r, int c) {
@@ -186,10 +241,11 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
       gx[g] = pts[i].x, gy[g] = pts[i].y, gz[g] = pts[i].z;
     }
 
-  // Spacing to the next valid cell along an axis, used to size the stencil per point. (The
-  // border is 2 cells deep at least: max_stencil_half >= 1 and k <= 2 stops at a NaN or the
-  // first valid cell; a cell beyond the border is never read because pad >= 1 and the loop
-  // breaks on the grid's edge first.)
+  // Spacing to the next valid cell along an axis, used to size the stencil per point. (A NaN
+  // cell is skipped; the grid's edge ends the search.) It is the distance to the neighbouring
+  // point, range noise included: sizing from the rays' spacing instead (noise-free) was
+  // measured worse, `eval --scene all --seeds 3` mean F1 0.988 -> 0.979 and 24 -> 12 top-face
+  // depths, since the stencil then no longer shrinks where neighbours drift apart at edges.
   auto spacing = [&](int r, int c, int dr, int dc, size_t g0) -> float {
     for (int k = 1; k <= 2; ++k) {
       const int rr = r + k * dr, cc = c + k * dc;
@@ -198,7 +254,8 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
       const float dx = gx[j] - gx[g0], dy = gy[j] - gy[g0], dz = gz[j] - gz[g0];
       const float d2 = dx * dx + dy * dy + dz * dz;
       if (std::isnan(d2)) continue;
-      if (d2 < r2) return std::sqrt(d2) / static_cast<float>(k);
+      const float d = std::sqrt(d2);
+      if (d * d < r2) return d / static_cast<float>(k);
     }
     return 0.0f;
   };
@@ -214,40 +271,72 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
   const size_t chunks = static_cast<size_t>((rows + kChunkRows - 1) / kChunkRows);
   std::vector<size_t> counts(chunks, 0);
   ParallelTasks(chunks, params.threads, [&](size_t chunk) {
+    size_t estimated = 0;  // local: neighbouring chunks' counts share a cache line
     const int r_end = std::min(rows, static_cast<int>(chunk + 1) * kChunkRows);
     for (int r = static_cast<int>(chunk) * kChunkRows; r < r_end; ++r) {
-      for (int c = 0; c < cols; ++c) {
-        const size_t g0 = at(r, c);
-        const float px = gx[g0], py = gy[g0], pz = gz[g0];
-        if (std::isnan(px)) continue;
-        const float sc = std::max(spacing(r, c, 0, 1, g0), spacing(r, c, 0, -1, g0));
-        const float sr = std::max(spacing(r, c, 1, 0, g0), spacing(r, c, -1, 0, g0));
-        const int hc = half_width(sc), hr = half_width(sr);
-        const int step_c = std::max(1, hc / half_samples);  // outermost sample within hc
-        const int step_r = std::max(1, hr / half_samples);
-        // Same samples, same order and same float sums as a branchy loop over valid,
-        // in-radius neighbours: a rejected sample adds exact zeros.
-        Moments m;
-        for (int dr = -half_samples * step_r; dr <= half_samples * step_r; dr += step_r) {
-          const size_t row = g0 + static_cast<size_t>(static_cast<ptrdiff_t>(dr) * pcols);
-          for (int dc = -half_samples * step_c; dc <= half_samples * step_c; dc += step_c) {
-            const size_t j = row + static_cast<size_t>(static_cast<ptrdiff_t>(dc));
-            const float dx = gx[j] - px, dy = gy[j] - py, dz = gz[j] - pz;
-            const bool in = dx * dx + dy * dy + dz * dz <= r2;  // false for NaN
-            m.AddMasked(in, dx, dy, dz);
+      // kLanes neighbouring points of a row at a time. Where they share their stencil steps
+      // (nearly everywhere: the steps follow the range, which changes slowly along a row), the
+      // samples of the kLanes points are contiguous in the planes and their sums are computed
+      // side by side (the compiler vectorises the lane loop); elsewhere point by point. Both
+      // add the same samples in the same order with the same float operations per point, so
+      // the result does not depend on the path.
+      for (int c0 = 0; c0 < cols; c0 += kLanes) {
+        int step_r[kLanes], step_c[kLanes];
+        bool live[kLanes];
+        bool any = false, shared = true;
+        for (int l = 0; l < kLanes; ++l) {
+          const int c = c0 + l;
+          live[l] = c < cols && !std::isnan(gx[at(r, c)]);
+          if (!live[l]) continue;
+          const size_t g0 = at(r, c);
+          const float sc = std::max(spacing(r, c, 0, 1, g0), spacing(r, c, 0, -1, g0));
+          const float sr = std::max(spacing(r, c, 1, 0, g0), spacing(r, c, -1, 0, g0));
+          step_c[l] = std::max(1, half_width(sc) / half_samples);  // outermost sample within hc
+          step_r[l] = std::max(1, half_width(sr) / half_samples);
+          if (any && (step_c[l] != step_c[0] || step_r[l] != step_r[0])) shared = false;
+          if (!any) step_c[0] = step_c[l], step_r[0] = step_r[l];
+          any = true;
+        }
+        if (!any) continue;
+        Moments m[kLanes];
+        if (shared) {
+          LaneMoments lanes;
+          lanes.Sum(gx.data(), gy.data(), gz.data(), at(r, c0), pcols, half_samples, step_r[0],
+                    step_c[0], r2);
+          for (int l = 0; l < kLanes; ++l) m[l] = lanes.Lane(l);
+        } else {
+          for (int l = 0; l < kLanes; ++l) {
+            if (!live[l]) continue;
+            const size_t g0 = at(r, c0 + l);
+            const float px = gx[g0], py = gy[g0], pz = gz[g0];
+            for (int dr = -half_samples * step_r[l]; dr <= half_samples * step_r[l];
+                 dr += step_r[l]) {
+              const size_t row = g0 + static_cast<size_t>(static_cast<ptrdiff_t>(dr) * pcols);
+              for (int dc = -half_samples * step_c[l]; dc <= half_samples * step_c[l];
+                   dc += step_c[l]) {
+                const size_t j = row + static_cast<size_t>(static_cast<ptrdiff_t>(dc));
+                const float dx = gx[j] - px, dy = gy[j] - py, dz = gz[j] - pz;
+                const bool in = dx * dx + dy * dy + dz * dz <= r2;  // false for NaN
+                m[l].AddMasked(in, dx, dy, dz);
+              }
+            }
           }
         }
-        if (m.n < params.min_neighbours) continue;
-        Eigen::Vector3f n;
-        float curv;
-        if (!m.Fit(n, curv)) continue;
-        const size_t i = static_cast<size_t>(r) * cols + c;
-        Orient(n, Eigen::Vector3f(px, py, pz), ViewpointOf(scan, i));
-        out.normal[i] = n;
-        out.curvature[i] = curv;
-        ++counts[chunk];
+        for (int l = 0; l < kLanes; ++l) {
+          if (!live[l] || m[l].n < params.min_neighbours) continue;
+          Eigen::Vector3f n;
+          float curv;
+          if (!m[l].Fit(n, curv)) continue;
+          const size_t g0 = at(r, c0 + l);
+          const size_t i = static_cast<size_t>(r) * cols + (c0 + l);
+          Orient(n, Eigen::Vector3f(gx[g0], gy[g0], gz[g0]), ViewpointOf(scan, i));
+          out.normal[i] = n;
+          out.curvature[i] = curv;
+          ++estimated;
+        }
       }
     }
+    counts[chunk] = estimated;
   });
   out.estimated = std::accumulate(counts.begin(), counts.end(), size_t{0});
   out.elapsed_ms = MsSince(t0);
