@@ -20,6 +20,7 @@ stevedore_add_test(vision_png_test SOURCES vision/png_test.cpp LIBS stevedore_vi
 stevedore_add_test(sim_simulator_test SOURCES sim/simulator_test.cpp LIBS stevedore_sim)
 stevedore_add_test(apps_cli_test SOURCES apps/cli_test.cpp LIBS stevedore_vision nlohmann_json::nlohmann_json)
 add_dependencies(apps_cli_test stevedore)
+stevedore_add_test(apps_scan_heap_test SOURCES apps/scan_heap_test.cpp LIBS stevedore_scan_heap)
 stevedore_add_test(sensors_cola_b_test SOURCES sensors/cola_b_test.cpp LIBS stevedore_sensors)
 stevedore_add_test(sensors_lmd_scandata_test SOURCES sensors/lmd_scandata_test.cpp LIBS stevedore_sensors)
 stevedore_add_test(sensors_pcapng_test SOURCES sensors/pcapng_test.cpp LIBS stevedore_sensors nlohmann_json::nlohmann_json)
