@@ -209,6 +209,22 @@ detect:
     split_band_m: 0.005
     # double; default 0.7
     split_any_gap_below_fill: 0.7
+    # bool; default true
+    groove_split: true
+    # double; default 0.002
+    groove_bin_m: 0.002
+    # double; default 0.03
+    groove_strip_m: 0.03
+    # double; default 0.01
+    groove_inner_m: 0.01
+    # double; default 0.03
+    groove_window_m: 0.03
+    # double; default 0.003
+    groove_centre_m: 0.003
+    # double; default 8e-04
+    groove_min_depth_m: 8e-04
+    # double; default 0.8
+    groove_min_share: 0.8
     # double; default 1
     small_sigma_k: 1
     # double; default 0.5

@@ -12,6 +12,7 @@ add_library(stevedore_vision STATIC
   projection.cpp
   watershed.cpp
   postprocess.cpp
+  groove_split.cpp
   detect.cpp
   detect_params.cpp
   box_eval.cpp

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "vision/geometry.hpp"
+#include "vision/groove_split.hpp"
 #include "vision/parallel.hpp"
 #include "vision/pose/orientation.hpp"
 
@@ -54,6 +55,7 @@ DetectParams ThesisParams() {
   p.watershed.min_threshold = 0.0;
   p.watershed.open_iterations = 0;
   p.post.method = PostProcessParams::Method::kThesis;
+  p.post.groove_split = false;
   return p;
 }
 
@@ -187,6 +189,7 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   }
   det.timing_ms["watershed"] = det.watershed.elapsed_ms;
   det.post = PostProcess(det.watershed, det.image, params.post);
+  SplitAlongGrooves(scan, det.image, params.post, det.post);  // in 3D: the grooves the image lost
   det.timing_ms["postprocess"] = det.post.elapsed_ms;
 
   // Back to 3D (thesis 4.2.1): a front point takes the label of its pixel.

@@ -1,0 +1,184 @@
+#include "vision/groove_split.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <random>
+
+namespace stevedore {
+namespace {
+
+constexpr double kPixel = 0.002;    // image pixel [m]
+constexpr double kSpacing = 0.003;  // point spacing on the face [m], as the simulator's at ~2 m
+constexpr double kWidth = 0.90, kHeight = 0.28;  // the merged face of uniform_medium seed 1
+constexpr double kMargin = 0.01;                 // image border around the face [m]
+
+/// One region of kWidth x kHeight as post-processing leaves it, and the points that painted
+/// it: pile frame = sensor frame, height above the face plane z(u, v) plus seeded noise.
+struct Scene {
+  Scan scan;
+  ZNormalImage image;
+  PostProcessResult post;
+};
+
+Scene MakeFace(const std::function<double(double u, double v)>& z, double noise_m = 0.0007) {
+  Scene s;
+  const int cols = static_cast<int>(std::lround((kWidth + 2 * kMargin) / kPixel));
+  const int rows = static_cast<int>(std::lround((kHeight + 2 * kMargin) / kPixel));
+  ZNormalImage& img = s.image;
+  img.pixel_size_m = kPixel;
+  img.spacing_m = kSpacing;
+  img.u_min = 0, img.v_max = kHeight + 2 * kMargin;
+  img.znormal = cv::Mat1f(rows, cols, 0.0f);
+  img.depth = cv::Mat1f(rows, cols, std::nanf(""));
+  img.boundary = cv::Mat1b(rows, cols, uint8_t{0});
+  img.edges = cv::Mat1b(rows, cols, uint8_t{0});
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0.0, noise_m);
+  std::vector<int32_t> pixel;
+  for (double v = kMargin + 0.5 * kSpacing; v < kMargin + kHeight; v += kSpacing)
+    for (double u = kMargin + 0.5 * kSpacing; u < kMargin + kWidth; u += kSpacing) {
+      const double h = z(u - kMargin, v - kMargin) + n(rng);
+      s.scan.points->push_back(
+          pcl::PointXYZ(static_cast<float>(u), static_cast<float>(v), static_cast<float>(h)));
+      const int c = static_cast<int>((u - img.u_min) / kPixel);
+      const int r = static_cast<int>((img.v_max - v) / kPixel);
+      pixel.push_back(r * cols + c);
+      img.znormal(r, c) = 1.0f;
+    }
+  img.point_pixel = pixel;
+  img.point_front.assign(pixel.size(), 1);
+  img.pixel_offsets.assign(static_cast<size_t>(rows) * cols + 1, 0);
+  for (int32_t p : pixel) ++img.pixel_offsets[static_cast<size_t>(p) + 1];
+  for (size_t p = 1; p < img.pixel_offsets.size(); ++p)
+    img.pixel_offsets[p] += img.pixel_offsets[p - 1];
+  std::vector<uint32_t> next(img.pixel_offsets.begin(), img.pixel_offsets.end() - 1);
+  img.pixel_points.resize(pixel.size());
+  for (size_t i = 0; i < pixel.size(); ++i)
+    img.pixel_points[next[static_cast<size_t>(pixel[i])]++] = static_cast<uint32_t>(i);
+  img.projected = pixel.size();
+  // The region: every pixel of the face rectangle, as the watershed and merge leave it.
+  s.post.labels = cv::Mat1i(rows, cols, 0);
+  const int c0 = static_cast<int>(std::lround(kMargin / kPixel));
+  s.post.labels(cv::Rect(c0, c0, cols - 2 * c0, rows - 2 * c0)).setTo(1);
+  s.post.segments = DescribeSegments(s.post.labels);
+  return s;
+}
+
+/// A carton face bulging a few mm (the simulator's front_bulge: 0.2-4 mm) and tilted.
+double Face(double u, double v, double u0, double u1) {
+  const double x = (u - 0.5 * (u0 + u1)) / (0.5 * (u1 - u0));
+  return 0.003 * (1 - x * x) + 0.01 * u - 0.005 * v;
+}
+
+/// Two touching cartons side by side: their bulges, and the V of their rounded edges (radius
+/// r) where they meet at u = kWidth / 2, over v in [v0, v1].
+double TwoFaces(double u, double v, double r, double v0 = 0, double v1 = kHeight) {
+  const double g = 0.5 * kWidth;
+  double h = u < g ? Face(u, v, 0, g) : Face(u, v, g, kWidth);
+  const double d = std::abs(u - g);
+  if (d < r && v >= v0 && v <= v1) h -= r - std::sqrt(r * r - (r - d) * (r - d));
+  return h;
+}
+
+int Widest(const PostProcessResult& post) {
+  int w = 0;
+  for (const ImageSegment& s : post.segments) w = std::max(w, s.bbox.width);
+  return w;
+}
+
+TEST(GrooveSplit, DefaultsValidate) {
+  EXPECT_TRUE(PostProcessParams{}.Validate().ok());
+  PostProcessParams p;
+  p.groove_min_depth_m = 0;
+  EXPECT_NE(p.Validate().message().find("post.groove_min_depth_m"), std::string::npos);
+  p = {};
+  p.groove_inner_m = 0.05;  // beyond the window
+  EXPECT_FALSE(p.Validate().ok());
+}
+
+TEST(GrooveSplit, TwoTouchingFacesWithAVGrooveGiveTwo) {
+  Scene s = MakeFace([](double u, double v) { return TwoFaces(u, v, 0.008); });
+  ASSERT_EQ(s.post.segments.size(), 1u);
+  SplitAlongGrooves(s.scan, s.image, PostProcessParams{}, s.post);
+  EXPECT_EQ(s.post.groove_cuts, 1);
+  ASSERT_EQ(s.post.segments.size(), 2u);
+  // Cut at the groove: each part is half the face (+- 2 px).
+  for (const ImageSegment& seg : s.post.segments)
+    EXPECT_NEAR(seg.bbox.width, 0.5 * kWidth / kPixel, 2.0);
+  EXPECT_GE(s.post.groove_ms, 0.0);
+}
+
+TEST(GrooveSplit, TwoFacesMeetingAtAWideCreaseGiveTwo) {
+  // uniform_medium seed 1: two cartons yawed 3 deg against each other press their rounded
+  // edges together, and no narrow V is left; the points of the merged face (detection 37)
+  // fall 2-2.5 mm over the last 3-4 cm to the seam, on every strip of its height.
+  Scene s = MakeFace([](double u, double v) {
+    const double g = 0.5 * kWidth, d = std::abs(u - g);
+    return (u < g ? Face(u, v, 0, g) : Face(u, v, g, kWidth)) -
+           0.002 * std::max(0.0, 1 - d / 0.035);
+  });
+  SplitAlongGrooves(s.scan, s.image, PostProcessParams{}, s.post);
+  EXPECT_EQ(s.post.groove_cuts, 1);
+  EXPECT_EQ(s.post.segments.size(), 2u);
+}
+
+TEST(GrooveSplit, OneFaceWithoutGrooveStaysOne) {
+  // A genuine 90 cm carton, bulging and tilted: no cut (a size prior would cut it).
+  Scene s = MakeFace([](double u, double v) { return Face(u, v, 0, kWidth); });
+  SplitAlongGrooves(s.scan, s.image, PostProcessParams{}, s.post);
+  EXPECT_EQ(s.post.groove_cuts, 0);
+  EXPECT_EQ(s.post.segments.size(), 1u);
+  EXPECT_EQ(Widest(s.post), static_cast<int>(std::lround(kWidth / kPixel)));
+}
+
+TEST(GrooveSplit, GrooveOverAShortStretchIsNotCut) {
+  // The V only over the top 30 % of the height (a dent, a fold, tape): not a seam.
+  Scene s = MakeFace([](double u, double v) { return TwoFaces(u, v, 0.008, 0.7 * kHeight); });
+  SplitAlongGrooves(s.scan, s.image, PostProcessParams{}, s.post);
+  EXPECT_EQ(s.post.groove_cuts, 0);
+  EXPECT_EQ(s.post.segments.size(), 1u);
+  // Over 90 % of it: cut.
+  Scene t = MakeFace([](double u, double v) { return TwoFaces(u, v, 0.008, 0.1 * kHeight); });
+  SplitAlongGrooves(t.scan, t.image, PostProcessParams{}, t.post);
+  EXPECT_EQ(t.post.groove_cuts, 1);
+}
+
+TEST(GrooveSplit, SwitchOffAndThesisMethodDoNotCut) {
+  Scene s = MakeFace([](double u, double v) { return TwoFaces(u, v, 0.008); });
+  PostProcessParams off;
+  off.groove_split = false;
+  SplitAlongGrooves(s.scan, s.image, off, s.post);
+  EXPECT_EQ(s.post.groove_cuts, 0);
+  EXPECT_EQ(s.post.segments.size(), 1u);
+  PostProcessParams thesis;
+  thesis.method = PostProcessParams::Method::kThesis;
+  SplitAlongGrooves(s.scan, s.image, thesis, s.post);
+  EXPECT_EQ(s.post.segments.size(), 1u);
+}
+
+TEST(GrooveSplit, PartNarrowerThanMinSideIsNotCut) {
+  // A groove 6 cm from the end: the part would be narrower than post.min_side_m (8 cm).
+  Scene s = MakeFace([](double u, double v) {
+    const double d = std::abs(u - 0.06), r = 0.008;
+    return Face(u, v, 0, kWidth) - (d < r ? r - std::sqrt(r * r - (r - d) * (r - d)) : 0.0);
+  });
+  SplitAlongGrooves(s.scan, s.image, PostProcessParams{}, s.post);
+  EXPECT_EQ(s.post.groove_cuts, 0);
+  EXPECT_EQ(s.post.segments.size(), 1u);
+}
+
+TEST(GrooveSplit, NoPixelIndexOrNoRegionIsANoOp) {
+  Scene s = MakeFace([](double u, double v) { return TwoFaces(u, v, 0.008); });
+  s.image.pixel_offsets.clear();
+  SplitAlongGrooves(s.scan, s.image, PostProcessParams{}, s.post);
+  EXPECT_EQ(s.post.segments.size(), 1u);
+  PostProcessResult empty;
+  SplitAlongGrooves(Scan{}, ZNormalImage{}, PostProcessParams{}, empty);
+  EXPECT_EQ(empty.groove_cuts, 0);
+}
+
+}  // namespace
+}  // namespace stevedore
