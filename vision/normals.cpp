@@ -27,8 +27,8 @@ struct Moments {
     n += 1, sx += x, sy += y, sz += z;
     xx += x * x, xy += x * y, xz += x * z, yy += y * y, yz += y * z, zz += z * z;
   }
-  /// Add() if `in`, else adds zeros (x, y, z may then be NaN): no branch for the organised
-  /// stencil, whose rejections follow the scene, not a pattern the CPU can predict.
+  /// Add() if `in`, else adds zeros (x, y, z may then be NaN): the organised stencil's
+  /// point-by-point path, the same arithmetic as its side-by-side one (LaneMoments).
   void AddMasked(bool in, float x, float y, float z) {
     const float w = in ? 1.0f : 0.0f;
     x = in ? x : 0.0f, y = in ? y : 0.0f, z = in ? z : 0.0f;
@@ -275,11 +275,11 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
     const int r_end = std::min(rows, static_cast<int>(chunk + 1) * kChunkRows);
     for (int r = static_cast<int>(chunk) * kChunkRows; r < r_end; ++r) {
       // kLanes neighbouring points of a row at a time. Where they share their stencil steps
-      // (nearly everywhere: the steps follow the range, which changes slowly along a row), the
-      // samples of the kLanes points are contiguous in the planes and their sums are computed
-      // side by side (the compiler vectorises the lane loop); elsewhere point by point. Both
-      // add the same samples in the same order with the same float operations per point, so
-      // the result does not depend on the path.
+      // (27 % of the blocks of the default scene: the steps follow the neighbour distances,
+      // range noise included, so neighbouring points often differ by one), the samples of the
+      // kLanes points are contiguous in the planes and their sums are computed side by side;
+      // elsewhere point by point. Both add the same samples in the same order with the same
+      // float operations per point, so the result does not depend on the path.
       for (int c0 = 0; c0 < cols; c0 += kLanes) {
         int step_r[kLanes], step_c[kLanes];
         bool live[kLanes];

@@ -14,6 +14,11 @@
 // clients; one arena 455 -> 475 MB), and the heap reserved up front and marked for
 // transparent huge pages (madvise; the kernel's THP mode "madvise" or "always" honours it,
 // "never" ignores it and nothing else changes).
+// Measured (2026-12-17): `stevedore detect` on the 1.1 M-point sweep 39,000 -> 2,700-5,000
+// minor faults, user CPU 1.13 -> 0.70 s (with the libpng change). One arena costs the
+// per-face stages some lock waits (BM_DetectBoxes medians, 5 runs each: refine 37 -> 50 ms,
+// depth 30 -> 40 ms) and gains the projection (83 -> 62 ms): totals 354 / 352 ms, so the CLI
+// and the benchmark keep the daemon's one arena.
 
 #include <cstddef>
 #include <string>
