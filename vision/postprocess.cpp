@@ -15,7 +15,7 @@ namespace stevedore {
 Status PostProcessParams::Validate() const {
   auto unit = [](double v, const char* name) -> Status {
     if (!(v >= 0 && v <= 1))
-      return OutOfRange(std::string("postprocess.") + name + " = " + std::to_string(v) +
+      return OutOfRange(std::string("post.") + name + " = " + std::to_string(v) +
                         ", must be in [0, 1]");
     return {};
   };
@@ -23,10 +23,10 @@ Status PostProcessParams::Validate() const {
   if (Status s = unit(merge_min_fill, "merge_min_fill"); !s.ok()) return s;
   if (Status s = unit(min_fill, "min_fill"); !s.ok()) return s;
   if (Status s = unit(overlap_iou, "overlap_iou"); !s.ok()) return s;
-  if (!(min_side_m >= 0)) return OutOfRange("postprocess.min_side_m must be >= 0");
+  if (!(min_side_m >= 0)) return OutOfRange("post.min_side_m must be >= 0");
   if (Status s = unit(split_min_gap, "split_min_gap"); !s.ok()) return s;
   if (Status s = unit(split_any_gap_below_fill, "split_any_gap_below_fill"); !s.ok()) return s;
-  if (!(split_band_m >= 0)) return OutOfRange("postprocess.split_band_m must be >= 0");
+  if (!(split_band_m >= 0)) return OutOfRange("post.split_band_m must be >= 0");
   if (!(groove_bin_m > 0)) return OutOfRange("post.groove_bin_m must be > 0");
   if (!(groove_strip_m > 0)) return OutOfRange("post.groove_strip_m must be > 0");
   if (!(groove_inner_m >= groove_bin_m && groove_window_m >= groove_inner_m))
@@ -35,10 +35,10 @@ Status PostProcessParams::Validate() const {
     return OutOfRange("post.groove_centre_m must be in [0, groove_inner_m)");
   if (!(groove_min_depth_m > 0)) return OutOfRange("post.groove_min_depth_m must be > 0");
   if (Status s = unit(groove_min_share, "groove_min_share"); !s.ok()) return s;
-  if (!(small_sigma_k >= 0)) return OutOfRange("postprocess.small_sigma_k must be >= 0");
+  if (!(small_sigma_k >= 0)) return OutOfRange("post.small_sigma_k must be >= 0");
   if (!(merge_distance_fraction >= 0))
-    return OutOfRange("postprocess.merge_distance_fraction must be >= 0");
-  if (!(keep_fraction >= 0)) return OutOfRange("postprocess.keep_fraction must be >= 0");
+    return OutOfRange("post.merge_distance_fraction must be >= 0");
+  if (!(keep_fraction >= 0)) return OutOfRange("post.keep_fraction must be >= 0");
   return {};
 }
 
