@@ -171,11 +171,25 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
                              "); the cloud is too wide or the pixel too small");
 
   std::vector<int32_t> pix(kept.size());
-  for (size_t k = 0; k < kept.size(); ++k) {
-    const int c = std::min(cols - 1, static_cast<int>((u[k] - img.u_min) / px));
-    const int r = std::min(rows - 1, static_cast<int>((img.v_max - v[k]) / px));
-    pix[k] = r * cols + c;
-  }
+  ParallelBlocks(kept.size(), 0, [&](size_t k0, size_t k1) {
+    for (size_t k = k0; k < k1; ++k) {
+      const int c = std::min(cols - 1, static_cast<int>((u[k] - img.u_min) / px));
+      const int r = std::min(rows - 1, static_cast<int>((img.v_max - v[k]) / px));
+      pix[k] = r * cols + c;
+    }
+  });
+  // The scatters from points into pixels, on all cores: each thread owns a range of pixels
+  // and visits, in scan order, the points that land in it. Every pixel sees its points in
+  // the same order as in one pass, so the images and the index are the same.
+  const size_t num_pixels = static_cast<size_t>(rows) * static_cast<size_t>(cols);
+  auto scatter = [&](auto&& fn) {
+    ParallelBlocks(num_pixels, 0, [&](size_t lo, size_t hi) {
+      for (size_t k = 0; k < pix.size(); ++k) {
+        const size_t p = static_cast<size_t>(pix[k]);
+        if (p >= lo && p < hi) fn(k, p);
+      }
+    });
+  };
 
   // Footprint per point: k, or (adaptive) the local spacing in pixels, odd, >= k.
   const int k0 = params.footprint_px;
@@ -184,7 +198,7 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   cv::Mat1f depth0(rows, cols, kEmpty), depth;
   {
     float* d0 = depth0.ptr<float>();
-    for (size_t k = 0; k < kept.size(); ++k) d0[pix[k]] = std::max(d0[pix[k]], h[k]);
+    scatter([&](size_t k, size_t p) { d0[p] = std::max(d0[p], h[k]); });
   }
   std::vector<int> footprint;
   if (params.adaptive_footprint) {
@@ -236,26 +250,32 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     const float* dp = depth.ptr<float>();
     float *z0p = z0.ptr<float>(), *ep = edge_count.ptr<float>(), *ap = all_count.ptr<float>();
     const float occlusion = static_cast<float>(params.occlusion_m);
-    for (size_t k = 0; k < kept.size(); ++k) {
-      const int32_t p = pix[k];
+    // Writes pixel p (and, with the adaptive footprint, its neighbours: then one pass).
+    auto paint_point = [&](size_t k, size_t p) {
       const size_t i = kept[k];
-      img.point_pixel[i] = p;
-      if (h[k] < dp[p] - occlusion) continue;
+      img.point_pixel[i] = static_cast<int32_t>(p);
+      if (h[k] < dp[p] - occlusion) return;
       img.point_front[i] = 1;
-      if (!paint.empty() && !paint[k]) continue;  // density equalisation: labelled, not painted
+      if (!paint.empty() && !paint[k]) return;  // density equalisation: labelled, not painted
       ap[p] += 1;
       if (edge_point[k]) {
         ep[p] += 1;
-        continue;
+        return;
       }
       if (params.adaptive_footprint) {
-        const int r = p / cols, c = p % cols, half = footprint[k] / 2;
+        const int r = static_cast<int>(p) / cols, c = static_cast<int>(p) % cols;
+        const int half = footprint[k] / 2;
         for (int rr = std::max(0, r - half); rr <= std::min(rows - 1, r + half); ++rr)
           for (int cc = std::max(0, c - half); cc <= std::min(cols - 1, c + half); ++cc)
             z0(rr, cc) = std::max(z0(rr, cc), zn[k]);
       } else {
         z0p[p] = std::max(z0p[p], zn[k]);
       }
+    };
+    if (params.adaptive_footprint) {
+      for (size_t k = 0; k < kept.size(); ++k) paint_point(k, static_cast<size_t>(pix[k]));
+    } else {
+      scatter(paint_point);
     }
   }
   if (params.adaptive_footprint)
@@ -270,12 +290,14 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     cv::boxFilter(all_count, a, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
     img.edges = cv::Mat1b(rows, cols, uint8_t{0});
     const float share = static_cast<float>(params.edge_share);
-    for (int r = 0; r < rows; ++r) {
-      const float *er = e.ptr<float>(r), *ar = a.ptr<float>(r);
-      uint8_t* out = img.edges.ptr<uint8_t>(r);
-      for (int c = 0; c < cols; ++c)
-        if (er[c] >= 2.0f && er[c] >= share * ar[c]) out[c] = 255;
-    }
+    ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
+      for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
+        const float *er = e.ptr<float>(r), *ar = a.ptr<float>(r);
+        uint8_t* out = img.edges.ptr<uint8_t>(r);
+        for (int c = 0; c < cols; ++c)
+          if (er[c] >= 2.0f && er[c] >= share * ar[c]) out[c] = 255;
+      }
+    });
     if (params.edge_min_length_m > 0) {
       // Grooves and edges are lines; noise gives blobs. Keep edge pixels that belong to a
       // horizontal or vertical run at least edge_min_length_m long.
@@ -291,38 +313,44 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   }
 
   // Depth edges: neighbouring pixels whose front surfaces differ by more than depth_edge_m.
+  // A pixel is on a boundary when a 4-neighbour differs by more than depth_edge_m (both
+  // non-empty); each pixel decides for itself, so the rows go to both cores.
   img.boundary = cv::Mat1b(rows, cols, uint8_t{0});
   const float edge = static_cast<float>(params.depth_edge_m);
-  for (int r = 0; r < rows; ++r) {
-    const float* d = depth.ptr<float>(r);
-    const float* below = r + 1 < rows ? depth.ptr<float>(r + 1) : nullptr;
-    uint8_t* b = img.boundary.ptr<uint8_t>(r);
-    uint8_t* b_below = below ? img.boundary.ptr<uint8_t>(r + 1) : nullptr;
-    for (int c = 0; c < cols; ++c) {
-      if (d[c] == kEmpty) continue;
-      if (c + 1 < cols && d[c + 1] != kEmpty && std::abs(d[c] - d[c + 1]) > edge)
-        b[c] = b[c + 1] = 255;
-      if (below && below[c] != kEmpty && std::abs(d[c] - below[c]) > edge) b[c] = b_below[c] = 255;
+  ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
+    for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
+      const float* d = depth.ptr<float>(r);
+      const float* above = r > 0 ? depth.ptr<float>(r - 1) : nullptr;
+      const float* below = r + 1 < rows ? depth.ptr<float>(r + 1) : nullptr;
+      uint8_t* b = img.boundary.ptr<uint8_t>(r);
+      auto steps = [&](float nb, float here) { return nb != kEmpty && std::abs(here - nb) > edge; };
+      for (int c = 0; c < cols; ++c) {
+        if (d[c] == kEmpty) continue;
+        if ((c + 1 < cols && steps(d[c + 1], d[c])) || (c > 0 && steps(d[c - 1], d[c])) ||
+            (below && steps(below[c], d[c])) || (above && steps(above[c], d[c])))
+          b[c] = 255;
+      }
     }
-  }
+  });
   z.setTo(0.0f, img.boundary);
-  for (int r = 0; r < rows; ++r) {
-    float* d = depth.ptr<float>(r);
-    for (int c = 0; c < cols; ++c)
-      if (d[c] == kEmpty) d[c] = std::numeric_limits<float>::quiet_NaN();
-  }
+  ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
+    for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
+      float* d = depth.ptr<float>(r);
+      for (int c = 0; c < cols; ++c)
+        if (d[c] == kEmpty) d[c] = std::numeric_limits<float>::quiet_NaN();
+    }
+  });
   img.znormal = z;
   img.depth = depth;
 
   // Pixel -> points index (CSR, points in scan order within a pixel).
-  img.pixel_offsets.assign(static_cast<size_t>(rows) * cols + 1, 0);
-  for (int32_t p : pix) img.pixel_offsets[static_cast<size_t>(p) + 1]++;
+  img.pixel_offsets.assign(num_pixels + 1, 0);
+  scatter([&](size_t, size_t p) { img.pixel_offsets[p + 1]++; });
   for (size_t p = 1; p < img.pixel_offsets.size(); ++p)
     img.pixel_offsets[p] += img.pixel_offsets[p - 1];
   img.pixel_points.resize(kept.size());
   std::vector<uint32_t> fill(img.pixel_offsets.begin(), img.pixel_offsets.end() - 1);
-  for (size_t k = 0; k < kept.size(); ++k)
-    img.pixel_points[fill[static_cast<size_t>(pix[k])]++] = kept[k];
+  scatter([&](size_t k, size_t p) { img.pixel_points[fill[p]++] = kept[k]; });
   img.projected = kept.size();
   img.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
