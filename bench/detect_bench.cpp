@@ -13,9 +13,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <map>
+#include <vector>
 
 #include "apps/common/scan_heap.hpp"
 #include "sim/scene.hpp"
@@ -41,16 +43,19 @@ const stevedore::Scan& DefaultScan() {
 
 void RunDetect(benchmark::State& state, const stevedore::DetectParams& params) {
   const stevedore::Scan& scan = DefaultScan();
-  std::map<std::string, double> stage_sum;
-  int runs = 0;
+  // Per stage the median over the iterations: the first one also pays the first touch of
+  // every buffer (projection ~110 against ~60 ms warm), which a mean would spread over all.
+  std::map<std::string, std::vector<double>> stage_ms;
   size_t boxes = 0;
   for (auto _ : state) {
     const stevedore::Detection det = stevedore::DetectBoxes(scan, params);
     boxes = det.boxes.size();
-    for (const auto& [stage, ms] : det.timing_ms) stage_sum[stage] += ms;
-    ++runs;
+    for (const auto& [stage, ms] : det.timing_ms) stage_ms[stage].push_back(ms);
   }
-  for (const auto& [stage, ms] : stage_sum) state.counters[stage + "_ms"] = ms / runs;
+  for (auto& [stage, ms] : stage_ms) {
+    std::nth_element(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(ms.size() / 2), ms.end());
+    state.counters[stage + "_ms"] = ms[ms.size() / 2];
+  }
   state.counters["points"] = static_cast<double>(scan.CountValid());
   state.counters["boxes"] = static_cast<double>(boxes);
 }
