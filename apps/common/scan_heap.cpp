@@ -20,7 +20,7 @@ ScanHeapReport ConfigureScanHeap(const ScanHeapOptions& options) {
   // back to the OS while less than the threshold is free at its top.
   report.configured = mallopt(M_MMAP_THRESHOLD, 256 << 20) == 1 &&
                       mallopt(M_TRIM_THRESHOLD, to_int(options.trim_threshold_bytes)) == 1 &&
-                      (!options.single_arena || mallopt(M_ARENA_MAX, 1) == 1);
+                      (options.max_arenas <= 0 || mallopt(M_ARENA_MAX, options.max_arenas) == 1);
   if (!report.configured) {
     report.detail = "malloc options refused; glibc defaults";
     return report;

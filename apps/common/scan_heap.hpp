@@ -9,16 +9,16 @@
 //    stayed in the heap;
 //  - the projection and CSR index scatter points into 6 MB images column by column (a
 //    profile crosses every image row), so with 4 KB pages nearly every write misses the TLB.
-// So: big buffers from the heap and kept there, one arena (scans arriving on different gRPC
-// threads fragmented one heap per thread, RSS kept rising: 712 -> 815 MB in 60 s at 4
-// clients; one arena 455 -> 475 MB), and the heap reserved up front and marked for
+// So: big buffers from the heap and kept there, and the heap reserved up front and marked for
 // transparent huge pages (madvise; the kernel's THP mode "madvise" or "always" honours it,
-// "never" ignores it and nothing else changes).
-// Measured (2026-12-17): `stevedore detect` on the 1.1 M-point sweep 39,000 -> 2,700-5,000
-// minor faults, user CPU 1.13 -> 0.70 s (with the libpng change). One arena costs the
-// per-face stages some lock waits (BM_DetectBoxes medians, 5 runs each: refine 37 -> 50 ms,
-// depth 30 -> 40 ms) and gains the projection (83 -> 62 ms): totals 354 / 352 ms, so the CLI
-// and the benchmark keep the daemon's one arena.
+// "never" ignores it and nothing else changes). The daemon also uses one arena: scans arriving
+// on different gRPC threads fragmented one heap per thread and RSS kept rising (712 -> 815 MB
+// in 60 s at 4 clients; one arena 455 -> 475 MB). The CLI and the benchmark keep glibc's
+// arenas: with one, the per-face stages' threads wait on its lock.
+// Measured (2026-12-17, 1.1 M-point sweep): `stevedore detect` 39,000 -> 2,700-5,000 minor
+// faults, user CPU 1.13 -> 0.70 s (with the libpng change); one arena against glibc's
+// (BM_DetectBoxes, per-stage medians, 5 runs each): total 436 / 385 ms, refine 52 / 41, depth
+// 46 / 35, projection 97 / 67; the detect command's detection 436 / 383 ms.
 
 #include <cstddef>
 #include <string>
@@ -29,7 +29,8 @@ struct ScanHeapOptions {
   size_t reserve_bytes = size_t{1} << 30;  ///< heap grown by this much at once (virtual: RSS
                                            ///< grows only as it is written) and madvised
   size_t trim_threshold_bytes = size_t{1536} << 20;  ///< free top of heap kept up to this
-  bool single_arena = true;                ///< all threads allocate from the main heap
+  int max_arenas = 0;  ///< malloc arenas; 0 = glibc's default (8 per core); 1 = every thread
+                       ///< allocates from the main, huge-page heap (the daemon: see above)
 };
 
 struct ScanHeapReport {

@@ -43,7 +43,9 @@ int main(int argc, char** argv) {
   // Scan-sized buffers stay in one huge-page heap (apps/common/scan_heap.hpp): p50 at one
   // client 565 -> 404 ms when freed buffers stopped going back to the OS; one arena kept RSS
   // flat under 4 clients (bench/service_load.cpp --inline).
-  const ScanHeapReport heap = ConfigureScanHeap();
+  ScanHeapOptions heap_options;
+  heap_options.max_arenas = 1;
+  const ScanHeapReport heap = ConfigureScanHeap(heap_options);
   std::string config_path, listen, modbus_listen, source, log_level, ready_file;
   bool print_default = false;
   for (int i = 1; i < argc; ++i) {
