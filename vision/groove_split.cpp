@@ -11,32 +11,6 @@ namespace stevedore {
 
 namespace {
 
-/// The minimum rectangle of pixels in row-major order: the hull of each row's extremes is the
-/// hull of all of them.
-cv::RotatedRect MinRect(const std::vector<cv::Point>& pts) {
-  std::vector<cv::Point> ext;
-  for (size_t k = 0; k < pts.size();) {
-    size_t e = k;
-    while (e + 1 < pts.size() && pts[e + 1].y == pts[k].y) ++e;
-    ext.push_back(pts[k]);
-    if (e != k) ext.push_back(pts[e]);
-    k = e + 1;
-  }
-  std::vector<cv::Point> hull;
-  cv::convexHull(ext, hull);
-  return cv::minAreaRect(hull);
-}
-
-/// The slit split's acceptance of a part (postprocess.cpp): short side >= min_side_px and
-/// filling >= min_fill of its rectangle.
-bool IsFace(const std::vector<cv::Point>& pts, double min_side_px, double min_fill) {
-  if (pts.size() < 16) return false;
-  const cv::RotatedRect rr = MinRect(pts);
-  const double area = (rr.size.width + 1.0) * (rr.size.height + 1.0);
-  const double fill = area > 0 ? std::min(1.0, static_cast<double>(pts.size()) / area) : 0.0;
-  return std::min(rr.size.width, rr.size.height) + 1.0 >= min_side_px && fill >= min_fill;
-}
-
 /// Profile grid of one region: for axis a (0: cuts are lines of constant local x, 1: of
 /// constant local y), bins across the cut and strips along it, in the frame of the region's
 /// rectangle (local x along (cos, sin) of its angle, in pixels).
@@ -192,7 +166,7 @@ bool Cut(const std::vector<cv::Point>& pts,
     const float l = line.axis == 0 ? g.ca * dx + g.sa * dy : -g.sa * dx + g.ca * dy;
     (l < line.pos ? a : b).push_back(q);
   }
-  return IsFace(a, min_side_px, min_fill) && IsFace(b, min_side_px, min_fill);
+  return CutPartIsFace(a, min_side_px, min_fill) && CutPartIsFace(b, min_side_px, min_fill);
 }
 
 }  // namespace
@@ -279,7 +253,7 @@ void SplitAlongGrooves(const Scan& scan,
         continue;
       }
       for (std::vector<cv::Point>* part : {&b, &a}) {
-        Grid g = MakeGrid(MinRect(*part), image, T_pile_sensor, params);
+        Grid g = MakeGrid(PixelsMinRect(*part), image, T_pile_sensor, params);
         std::vector<float> s(g.cells, 0.0f);
         std::vector<int> m(g.cells, 0);
         for (const cv::Point& q : *part) {

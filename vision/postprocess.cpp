@@ -626,4 +626,10 @@ PostProcessResult PostProcess(const WatershedResult& watershed,
   return out;
 }
 
+bool CutPartIsFace(const std::vector<cv::Point>& pts, double min_side_px, double min_fill) {
+  return PartIsFace(pts, min_side_px, min_fill);
+}
+
+cv::RotatedRect PixelsMinRect(const std::vector<cv::Point>& pts) { return MinRect(pts); }
+
 }  // namespace stevedore

@@ -93,4 +93,13 @@ PostProcessResult PostProcess(const WatershedResult& watershed,
                               const ZNormalImage& image,
                               const PostProcessParams& params = {});
 
+/// The test both splits (slits here, grooves in vision/groove_split.hpp) put to each part of
+/// a cut: >= 16 pixels, the short side of its minimum rectangle >= min_side_px and filling
+/// >= min_fill of it. `pts` in row-major order, as the label scans collect them.
+bool CutPartIsFace(const std::vector<cv::Point>& pts, double min_side_px, double min_fill);
+
+/// The minimum-area rectangle of pixels `pts` in row-major order (from the hull of each row's
+/// extremes, which is the hull of all of them).
+cv::RotatedRect PixelsMinRect(const std::vector<cv::Point>& pts);
+
 }  // namespace stevedore
