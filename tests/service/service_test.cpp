@@ -636,8 +636,16 @@ TEST_F(ServiceTest, CancelledRequestFreesItsWork) {
   ctx.TryCancel();
   EXPECT_EQ(call.get().error_code(), grpc::StatusCode::CANCELLED);
   EXPECT_TRUE(busy.get().ok());
+  // The client sees CANCELLED at once; the service notices within its 20 ms poll. If the
+  // trigger ended inside that window, the worker had already taken the detection: it is then
+  // cancelled when its DetectBoxes returns ("cancelled during detection"). Read the counters
+  // once nothing is queued or running (CI saw the read race that case: cancelled 0).
   v1::ServiceStatus after;
-  ASSERT_TRUE(Status(*stub, after).ok());
+  for (int i = 0; i < 500; ++i) {
+    ASSERT_TRUE(Status(*stub, after).ok());
+    if (after.running() == 0 && after.queued() == 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   EXPECT_EQ(after.cancelled(), before.cancelled() + 1);
   EXPECT_EQ(after.completed(), before.completed() + 1);  // only the trigger ran
   EXPECT_EQ(after.queued(), 0u);
