@@ -268,13 +268,7 @@ void SplitAlongGrooves(const Scan& scan,
       }
     }
   });
-  int cuts = 0;
-  for (size_t k = 0; k < segs.size(); ++k)
-    for (size_t j = 1; j < parts[k].size(); ++j) {
-      const int fresh = ++max_label;
-      for (const cv::Point& q : parts[k][j]) labels(q.y, q.x) = fresh;
-      ++cuts;
-    }
+  const int cuts = LabelCutParts(parts, max_label, labels);
   if (cuts > 0) post.segments = DescribeSegments(labels);
   post.groove_cuts += cuts;
   post.groove_ms =

@@ -439,14 +439,7 @@ int SplitAlongSlits(cv::Mat1i& labels, double pixel_m, const PostProcessParams& 
       work.push_back({std::move(a), w.depth + 1});
     }
   });
-  int cuts = 0;
-  for (size_t k = 0; k < regions.size(); ++k)
-    for (size_t j = 1; j < parts[k].size(); ++j) {
-      const int fresh = ++max_label;
-      for (const cv::Point& q : parts[k][j]) labels(q.y, q.x) = fresh;
-      ++cuts;
-    }
-  return cuts;
+  return LabelCutParts(parts, max_label, labels);
 }
 
 PostProcessResult Evidence(const WatershedResult& ws,
@@ -631,5 +624,17 @@ bool CutPartIsFace(const std::vector<cv::Point>& pts, double min_side_px, double
 }
 
 cv::RotatedRect PixelsMinRect(const std::vector<cv::Point>& pts) { return MinRect(pts); }
+
+int LabelCutParts(const std::vector<std::vector<std::vector<cv::Point>>>& parts, int max_label,
+                  cv::Mat1i& labels) {
+  int cuts = 0;
+  for (const auto& region : parts)
+    for (size_t j = 1; j < region.size(); ++j) {
+      const int fresh = ++max_label;
+      for (const cv::Point& q : region[j]) labels(q.y, q.x) = fresh;
+      ++cuts;
+    }
+  return cuts;
+}
 
 }  // namespace stevedore

@@ -98,6 +98,12 @@ PostProcessResult PostProcess(const WatershedResult& watershed,
 /// >= min_fill of it. `pts` in row-major order, as the label scans collect them.
 bool CutPartIsFace(const std::vector<cv::Point>& pts, double min_side_px, double min_fill);
 
+/// After a split: the first part of each region keeps its label, every further part gets the
+/// next label above max_label, region by region. parts[k] = the pixel lists region k was cut
+/// into. Returns the number of new labels (the cuts).
+int LabelCutParts(const std::vector<std::vector<std::vector<cv::Point>>>& parts, int max_label,
+                  cv::Mat1i& labels);
+
 /// The minimum-area rectangle of pixels `pts` in row-major order (from the hull of each row's
 /// extremes, which is the hull of all of them).
 cv::RotatedRect PixelsMinRect(const std::vector<cv::Point>& pts);

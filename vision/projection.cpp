@@ -193,8 +193,8 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
 
   // Footprint per point: k, or (adaptive) the local spacing in pixels, odd, >= k.
   const int k0 = params.footprint_px;
-  // Per-point loops index the images by the flat pixel index: every image here is freshly
-  // allocated, hence continuous (checked), and a division per point cost ~10 ms.
+  // Per-point loops index the images by the flat pixel index (no division per point): every
+  // image here is freshly allocated, hence continuous (checked below).
   cv::Mat1f depth0(rows, cols, kEmpty), depth;
   {
     float* d0 = depth0.ptr<float>();

@@ -8,7 +8,10 @@
 //    the projection stage took 256 ms instead of 80 on repeated scans until freed memory
 //    stayed in the heap;
 //  - the projection and CSR index scatter points into 6 MB images column by column (a
-//    profile crosses every image row), so with 4 KB pages nearly every write misses the TLB.
+//    profile crosses every image row): with 4 KB pages each write lands on another page.
+//    perf puts the projection's time on those scattered loads and stores; marking the heap
+//    for huge pages (GLIBC_TUNABLES=glibc.malloc.hugetlb=1, quiet VM) took BM_Projection
+//    from 77 to 56 ms in 2 of 3 runs (the third 75).
 // So: big buffers from the heap and kept there, and the heap reserved up front and marked for
 // transparent huge pages (madvise; the kernel's THP mode "madvise" or "always" honours it,
 // "never" ignores it and nothing else changes). The daemon also uses one arena: scans arriving

@@ -38,7 +38,7 @@ TEST(ScanHeap, ScanSizedBuffersComeFromTheReservedHeapAndStayThere) {
   }
 }
 
-TEST(ScanHeap, NoReserveStillKeepsBigBuffersInTheHeap) {
+TEST(ScanHeap, WithoutAReserveOnlyTheMallocOptionsAreSet) {
   ScanHeapOptions options;
   options.reserve_bytes = 0;
   const ScanHeapReport report = ConfigureScanHeap(options);

@@ -322,7 +322,8 @@ DepthResult MeasureDepth(const Scan& scan,
   valid.reserve(candidates.size());
   for (uint32_t i : candidates)
     if (scan.IsValid(i)) valid.push_back(i);
-  std::sort(valid.begin(), valid.end());
+  if (!std::is_sorted(valid.begin(), valid.end()))  // DetectBoxes hands them in sorted
+    std::sort(valid.begin(), valid.end());
   valid.erase(std::unique(valid.begin(), valid.end()), valid.end());
   const Side sides[3] = {
       {"top", front.y_axis, front.x_axis, 0.5 * front.height, 0.5 * front.width},
