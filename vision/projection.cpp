@@ -96,61 +96,89 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   const Eigen::Vector3f t = frame.T_sensor_pile.translation().cast<float>();
   const Eigen::Vector3f f = frame.T_sensor_pile.linear().col(2).cast<float>();
 
-  // Points in the pile frame, in blocks on all cores; the blocks are joined in scan order, so
-  // the result does not depend on the number of threads.
+  // Points in the pile frame, in blocks on all cores. Every block writes its kept points
+  // into its own slice of arrays allocated here (no allocation on the worker threads), then
+  // the slices are moved down in block order, so the result is in scan order and does not
+  // depend on the number of threads.
   const size_t n = scan.size();
-  struct Part {
-    std::vector<uint32_t> kept;
-    std::vector<float> u, v, h, zn;
-    std::vector<uint8_t> edge_point;
-  };
   constexpr size_t kBlock = size_t{1} << 16;
-  std::vector<Part> parts((n + kBlock - 1) / kBlock);
+  const size_t blocks = (n + kBlock - 1) / kBlock;
+  std::vector<uint32_t> kept(n);
+  std::vector<float> u(n), v(n), h(n), zn(n);
+  std::vector<uint8_t> edge_point(n);
+  struct BlockStats {
+    size_t count = 0;
+    float umin = std::numeric_limits<float>::infinity(), umax = -umin;
+    float vmin = umin, vmax = -umin;
+  };
+  std::vector<BlockStats> stats(blocks);
   const float edge_curvature = static_cast<float>(params.edge_curvature);
   const float edge_znormal = static_cast<float>(params.edge_znormal);
   const float front = static_cast<float>(params.front_m), behind = static_cast<float>(params.behind_m);
-  ParallelTasks(parts.size(), 0, [&](size_t b) {
-    Part& part = parts[b];
+  ParallelTasks(blocks, 0, [&](size_t b) {
     const size_t i0 = b * kBlock, i1 = std::min(n, i0 + kBlock);
+    BlockStats st;
+    size_t o = i0;
     for (size_t i = i0; i < i1; ++i) {
       if (!scan.IsValid(i) || !std::isfinite(normals.normal[i].x())) continue;
       const Eigen::Vector3f q = R * ((*scan.points)[i].getVector3fMap() - t);
       if (q.z() > front || q.z() < -behind) continue;
       const float z = std::clamp(normals.normal[i].dot(f), 0.0f, 1.0f);
-      part.kept.push_back(static_cast<uint32_t>(i));
-      part.u.push_back(q.x()), part.v.push_back(q.y()), part.h.push_back(q.z());
-      part.zn.push_back(z);
-      part.edge_point.push_back(normals.curvature[i] > edge_curvature || z < edge_znormal);
+      kept[o] = static_cast<uint32_t>(i);
+      u[o] = q.x(), v[o] = q.y(), h[o] = q.z(), zn[o] = z;
+      edge_point[o] = normals.curvature[i] > edge_curvature || z < edge_znormal;
+      st.umin = std::min(st.umin, q.x()), st.umax = std::max(st.umax, q.x());
+      st.vmin = std::min(st.vmin, q.y()), st.vmax = std::max(st.vmax, q.y());
+      ++o;
     }
+    st.count = o - i0;
+    stats[b] = st;
   });
-  std::vector<uint32_t> kept;
-  std::vector<float> u, v, h, zn;
-  std::vector<uint8_t> edge_point;
+  BlockStats all_stats;
   {
     size_t total = 0;
-    for (const Part& part : parts) total += part.kept.size();
-    kept.reserve(total), u.reserve(total), v.reserve(total), h.reserve(total), zn.reserve(total);
-    edge_point.reserve(total);
-    for (Part& part : parts) {
-      kept.insert(kept.end(), part.kept.begin(), part.kept.end());
-      u.insert(u.end(), part.u.begin(), part.u.end());
-      v.insert(v.end(), part.v.begin(), part.v.end());
-      h.insert(h.end(), part.h.begin(), part.h.end());
-      zn.insert(zn.end(), part.zn.begin(), part.zn.end());
-      edge_point.insert(edge_point.end(), part.edge_point.begin(), part.edge_point.end());
-      part = Part{};
+    for (size_t b = 0; b < blocks; ++b) {
+      const BlockStats& st = stats[b];
+      const size_t src = b * kBlock;
+      if (src != total && st.count > 0) {  // down, in block order: never over unread slices
+        std::memmove(&kept[total], &kept[src], st.count * sizeof(uint32_t));
+        std::memmove(&u[total], &u[src], st.count * sizeof(float));
+        std::memmove(&v[total], &v[src], st.count * sizeof(float));
+        std::memmove(&h[total], &h[src], st.count * sizeof(float));
+        std::memmove(&zn[total], &zn[src], st.count * sizeof(float));
+        std::memmove(&edge_point[total], &edge_point[src], st.count);
+      }
+      total += st.count;
+      all_stats.umin = std::min(all_stats.umin, st.umin), all_stats.umax = std::max(all_stats.umax, st.umax);
+      all_stats.vmin = std::min(all_stats.vmin, st.vmin), all_stats.vmax = std::max(all_stats.vmax, st.vmax);
     }
+    kept.resize(total), u.resize(total), v.resize(total), h.resize(total), zn.resize(total);
+    edge_point.resize(total);
   }
   img.point_pixel.assign(n, -1);
   img.point_front.assign(n, 0);
   if (kept.empty()) return FailedPrecondition("projection: no point lies near the pile face");
 
-  const auto [umin_it, umax_it] = std::minmax_element(u.begin(), u.end());
-  const auto [vmin_it, vmax_it] = std::minmax_element(v.begin(), v.end());
-  DensityGrid face(*umin_it, *umax_it, *vmin_it, *vmax_it), all = face;
-  for (size_t k = 0; k < kept.size(); ++k) {
-    all.count[all.Cell(u[k], v[k])]++;
-    if (std::abs(h[k]) <= 0.05f && zn[k] >= 0.9f) face.count[face.Cell(u[k], v[k])]++;
+  const float umin = all_stats.umin, umax = all_stats.umax;
+  const float vmin = all_stats.vmin, vmax = all_stats.vmax;
+  // Cell counts on both cores: a grid per block of points, summed (integers: exact).
+  DensityGrid face(umin, umax, vmin, vmax), all = face;
+  {
+    const int threads = ResolveThreads(0);
+    std::vector<DensityGrid> face_t(static_cast<size_t>(threads), face), all_t = face_t;
+    const size_t chunk = (kept.size() + face_t.size() - 1) / face_t.size();
+    ParallelTasks(face_t.size(), threads, [&](size_t tb) {
+      const size_t k0 = std::min(kept.size(), tb * chunk), k1 = std::min(kept.size(), k0 + chunk);
+      DensityGrid &fg = face_t[tb], &ag = all_t[tb];
+      for (size_t k = k0; k < k1; ++k) {
+        const size_t cell = ag.Cell(u[k], v[k]);
+        ag.count[cell]++;
+        if (std::abs(h[k]) <= 0.05f && zn[k] >= 0.9f) fg.count[cell]++;
+      }
+    });
+    for (size_t tb = 0; tb < face_t.size(); ++tb)
+      for (size_t c = 0; c < face.count.size(); ++c)
+        face.count[c] += face_t[tb].count[c], all.count[c] += all_t[tb].count[c];
   }
   img.spacing_m = MeasureSpacing(face);
   double px = params.pixel_size_m;
@@ -160,10 +188,10 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     px = std::clamp(params.pixel_per_spacing * img.spacing_m, 0.0015, 0.010);
   }
   img.pixel_size_m = px;
-  img.u_min = *umin_it;
-  img.v_max = *vmax_it;
-  const int cols = static_cast<int>(std::floor((*umax_it - *umin_it) / px)) + 1;
-  const int rows = static_cast<int>(std::floor((*vmax_it - *vmin_it) / px)) + 1;
+  img.u_min = umin;
+  img.v_max = vmax;
+  const int cols = static_cast<int>(std::floor((umax - umin) / px)) + 1;
+  const int rows = static_cast<int>(std::floor((vmax - vmin) / px)) + 1;
   if (cols > params.max_image_side || rows > params.max_image_side)
     return ResourceExhausted("projection: image would be " + std::to_string(cols) + " x " +
                              std::to_string(rows) + " px (max " +
@@ -197,9 +225,21 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   // image here is freshly allocated, hence continuous (checked below).
   cv::Mat1f depth0(rows, cols, kEmpty), depth;
   {
+    // The same pass counts the points of each pixel for the pixel -> points index.
     float* d0 = depth0.ptr<float>();
-    scatter([&](size_t k, size_t p) { d0[p] = std::max(d0[p], h[k]); });
+    img.pixel_offsets.assign(num_pixels + 1, 0);
+    uint32_t* counts = img.pixel_offsets.data() + 1;
+    scatter([&](size_t k, size_t p) {
+      d0[p] = std::max(d0[p], h[k]);
+      counts[p]++;
+    });
   }
+  for (size_t p = 1; p < img.pixel_offsets.size(); ++p)
+    img.pixel_offsets[p] += img.pixel_offsets[p - 1];
+  // Pixel -> points index (CSR, points in scan order within a pixel), filled by the paint
+  // pass below, which visits every pixel's points in scan order.
+  img.pixel_points.resize(kept.size());
+  std::vector<uint32_t> fill(img.pixel_offsets.begin(), img.pixel_offsets.end() - 1);
   std::vector<int> footprint;
   if (params.adaptive_footprint) {
     // Local spacing from the density in the 2 cm cell of each point.
@@ -253,6 +293,7 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     // Writes pixel p (and, with the adaptive footprint, its neighbours: then one pass).
     auto paint_point = [&](size_t k, size_t p) {
       const size_t i = kept[k];
+      img.pixel_points[fill[p]++] = static_cast<uint32_t>(i);
       img.point_pixel[i] = static_cast<int32_t>(p);
       if (h[k] < dp[p] - occlusion) return;
       img.point_front[i] = 1;
@@ -285,12 +326,19 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   // Edge vote over a window: edges win over faces where enough of the points are edge points.
   {
     const cv::Size win(params.edge_window_px, params.edge_window_px);
-    cv::Mat1f e, a;
-    cv::boxFilter(edge_count, e, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
-    cv::boxFilter(all_count, a, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+    // Window sums in row bands on all cores (OpenCV's box filter runs on one): a band's
+    // filter reads the rows beyond it from the whole image (ROI, not BORDER_ISOLATED), and
+    // sums of small integer counts are exact in float, so the bands change nothing.
+    cv::Mat1f e(rows, cols), a(rows, cols);
     img.edges = cv::Mat1b(rows, cols, uint8_t{0});
     const float share = static_cast<float>(params.edge_share);
     ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
+      const cv::Range band(static_cast<int>(r0), static_cast<int>(r1));
+      cv::Mat eb = e.rowRange(band), ab = a.rowRange(band);
+      cv::boxFilter(edge_count.rowRange(band), eb, CV_32F, win, cv::Point(-1, -1), false,
+                    cv::BORDER_CONSTANT);
+      cv::boxFilter(all_count.rowRange(band), ab, CV_32F, win, cv::Point(-1, -1), false,
+                    cv::BORDER_CONSTANT);
       for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
         const float *er = e.ptr<float>(r), *ar = a.ptr<float>(r);
         uint8_t* out = img.edges.ptr<uint8_t>(r);
@@ -309,12 +357,12 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
                        cv::getStructuringElement(cv::MORPH_RECT, cv::Size(1, len)));
       img.edges = horizontal | vertical;
     }
-    z.setTo(0.0f, img.edges);
   }
 
   // Depth edges: neighbouring pixels whose front surfaces differ by more than depth_edge_m.
   // A pixel is on a boundary when a 4-neighbour differs by more than depth_edge_m (both
-  // non-empty); each pixel decides for itself, so the rows go to both cores.
+  // non-empty); each pixel decides for itself, so the rows go to both cores. Edge and
+  // boundary pixels get z-normal 0 in the same pass.
   img.boundary = cv::Mat1b(rows, cols, uint8_t{0});
   const float edge = static_cast<float>(params.depth_edge_m);
   ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
@@ -323,16 +371,19 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
       const float* above = r > 0 ? depth.ptr<float>(r - 1) : nullptr;
       const float* below = r + 1 < rows ? depth.ptr<float>(r + 1) : nullptr;
       uint8_t* b = img.boundary.ptr<uint8_t>(r);
+      const uint8_t* edge_row = img.edges.ptr<uint8_t>(r);
+      float* zr = z.ptr<float>(r);
       auto steps = [&](float nb, float here) { return nb != kEmpty && std::abs(here - nb) > edge; };
       for (int c = 0; c < cols; ++c) {
-        if (d[c] == kEmpty) continue;
-        if ((c + 1 < cols && steps(d[c + 1], d[c])) || (c > 0 && steps(d[c - 1], d[c])) ||
-            (below && steps(below[c], d[c])) || (above && steps(above[c], d[c])))
-          b[c] = 255;
+        const bool step =
+            d[c] != kEmpty &&
+            ((c + 1 < cols && steps(d[c + 1], d[c])) || (c > 0 && steps(d[c - 1], d[c])) ||
+             (below && steps(below[c], d[c])) || (above && steps(above[c], d[c])));
+        if (step) b[c] = 255;
+        if (step || edge_row[c]) zr[c] = 0.0f;
       }
     }
   });
-  z.setTo(0.0f, img.boundary);
   ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
     for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
       float* d = depth.ptr<float>(r);
@@ -343,14 +394,6 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   img.znormal = z;
   img.depth = depth;
 
-  // Pixel -> points index (CSR, points in scan order within a pixel).
-  img.pixel_offsets.assign(num_pixels + 1, 0);
-  scatter([&](size_t, size_t p) { img.pixel_offsets[p + 1]++; });
-  for (size_t p = 1; p < img.pixel_offsets.size(); ++p)
-    img.pixel_offsets[p] += img.pixel_offsets[p - 1];
-  img.pixel_points.resize(kept.size());
-  std::vector<uint32_t> fill(img.pixel_offsets.begin(), img.pixel_offsets.end() - 1);
-  scatter([&](size_t k, size_t p) { img.pixel_points[fill[p]++] = kept[k]; });
   img.projected = kept.size();
   img.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
