@@ -5,6 +5,8 @@
 #include <cmath>
 #include <random>
 
+#include "vision/parallel.hpp"
+
 namespace stevedore {
 
 Status PileFrameParams::Validate() const {
@@ -94,23 +96,46 @@ Expected<PileFrame> FindPileFrame(const Scan& scan,
   auto point = [&](uint32_t i) { return (*scan.points)[i].getVector3fMap().cast<double>(); };
   auto normal = [&](uint32_t i) { return normals.normal[i].cast<double>(); };
 
+  // The trials' point triples are drawn first, in the order one loop would draw them, and
+  // the trials then run on all cores over the sample copied out once; the earliest trial with
+  // the most inliers wins, as in one loop.
   std::uniform_int_distribution<size_t> pick(0, sample.size() - 1);
+  struct Trial {
+    size_t a, b, c;
+  };
+  std::vector<Trial> trials(static_cast<size_t>(params.ransac_iterations));
+  for (Trial& tr : trials) {
+    tr.a = sample[pick(rng)];
+    tr.b = sample[pick(rng)];
+    tr.c = sample[pick(rng)];
+  }
+  std::vector<Eigen::Vector3d> sample_points, sample_normals;
+  sample_points.reserve(sample.size()), sample_normals.reserve(sample.size());
+  for (uint32_t i : sample) sample_points.push_back(point(i)), sample_normals.push_back(normal(i));
+  std::vector<size_t> counts(trials.size(), 0);
+  std::vector<Plane> planes(trials.size());
+  ParallelBlocks(trials.size(), 0, [&](size_t t0_, size_t t1_) {
+    for (size_t it = t0_; it < t1_; ++it) {
+      const Eigen::Vector3d a = point(static_cast<uint32_t>(trials[it].a)),
+                            b = point(static_cast<uint32_t>(trials[it].b)),
+                            c = point(static_cast<uint32_t>(trials[it].c));
+      Eigen::Vector3d n = (b - a).cross(c - a);
+      if (n.norm() < 1e-9) continue;
+      n.normalize();
+      if (n.dot(-a) < 0) n = -n;
+      const double d = -n.dot(a);
+      size_t count = 0;
+      for (size_t k = 0; k < sample_points.size(); ++k)
+        if (std::abs(n.dot(sample_points[k]) + d) < params.inlier_distance_m &&
+            sample_normals[k].dot(n) > 0.9)
+          ++count;
+      counts[it] = count, planes[it] = {n, d};
+    }
+  });
   Plane best;
   size_t best_count = 0;
-  for (int it = 0; it < params.ransac_iterations; ++it) {
-    const Eigen::Vector3d a = point(sample[pick(rng)]), b = point(sample[pick(rng)]),
-                          c = point(sample[pick(rng)]);
-    Eigen::Vector3d n = (b - a).cross(c - a);
-    if (n.norm() < 1e-9) continue;
-    n.normalize();
-    if (n.dot(-a) < 0) n = -n;
-    const double d = -n.dot(a);
-    size_t count = 0;
-    for (uint32_t i : sample)
-      if (std::abs(n.dot(point(i)) + d) < params.inlier_distance_m && normal(i).dot(n) > 0.9)
-        ++count;
-    if (count > best_count) best_count = count, best = {n, d};
-  }
+  for (size_t it = 0; it < trials.size(); ++it)
+    if (counts[it] > best_count) best_count = counts[it], best = planes[it];
   if (best_count < 50) return FailedPrecondition("no pile face: no plane holds 50 facing points");
 
   // Refine on all candidates within the threshold, twice (the second pass with the better plane).
