@@ -1,23 +1,38 @@
 # The command-line tool: a thin main that dispatches to one file per subcommand.
-add_executable(stevedore
-  main.cpp
+#
+# Two executables from these sources. `stevedore` is what users run; the plane segmenters
+# (`segment`, `eval --method SEGMENTER`) and PCL's feature, segmentation, filter and sample
+# consensus libraries under them (~210 k of the ~250 k relocations the loader binds at start,
+# all BIND_NOW) live in the sibling `stevedore-segmenters`, which `stevedore` runs for those
+# commands (apps/stevedore/segmenters_exec.hpp). Every other command starts without them.
+add_library(stevedore_cli_core STATIC
   cli.cpp
   cmd_demo.cpp
   cmd_detect.cpp
-  cmd_eval.cpp
   cmd_info.cpp
   detect_json.cpp
   cmd_simulate.cpp
   cmd_lms4000_decode.cpp
   cmd_lms4000_emulator.cpp
-  cmd_segment.cpp
+  cmd_plc_map.cpp
+  cmd_plc_sim.cpp
+  cmd_replay.cpp
+  cmd_record_info.cpp
+  replay_plc.cpp
+  segmenters_exec.cpp
 )
-target_link_libraries(stevedore PRIVATE stevedore_sim stevedore_vision stevedore_scan_heap nlohmann_json::nlohmann_json)
-target_link_libraries(stevedore PRIVATE stevedore_sensors stevedore_sensors_emulator)
+target_link_libraries(stevedore_cli_core PUBLIC stevedore_sim stevedore_vision stevedore_scan_heap
+  nlohmann_json::nlohmann_json stevedore_sensors stevedore_sensors_emulator stevedore_plc
+  stevedore_record)
+stevedore_set_warnings(stevedore_cli_core)
+
+add_executable(stevedore main.cpp cmd_eval.cpp)
+target_link_libraries(stevedore PRIVATE stevedore_cli_core)
 stevedore_set_warnings(stevedore)
-target_link_libraries(stevedore PRIVATE stevedore_segmenters)
-# The PLC bridge commands (issue 7): the register map and a PLC simulator for commissioning.
-target_sources(stevedore PRIVATE cmd_plc_map.cpp cmd_plc_sim.cpp)
-target_link_libraries(stevedore PRIVATE stevedore_plc)
-target_sources(stevedore PRIVATE cmd_replay.cpp cmd_record_info.cpp replay_plc.cpp)
-target_link_libraries(stevedore PRIVATE stevedore_record)
+
+add_executable(stevedore-segmenters segmenters_main.cpp cmd_eval.cpp cmd_segment.cpp)
+target_compile_definitions(stevedore-segmenters PRIVATE STEVEDORE_WITH_SEGMENTERS=1)
+target_link_libraries(stevedore-segmenters PRIVATE stevedore_cli_core stevedore_segmenters)
+stevedore_set_warnings(stevedore-segmenters)
+# Building `stevedore` builds the sibling it runs.
+add_dependencies(stevedore stevedore-segmenters)

@@ -58,6 +58,13 @@ Expected<std::vector<BoxCatalogueEntry>> ReadCatalogueFile(const std::string& pa
   return out;
 }
 
+std::vector<FaceRectangle> Faces(const Detection& det) {
+  std::vector<FaceRectangle> out;
+  for (const DetectedBox& b : det.boxes)
+    out.push_back({b.center, b.normal, b.x_axis, b.y_axis, b.width, b.height});
+  return out;
+}
+
 Status WriteDebug(const Scan& scan, const Detection& det, const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

@@ -13,17 +13,15 @@
 #include "vision/box_eval.hpp"
 #include "vision/detect.hpp"
 #include "vision/detect_params.hpp"
+#if STEVEDORE_WITH_SEGMENTERS
 #include "vision/segmenters/registry.hpp"
+#else
+#include "apps/stevedore/segmenters_exec.hpp"
+#endif
 
 namespace stevedore::cli {
 
-std::vector<FaceRectangle> Faces(const Detection& det) {
-  std::vector<FaceRectangle> out;
-  for (const DetectedBox& b : det.boxes)
-    out.push_back({b.center, b.normal, b.x_axis, b.y_axis, b.width, b.height});
-  return out;
-}
-
+#if STEVEDORE_WITH_SEGMENTERS
 /// A plane segmenter's segments as face rectangles, for the thesis's comparison of its direct
 /// segment growing with the watershed (thesis 5.2): each segment facing the pile (within 45
 /// deg) becomes the rectangle of its outline along the pile's axes.
@@ -44,6 +42,8 @@ std::vector<FaceRectangle> SegmentFaces(const PlaneSegmentation& seg, const Eige
   }
   return out;
 }
+
+#endif
 
 namespace {
 
@@ -233,8 +233,12 @@ int RunEval(int argc, char** argv) {
   if (!profiles) return Fail(cmd, profiles.status());
   if (*seeds < 1) return FailUsage(cmd, "--seeds must be >= 1");
   const std::string method = args.GetOr("method", "watershed");
+#if STEVEDORE_WITH_SEGMENTERS
   if (method != "watershed")
     if (auto found = FindSegmenter(method); !found) return Fail(cmd, found.status());
+#else
+  if (method != "watershed") return RunInSegmentersBinary("eval", argc, argv);
+#endif
   std::vector<sim::ScenePreset> presets;
   const std::string scene = args.GetOr("scene", "all");
   if (scene == "all") {
@@ -264,12 +268,14 @@ int RunEval(int argc, char** argv) {
           det.status.ok() ? det.frame.T_sensor_pile : Eigen::Isometry3d::Identity();
       double ms = det.timing_ms.count("total") ? det.timing_ms.at("total") : 0.0;
       std::vector<FaceRectangle> faces = Faces(det);
+#if STEVEDORE_WITH_SEGMENTERS
       if (method != "watershed") {
         const PlaneSegmentation seg = RunSegmenter(method, sim_result->scan);
         if (!seg.status.ok()) return Fail(cmd, seg.status);
         faces = SegmentFaces(seg, T);
         ms = seg.StageMs("total");
       }
+#endif
       const BoxEvalResult e = EvaluateBoxes(faces, refs, T);
       if (pose_table && method == "watershed")
         preset_pose.Add(MeasurePose(det, refs, e, BoxEvalParams{}.iou_strict));

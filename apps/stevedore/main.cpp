@@ -7,8 +7,14 @@
 #include "apps/common/scan_heap.hpp"
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
+#include "apps/stevedore/segmenters_exec.hpp"
 
 namespace {
+
+/// In the sibling executable: see apps/stevedore/segmenters_exec.hpp.
+int RunSegment(int argc, char** argv) {
+  return stevedore::cli::RunInSegmentersBinary("segment", argc, argv);
+}
 
 struct Command {
   const char* name;
@@ -23,7 +29,7 @@ constexpr Command kCommands[] = {
      "simulate an LMS4000 container scan with ground truth (--list for the scenes)"},
     {"detect", stevedore::cli::RunDetect, "find the visible cartons of a PLY/PCD scan"},
     {"eval", stevedore::cli::RunEval, "score detection on simulated scenes against ground truth"},
-    {"segment", stevedore::cli::RunSegment, "run a plane segmenter on a scan (--list for methods)"},
+    {"segment", RunSegment, "run a plane segmenter on a scan (--list for methods)"},
     {"info", stevedore::cli::RunInfo, "load a PLY/PCD scan and print what it holds"},
     {"lms4000-decode", stevedore::cli::RunLms4000Decode, "decode LMDscandata of a capture"},
     {"lms4000-emulator", stevedore::cli::RunLms4000Emulator, "serve a simulated LMS4000 on TCP"},

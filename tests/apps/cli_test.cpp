@@ -1,6 +1,9 @@
 // The stevedore binary as a user runs it: exit codes, one-line errors, reproducible output.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -29,6 +32,40 @@ TEST(Cli, NoCommandIsUsageError) {
   const CliRun r = Stevedore("frobnicate");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(Lines(r.out), 1) << r.out;
+}
+
+TEST(Cli, SegmentersRunInTheSiblingAndAMissingSiblingIsOneLine) {
+  namespace fs = std::filesystem;
+  // Through stevedore, the segmenter commands behave as they always did (the sibling
+  // stevedore-segmenters runs them, apps/stevedore/segmenters_exec.hpp) ...
+  const CliRun list = Stevedore("segment --list");
+  ASSERT_EQ(list.exit_code, 0) << list.out;
+  EXPECT_NE(list.out.find("region_growing"), std::string::npos) << list.out;
+  const CliRun bad = Stevedore("eval --scene touching --method nope");
+  EXPECT_EQ(bad.exit_code, 2) << bad.out;
+  EXPECT_EQ(Lines(bad.out), 1) << bad.out;
+  EXPECT_NE(bad.out.find("stevedore eval: unknown segmenter 'nope'"), std::string::npos) << bad.out;
+  // ... and a stevedore without its sibling says so in one line, exit code 1, while every
+  // other command still works.
+  const fs::path dir = fs::temp_directory_path() / "stevedore_cli_alone";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  fs::copy_file(stevedore::testing::StevedoreBinary(), dir / "stevedore");
+  const std::string alone = (dir / "stevedore").string();
+  FILE* p = popen((alone + " segment --list 2>&1").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int status = pclose(p);
+  EXPECT_EQ(WEXITSTATUS(status), 1) << out;
+  EXPECT_EQ(Lines(out), 1) << out;
+  EXPECT_NE(out.find("stevedore segment: cannot run " + (dir / "stevedore-segmenters").string()),
+            std::string::npos)
+      << out;
+  EXPECT_EQ(std::system((alone + " simulate --list > /dev/null").c_str()), 0);
+  fs::remove_all(dir);
 }
 
 TEST(Cli, SimulateListsPresets) {
