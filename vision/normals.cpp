@@ -10,6 +10,10 @@
 
 #include "vision/parallel.hpp"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace stevedore {
 
 namespace {
@@ -105,51 +109,125 @@ struct Moments {
   }
 };
 
-/// Points of the organised stencil handled side by side.
+/// The organised grid as one plane of (x, y, z, 0) cells, row stride `pcols`, with a NaN
+/// border `pad` cells wide (kLanes more on the right, for a row's last block of points): the
+/// stencils need no bounds test, and an invalid cell is NaN, so "valid and within the radius"
+/// is one comparison (NaN fails it). Interleaved so that one 16-byte load fetches a point
+/// wherever it lies: the side-by-side stencil reads kLanes points at different offsets.
 constexpr int kLanes = 4;
-
-/// The Moments of kLanes neighbouring points of a grid row that share their stencil steps,
-/// as arrays the compiler vectorises. Per lane the same operations in the same order as
-/// Moments::AddMasked over the same samples.
-struct LaneMoments {
-  float n[kLanes] = {}, sx[kLanes] = {}, sy[kLanes] = {}, sz[kLanes] = {};
-  float xx[kLanes] = {}, xy[kLanes] = {}, xz[kLanes] = {}, yy[kLanes] = {}, yz[kLanes] = {},
-        zz[kLanes] = {};
-  /// Planes x, y, z with row stride `stride`; the points at g0 .. g0 + kLanes - 1 (a NaN point
-  /// gets n = 0); samples at (dr, dc) = k (step_r, step_c), |k| <= half.
-  void Sum(const float* x, const float* y, const float* z, size_t g0, int stride, int half,
-           int step_r, int step_c, float r2) {
-    // GCC/Clang vector types (SSE2 on x86-64, NEON on arm64): plain loops were left scalar
-    // ("control flow in loop": the NaN comparison may trap, so it is not if-converted).
-    using V = float __attribute__((vector_size(4 * kLanes)));
-    using M = int32_t __attribute__((vector_size(4 * kLanes)));
-    auto load = [](const float* p) {
-      V v;
-      std::memcpy(&v, p, sizeof(v));
-      return v;
-    };
-    auto keep = [](V v, M m) { return reinterpret_cast<V>(reinterpret_cast<M>(v) & m); };
-    const V px = load(x + g0), py = load(y + g0), pz = load(z + g0);
-    const V rr = V{} + r2, one = V{} + 1.0f;
-    V an{}, asx{}, asy{}, asz{}, axx{}, axy{}, axz{}, ayy{}, ayz{}, azz{};
-    for (int dr = -half * step_r; dr <= half * step_r; dr += step_r) {
-      const ptrdiff_t row = static_cast<ptrdiff_t>(g0) + static_cast<ptrdiff_t>(dr) * stride;
-      for (int dc = -half * step_c; dc <= half * step_c; dc += step_c) {
-        const V dx0 = load(x + row + dc) - px, dy0 = load(y + row + dc) - py,
-                dz0 = load(z + row + dc) - pz;
-        const M in = dx0 * dx0 + dy0 * dy0 + dz0 * dz0 <= rr;  // all-zero lanes for NaN
-        const V dx = keep(dx0, in), dy = keep(dy0, in), dz = keep(dz0, in);
-        an += keep(one, in), asx += dx, asy += dy, asz += dz;
-        axx += dx * dx, axy += dx * dy, axz += dx * dz;
-        ayy += dy * dy, ayz += dy * dz, azz += dz * dz;
-      }
-    }
-    for (int l = 0; l < kLanes; ++l) {
-      n[l] = an[l], sx[l] = asx[l], sy[l] = asy[l], sz[l] = asz[l];
-      xx[l] = axx[l], xy[l] = axy[l], xz[l] = axz[l], yy[l] = ayy[l], yz[l] = ayz[l],
-      zz[l] = azz[l];
-    }
+struct Cell {
+  float x, y, z, w;
+};
+struct PaddedGrid {
+  int rows = 0, cols = 0, pad = 0, pcols = 0;
+  std::vector<Cell> cells;
+  size_t At(int r, int c) const {
+    return static_cast<size_t>(r + pad) * static_cast<size_t>(pcols) + static_cast<size_t>(c + pad);
   }
+};
+
+PaddedGrid MakeGrid(const Scan& scan, int pad) {
+  PaddedGrid g;
+  g.rows = scan.rows(), g.cols = scan.cols(), g.pad = pad, g.pcols = g.cols + 2 * pad + kLanes;
+  g.cells.assign(static_cast<size_t>(g.rows + 2 * pad) * static_cast<size_t>(g.pcols),
+                 Cell{kNaN, kNaN, kNaN, 0.0f});
+  const auto& pts = scan.points->points;
+  for (int r = 0; r < g.rows; ++r)
+    for (int c = 0; c < g.cols; ++c) {
+      const size_t i = static_cast<size_t>(r) * g.cols + c;
+      if (!scan.IsValid(i)) continue;
+      g.cells[g.At(r, c)] = Cell{pts[i].x, pts[i].y, pts[i].z, 0.0f};
+    }
+  return g;
+}
+
+/// Spacing to the next valid cell along an axis, used to size the stencil per point. (A NaN
+/// cell is skipped; the grid's edge ends the search.) It is the distance to the neighbouring
+/// point, range noise included: sizing from the rays' spacing instead (noise-free) was
+/// measured worse, `eval --scene all --seeds 3` mean F1 0.988 -> 0.979 and 24 -> 12 top-face
+/// depths, since the stencil then no longer shrinks where neighbours drift apart at edges.
+float Spacing(const PaddedGrid& g, int r, int c, int dr, int dc, float r2) {
+  const Cell& p = g.cells[g.At(r, c)];
+  for (int k = 1; k <= 2; ++k) {
+    const int rr = r + k * dr, cc = c + k * dc;
+    if (rr < 0 || rr >= g.rows || cc < 0 || cc >= g.cols) break;
+    const Cell& q = g.cells[g.At(rr, cc)];
+    const float dx = q.x - p.x, dy = q.y - p.y, dz = q.z - p.z;
+    const float d2 = dx * dx + dy * dy + dz * dz;
+    if (std::isnan(d2)) continue;
+    const float d = std::sqrt(d2);
+    if (d * d < r2) return d / static_cast<float>(k);
+  }
+  return 0.0f;
+}
+
+/// Stencil half-width [cells] for a neighbour spacing s > 0 from q = radius / s: q rounded,
+/// in [1, max_half].
+int HalfWidthOf(double q, int max_half) {
+  // q + 0.5 truncated is lround(q) for 0.5 <= q < 2^31 (the sum is exact there or rounds to
+  // no other integer), and both clamp to 1 below 0.5: lround is a libm call.
+  if (!(q < 1e9)) return std::clamp(static_cast<int>(std::lround(q)), 1, max_half);
+  return std::clamp(static_cast<int>(q + 0.5), 1, max_half);
+}
+
+/// Stencil step [cells] from the spacing s (0: none found): the outermost sample within the
+/// half-width.
+int StencilStep(float s, const NormalParams& params) {
+  const int half = s <= 0 ? 1 : HalfWidthOf(params.radius_m / s, params.max_stencil_half);
+  return std::max(1, half / (params.samples_per_axis / 2));
+}
+
+// Four points side by side: GCC/Clang vector types (SSE2 on x86-64, NEON on arm64). Per lane
+// they do the same IEEE operations in the same order as the scalar code they stand for, so
+// the results are those of the point-by-point reference (EstimateNormalsOrganisedPointwise)
+// bit for bit; no FMA contraction can happen on the x86-64 baseline.
+using F4 = float __attribute__((vector_size(16)));
+using I4 = int32_t __attribute__((vector_size(16)));
+
+F4 LoadCell(const Cell* p) {
+  F4 v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+
+/// x, y, z of four cells as three vectors of four lanes (a 4 x 4 transpose, w dropped).
+struct Xyz4 {
+  F4 x, y, z;
+};
+Xyz4 Transpose(const Cell* p0, const Cell* p1, const Cell* p2, const Cell* p3) {
+  const F4 a = LoadCell(p0), b = LoadCell(p1), c = LoadCell(p2), d = LoadCell(p3);
+  const F4 ab_lo = __builtin_shuffle(a, b, I4{0, 4, 1, 5}), cd_lo = __builtin_shuffle(c, d, I4{0, 4, 1, 5});
+  const F4 ab_hi = __builtin_shuffle(a, b, I4{2, 6, 3, 7}), cd_hi = __builtin_shuffle(c, d, I4{2, 6, 3, 7});
+  return {__builtin_shuffle(ab_lo, cd_lo, I4{0, 1, 4, 5}),
+          __builtin_shuffle(ab_lo, cd_lo, I4{2, 3, 6, 7}),
+          __builtin_shuffle(ab_hi, cd_hi, I4{0, 1, 4, 5})};
+}
+
+F4 Sqrt(F4 v) {
+#if defined(__SSE2__)
+  return reinterpret_cast<F4>(_mm_sqrt_ps(reinterpret_cast<__m128>(v)));
+#else
+  for (int l = 0; l < kLanes; ++l) v[l] = std::sqrt(v[l]);
+  return v;
+#endif
+}
+
+/// Spacing() of the four points at `p` .. p + 3 (centres px, py, pz) along the grid offset
+/// `off` (cells): k = 1, else k = 2, else 0. A cell beyond the grid is a NaN of the border,
+/// which fails like Spacing()'s end of the grid.
+F4 Spacing4(const Cell* p, ptrdiff_t off, const Xyz4& c, F4 r2) {
+  const Xyz4 a = Transpose(p + off, p + off + 1, p + off + 2, p + off + 3);
+  const Xyz4 b = Transpose(p + 2 * off, p + 2 * off + 1, p + 2 * off + 2, p + 2 * off + 3);
+  const F4 ax = a.x - c.x, ay = a.y - c.y, az = a.z - c.z;
+  const F4 bx = b.x - c.x, by = b.y - c.y, bz = b.z - c.z;
+  const F4 d1 = Sqrt(ax * ax + ay * ay + az * az), d2 = Sqrt(bx * bx + by * by + bz * bz);
+  const F4 s2 = d2 / 2.0f;
+  return d1 * d1 < r2 ? d1 : (d2 * d2 < r2 ? s2 : F4{});
+}
+
+/// The Moments of four points as vectors, lane l = point l.
+struct Moments4 {
+  F4 n{}, sx{}, sy{}, sz{}, xx{}, xy{}, xz{}, yy{}, yz{}, zz{};
   Moments Lane(int l) const {
     Moments m;
     m.n = n[l], m.sx = sx[l], m.sy = sy[l], m.sz = sz[l];
@@ -158,6 +236,147 @@ struct LaneMoments {
   }
 };
 
+/// Moments::AddMasked of the stencil samples of four points at once: point l at centre[l],
+/// its samples at centre[l] + kr row_step[l] + kc col_step[l], |kr|, |kc| <= half, in the
+/// point-by-point order (kr outer, kc inner).
+Moments4 Sum4(const Cell* const centre[kLanes], const ptrdiff_t row_step[kLanes],
+              const ptrdiff_t col_step[kLanes], int half, const Xyz4& p, float r2) {
+  auto keep = [](F4 v, I4 m) { return reinterpret_cast<F4>(reinterpret_cast<I4>(v) & m); };
+  const F4 rr = F4{} + r2, one = F4{} + 1.0f;
+  Moments4 s;
+  for (int kr = -half; kr <= half; ++kr) {
+    const Cell* row[kLanes];
+    for (int l = 0; l < kLanes; ++l) row[l] = centre[l] + kr * row_step[l];
+    for (int kc = -half; kc <= half; ++kc) {
+      const Xyz4 q = Transpose(row[0] + kc * col_step[0], row[1] + kc * col_step[1],
+                               row[2] + kc * col_step[2], row[3] + kc * col_step[3]);
+      const F4 dx0 = q.x - p.x, dy0 = q.y - p.y, dz0 = q.z - p.z;
+      const I4 in = dx0 * dx0 + dy0 * dy0 + dz0 * dz0 <= rr;  // all-zero lanes for NaN
+      const F4 dx = keep(dx0, in), dy = keep(dy0, in), dz = keep(dz0, in);
+      s.n += keep(one, in), s.sx += dx, s.sy += dy, s.sz += dz;
+      s.xx += dx * dx, s.xy += dx * dy, s.xz += dx * dz;
+      s.yy += dy * dy, s.yz += dy * dz, s.zz += dz * dz;
+    }
+  }
+  return s;
+}
+
+/// Moments::Fit of four points, two at a time, where `fit` is set. Lane l: ok[l] if its
+/// Newton iteration converged to a finite, non-degenerate normal, which is then exactly
+/// Moments::Fit's (normal[l], curvature[l]); every other lane is left to Moments::Fit (not
+/// converged, degenerate, non-finite: rare, and the closed form is not repeated here).
+struct Fit4 {
+  float nx[kLanes], ny[kLanes], nz[kLanes], curvature[kLanes];
+  bool ok[kLanes];
+};
+// Four doubles as two pairs, with the operators FitLanes needs: SSE2 compares a pair in one
+// instruction, while GCC splits a 4-double vector's compare into scalar ones (measured: ~10 %
+// of the normals' time in spills); four lanes in one function overlap the latencies of the
+// Newton steps' divisions.
+using D2 = double __attribute__((vector_size(16)));
+using L2 = int64_t __attribute__((vector_size(16)));
+using F2 = float __attribute__((vector_size(8)));
+struct D4 {
+  D2 lo, hi;
+  double operator[](int l) const { return l < 2 ? lo[l] : hi[l - 2]; }
+};
+struct L4 {
+  L2 lo, hi;
+  bool operator[](int l) const { return (l < 2 ? lo[l] : hi[l - 2]) != 0; }
+};
+D4 operator+(const D4& a, const D4& b) { return {a.lo + b.lo, a.hi + b.hi}; }
+D4 operator-(const D4& a, const D4& b) { return {a.lo - b.lo, a.hi - b.hi}; }
+D4 operator*(const D4& a, const D4& b) { return {a.lo * b.lo, a.hi * b.hi}; }
+D4 operator/(const D4& a, const D4& b) { return {a.lo / b.lo, a.hi / b.hi}; }
+D4 operator*(double a, const D4& b) { return {a * b.lo, a * b.hi}; }
+D4 operator*(const D4& a, double b) { return {a.lo * b, a.hi * b}; }
+D4 operator/(double a, const D4& b) { return {a / b.lo, a / b.hi}; }
+L4 operator>(const D4& a, double b) { return {a.lo > b, a.hi > b}; }
+L4 operator<(double a, const D4& b) { return {a < b.lo, a < b.hi}; }
+L4 operator<(const D4& a, const D4& b) { return {a.lo < b.lo, a.hi < b.hi}; }
+L4 operator<=(const D4& a, const D4& b) { return {a.lo <= b.lo, a.hi <= b.hi}; }
+L4 operator>=(const D4& a, const D4& b) { return {a.lo >= b.lo, a.hi >= b.hi}; }
+L4 operator&(const L4& a, const L4& b) { return {a.lo & b.lo, a.hi & b.hi}; }
+L4 operator|(const L4& a, const L4& b) { return {a.lo | b.lo, a.hi | b.hi}; }
+L4 operator~(const L4& a) { return {~a.lo, ~a.hi}; }
+/// a where m is all ones, else b.
+D4 Select(const L4& m, const D4& a, const D4& b) {
+  auto pick = [](L2 k, D2 x, D2 y) {
+    return reinterpret_cast<D2>((reinterpret_cast<L2>(x) & k) | (reinterpret_cast<L2>(y) & ~k));
+  };
+  return {pick(m.lo, a.lo, b.lo), pick(m.hi, a.hi, b.hi)};
+}
+D4 Abs(const D4& a) {
+  return {reinterpret_cast<D2>(reinterpret_cast<L2>(a.lo) & INT64_MAX),
+          reinterpret_cast<D2>(reinterpret_cast<L2>(a.hi) & INT64_MAX)};
+}
+D4 Wide(F4 v) {
+  return {__builtin_convertvector(__builtin_shufflevector(v, v, 0, 1), D2),
+          __builtin_convertvector(__builtin_shufflevector(v, v, 2, 3), D2)};
+}
+F4 Narrow(const D4& v) {
+  const F2 lo = __builtin_convertvector(v.lo, F2), hi = __builtin_convertvector(v.hi, F2);
+  return __builtin_shufflevector(lo, hi, 0, 1, 2, 3);
+}
+
+void FitLanes(const Moments4& s, const bool fit[kLanes], Fit4& out) {
+  // Moments::Fit line by line; Eigen's orders spelled out: trace c00 + (c11 + c22),
+  // determinant by the first row's cofactors, squaredNorm (x^2 + y^2) + z^2.
+  const D4 inv = 1.0 / Wide(s.n);
+  const D4 mx = Wide(s.sx) * inv, my = Wide(s.sy) * inv, mz = Wide(s.sz) * inv;
+  const D4 c00 = Wide(s.xx) * inv - mx * mx;
+  const D4 c01 = Wide(s.xy) * inv - mx * my;
+  const D4 c02 = Wide(s.xz) * inv - mx * mz;
+  const D4 c11 = Wide(s.yy) * inv - my * my;
+  const D4 c12 = Wide(s.yz) * inv - my * mz;
+  const D4 c22 = Wide(s.zz) * inv - mz * mz;
+  const D4 sum = c00 + (c11 + c22);
+  const D4 b = c00 * c11 - c01 * c01 + c00 * c22 - c02 * c02 + c11 * c22 - c12 * c12;
+  const D4 det = c00 * (c11 * c22 - c12 * c12) - c01 * (c01 * c22 - c12 * c02) +
+                 c02 * (c01 * c12 - c11 * c02);
+  const L4 wanted = {L2{fit[0] ? -1 : 0, fit[1] ? -1 : 0}, L2{fit[2] ? -1 : 0, fit[3] ? -1 : 0}};
+  L4 active = wanted & (sum > 0.0), converged{};
+  D4 lambda{};
+  for (int it = 0; it < 32; ++it) {
+    const L2 any = active.lo | active.hi;
+    if ((any[0] | any[1]) == 0) break;
+    const D4 f = ((lambda - sum) * lambda + b) * lambda - det;
+    const D4 df = (3.0 * lambda - 2.0 * sum) * lambda + b;
+    const L4 go = active & (df > 0.0);
+    const D4 step = f / df;
+    lambda = Select(go, lambda - step, lambda);
+    const L4 done = go & (Abs(step) <= 1e-13 * sum);
+    converged = converged | done;
+    active = go & ~done;
+  }
+  // C - lambda I, as Eigen computes it (off the diagonal c - lambda * 0).
+  const D4 zero = lambda * 0.0;
+  const D4 m00 = c00 - lambda, m11 = c11 - lambda, m22 = c22 - lambda;
+  const D4 m01 = c01 - zero, m02 = c02 - zero, m12 = c12 - zero;
+  // Rows r0 = (m00, m01, m02), r1 = (m01, m11, m12), r2 = (m02, m12, m22); their crosses.
+  const D4 a0 = m01 * m12 - m02 * m11, a1 = m02 * m01 - m00 * m12, a2 = m00 * m11 - m01 * m01;
+  const D4 b0 = m01 * m22 - m02 * m12, b1 = m02 * m02 - m00 * m22, b2 = m00 * m12 - m01 * m02;
+  const D4 e0 = m11 * m22 - m12 * m12, e1 = m12 * m02 - m01 * m22, e2 = m01 * m12 - m11 * m02;
+  const D4 n01 = a0 * a0 + a1 * a1 + a2 * a2, n02 = b0 * b0 + b1 * b1 + b2 * b2,
+           n12 = e0 * e0 + e1 * e1 + e2 * e2;
+  const L4 pick01 = (n01 >= n02) & (n01 >= n12), pick02 = n02 >= n12;
+  const D4 v0 = Select(pick01, a0, Select(pick02, b0, e0)),
+           v1 = Select(pick01, a1, Select(pick02, b1, e1)),
+           v2 = Select(pick01, a2, Select(pick02, b2, e2));
+  D4 best_norm = n01;  // std::max({n01, n02, n12})
+  best_norm = Select(best_norm < n02, n02, best_norm);
+  best_norm = Select(best_norm < n12, n12, best_norm);
+  D4 root;
+  root.lo = D2{std::sqrt(best_norm.lo[0]), std::sqrt(best_norm.lo[1])};
+  root.hi = D2{std::sqrt(best_norm.hi[0]), std::sqrt(best_norm.hi[1])};
+  const F4 nx = Narrow(v0 / root), ny = Narrow(v1 / root), nz = Narrow(v2 / root);
+  const F4 curvature = Narrow(Select(0.0 < lambda, lambda, D4{}) / sum);  // max(0, l) / sum
+  for (int l = 0; l < kLanes; ++l) {
+    out.nx[l] = nx[l], out.ny[l] = ny[l], out.nz[l] = nz[l], out.curvature[l] = curvature[l];
+    out.ok[l] = converged[l] && best_norm[l] > 0 && std::isfinite(nx[l]) &&
+                std::isfinite(ny[l]) && std::isfinite(nz[l]);
+  }
+}
 void Orient(Eigen::Vector3f& n, const Eigen::Vector3f& p, const Eigen::Vector3f& viewpoint) {
   if (n.dot(viewpoint - p) < 0) n = -n;
 }
@@ -212,137 +431,154 @@ Expected<Normals> EstimateNormals(const Scan& scan, const NormalParams& params) 
                             : EstimateNormalsUnorganised(scan, params);
 }
 
-Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams& params) {
+namespace {
+
+/// Validates and prepares what both organised stencil implementations share.
+struct OrganisedSetup {
+  PaddedGrid grid;
+  float r2 = 0;
+  int half_samples = 0;
+};
+Expected<OrganisedSetup> SetUpOrganised(const Scan& scan, const NormalParams& params) {
   if (Status s = params.Validate(); !s.ok()) return s;
   if (!scan.IsOrganised()) return FailedPrecondition("organised normals need an organised scan");
-  const auto t0 = std::chrono::steady_clock::now();
-  const int rows = scan.rows(), cols = scan.cols();
-  Normals out = Empty(scan.size());
-  out.organised_path = true;
-  const auto& pts = scan.points->points;
-  const float r2 = static_cast<float>(params.radius_m * params.radius_m);
-  const int half_samples = params.samples_per_axis / 2;
+  OrganisedSetup o;
+  o.r2 = static_cast<float>(params.radius_m * params.radius_m);
+  o.half_samples = params.samples_per_axis / 2;
+  // As wide as the farthest stencil sample (half_samples * step <= max_stencil_half, or
+  // half_samples at step 1) and the farthest spacing neighbour (2 cells).
+  o.grid = MakeGrid(scan, std::max({params.max_stencil_half, o.half_samples, 2}));
+  return o;
+}
 
-  // The grid as three float planes with a NaN border as wide as the farthest sample
-  // (half_samples * step <= max_stencil_half): no bounds test in the loops below, and an
-  // invalid cell is NaN, so "valid and within the radius" is one comparison (NaN fails it).
-  const int pad = params.max_stencil_half;
-  const int pcols = cols + 2 * pad + kLanes;  // kLanes more on the right: a row's last block
-  const size_t plane_size = static_cast<size_t>(rows + 2 * pad) * static_cast<size_t>(pcols);
-  std::vector<float> gx(plane_size, kNaN), gy(plane_size, kNaN), gz(plane_size, kNaN);
-  auto at = [&](int r, int c) {
-    return static_cast<size_t>(r + pad) * static_cast<size_t>(pcols) + static_cast<size_t>(c + pad);
-  };
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < cols; ++c) {
-      const size_t i = static_cast<size_t>(r) * cols + c;
-      if (!scan.IsValid(i)) continue;
-      const size_t g = at(r, c);
-      gx[g] = pts[i].x, gy[g] = pts[i].y, gz[g] = pts[i].z;
-    }
-
-  // Spacing to the next valid cell along an axis, used to size the stencil per point. (A NaN
-  // cell is skipped; the grid's edge ends the search.) It is the distance to the neighbouring
-  // point, range noise included: sizing from the rays' spacing instead (noise-free) was
-  // measured worse, `eval --scene all --seeds 3` mean F1 0.988 -> 0.979 and 24 -> 12 top-face
-  // depths, since the stencil then no longer shrinks where neighbours drift apart at edges.
-  auto spacing = [&](int r, int c, int dr, int dc, size_t g0) -> float {
-    for (int k = 1; k <= 2; ++k) {
-      const int rr = r + k * dr, cc = c + k * dc;
-      if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) break;
-      const size_t j = at(rr, cc);
-      const float dx = gx[j] - gx[g0], dy = gy[j] - gy[g0], dz = gz[j] - gz[g0];
-      const float d2 = dx * dx + dy * dy + dz * dz;
-      if (std::isnan(d2)) continue;
-      const float d = std::sqrt(d2);
-      if (d * d < r2) return d / static_cast<float>(k);
-    }
-    return 0.0f;
-  };
-  auto half_width = [&](float s) {
-    if (s <= 0) return 1;
-    return std::clamp(static_cast<int>(std::lround(params.radius_m / s)), 1,
-                      params.max_stencil_half);
-  };
-
-  // Rows in chunks handed out one at a time: the valid points are not spread evenly over the
-  // sweep (floor and no-echo rows), so two fixed halves left one core idle.
+/// Rows in chunks handed out one at a time: the valid points are not spread evenly over the
+/// sweep (floor and no-echo rows), so two fixed halves left one core idle.
+template <typename RowFn>
+size_t ForRowChunks(int rows, int threads, RowFn&& row_fn) {
   constexpr int kChunkRows = 16;
   const size_t chunks = static_cast<size_t>((rows + kChunkRows - 1) / kChunkRows);
   std::vector<size_t> counts(chunks, 0);
-  ParallelTasks(chunks, params.threads, [&](size_t chunk) {
+  ParallelTasks(chunks, threads, [&](size_t chunk) {
     size_t estimated = 0;  // local: neighbouring chunks' counts share a cache line
     const int r_end = std::min(rows, static_cast<int>(chunk + 1) * kChunkRows);
-    for (int r = static_cast<int>(chunk) * kChunkRows; r < r_end; ++r) {
-      // kLanes neighbouring points of a row at a time. Where they share their stencil steps
-      // (27 % of the blocks of the default scene: the steps follow the neighbour distances,
-      // range noise included, so neighbouring points often differ by one), the samples of the
-      // kLanes points are contiguous in the planes and their sums are computed side by side;
-      // elsewhere point by point. Both add the same samples in the same order with the same
-      // float operations per point, so the result does not depend on the path.
-      for (int c0 = 0; c0 < cols; c0 += kLanes) {
-        int step_r[kLanes], step_c[kLanes];
-        bool live[kLanes];
-        bool any = false, shared = true;
-        for (int l = 0; l < kLanes; ++l) {
-          const int c = c0 + l;
-          live[l] = c < cols && !std::isnan(gx[at(r, c)]);
-          if (!live[l]) continue;
-          const size_t g0 = at(r, c);
-          const float sc = std::max(spacing(r, c, 0, 1, g0), spacing(r, c, 0, -1, g0));
-          const float sr = std::max(spacing(r, c, 1, 0, g0), spacing(r, c, -1, 0, g0));
-          step_c[l] = std::max(1, half_width(sc) / half_samples);  // outermost sample within hc
-          step_r[l] = std::max(1, half_width(sr) / half_samples);
-          if (any && (step_c[l] != step_c[0] || step_r[l] != step_r[0])) shared = false;
-          if (!any) step_c[0] = step_c[l], step_r[0] = step_r[l];
-          any = true;
-        }
-        if (!any) continue;
-        Moments m[kLanes];
-        if (shared) {
-          LaneMoments lanes;
-          lanes.Sum(gx.data(), gy.data(), gz.data(), at(r, c0), pcols, half_samples, step_r[0],
-                    step_c[0], r2);
-          for (int l = 0; l < kLanes; ++l) m[l] = lanes.Lane(l);
-        } else {
-          for (int l = 0; l < kLanes; ++l) {
-            if (!live[l]) continue;
-            const size_t g0 = at(r, c0 + l);
-            const float px = gx[g0], py = gy[g0], pz = gz[g0];
-            for (int dr = -half_samples * step_r[l]; dr <= half_samples * step_r[l];
-                 dr += step_r[l]) {
-              const size_t row = g0 + static_cast<size_t>(static_cast<ptrdiff_t>(dr) * pcols);
-              for (int dc = -half_samples * step_c[l]; dc <= half_samples * step_c[l];
-                   dc += step_c[l]) {
-                const size_t j = row + static_cast<size_t>(static_cast<ptrdiff_t>(dc));
-                const float dx = gx[j] - px, dy = gy[j] - py, dz = gz[j] - pz;
-                const bool in = dx * dx + dy * dy + dz * dz <= r2;  // false for NaN
-                m[l].AddMasked(in, dx, dy, dz);
-              }
-            }
-          }
-        }
-        for (int l = 0; l < kLanes; ++l) {
-          if (!live[l] || m[l].n < params.min_neighbours) continue;
-          Eigen::Vector3f n;
-          float curv;
-          if (!m[l].Fit(n, curv)) continue;
-          const size_t g0 = at(r, c0 + l);
-          const size_t i = static_cast<size_t>(r) * cols + (c0 + l);
-          Orient(n, Eigen::Vector3f(gx[g0], gy[g0], gz[g0]), ViewpointOf(scan, i));
-          out.normal[i] = n;
-          out.curvature[i] = curv;
-          ++estimated;
-        }
-      }
-    }
+    for (int r = static_cast<int>(chunk) * kChunkRows; r < r_end; ++r) estimated += row_fn(r);
     counts[chunk] = estimated;
   });
-  out.estimated = std::accumulate(counts.begin(), counts.end(), size_t{0});
+  return std::accumulate(counts.begin(), counts.end(), size_t{0});
+}
+
+}  // namespace
+
+Expected<Normals> EstimateNormalsOrganisedPointwise(const Scan& scan, const NormalParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Expected<OrganisedSetup> setup = SetUpOrganised(scan, params);
+  if (!setup.ok()) return setup.status();
+  const PaddedGrid& g = setup->grid;
+  const float r2 = setup->r2;
+  const int half_samples = setup->half_samples;
+  Normals out = Empty(scan.size());
+  out.organised_path = true;
+  out.estimated = ForRowChunks(g.rows, params.threads, [&](int r) {
+    size_t estimated = 0;
+    for (int c = 0; c < g.cols; ++c) {
+      const size_t g0 = g.At(r, c);
+      const Cell p = g.cells[g0];
+      if (std::isnan(p.x)) continue;
+      const float sc = std::max(Spacing(g, r, c, 0, 1, r2), Spacing(g, r, c, 0, -1, r2));
+      const float sr = std::max(Spacing(g, r, c, 1, 0, r2), Spacing(g, r, c, -1, 0, r2));
+      const int step_c = StencilStep(sc, params), step_r = StencilStep(sr, params);
+      Moments m;
+      for (int dr = -half_samples * step_r; dr <= half_samples * step_r; dr += step_r) {
+        const size_t row = g0 + static_cast<size_t>(static_cast<ptrdiff_t>(dr) * g.pcols);
+        for (int dc = -half_samples * step_c; dc <= half_samples * step_c; dc += step_c) {
+          const Cell& q = g.cells[row + static_cast<size_t>(static_cast<ptrdiff_t>(dc))];
+          const float dx = q.x - p.x, dy = q.y - p.y, dz = q.z - p.z;
+          const bool in = dx * dx + dy * dy + dz * dz <= r2;  // false for NaN
+          m.AddMasked(in, dx, dy, dz);
+        }
+      }
+      if (m.n < params.min_neighbours) continue;
+      Eigen::Vector3f n;
+      float curv;
+      if (!m.Fit(n, curv)) continue;
+      const size_t i = static_cast<size_t>(r) * g.cols + c;
+      Orient(n, Eigen::Vector3f(p.x, p.y, p.z), ViewpointOf(scan, i));
+      out.normal[i] = n;
+      out.curvature[i] = curv;
+      ++estimated;
+    }
+    return estimated;
+  });
   out.elapsed_ms = MsSince(t0);
   return out;
 }
 
+Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Expected<OrganisedSetup> setup = SetUpOrganised(scan, params);
+  if (!setup.ok()) return setup.status();
+  const PaddedGrid& g = setup->grid;
+  const float r2 = setup->r2;
+  const F4 r2v = F4{} + r2;
+  const int half_samples = setup->half_samples;
+  std::vector<ptrdiff_t> step_of_half(static_cast<size_t>(params.max_stencil_half) + 1);
+  for (int h = 1; h <= params.max_stencil_half; ++h)
+    step_of_half[static_cast<size_t>(h)] = std::max(1, h / half_samples);
+  Normals out = Empty(scan.size());
+  out.organised_path = true;
+  // kLanes neighbouring points of a row at a time, everything side by side: the spacing, the
+  // stencil sums (each lane at its own steps: they follow the neighbour distances, range
+  // noise included, so neighbouring points often differ by one) and the eigen solve.
+  out.estimated = ForRowChunks(g.rows, params.threads, [&](int r) {
+    size_t estimated = 0;
+    for (int c0 = 0; c0 < g.cols; c0 += kLanes) {
+      const Cell* p = &g.cells[g.At(r, c0)];
+      bool live[kLanes], any = false;
+      for (int l = 0; l < kLanes; ++l) {
+        live[l] = c0 + l < g.cols && !std::isnan(p[l].x);
+        any = any || live[l];
+      }
+      if (!any) continue;
+      const Xyz4 centre = Transpose(p, p + 1, p + 2, p + 3);
+      const ptrdiff_t row = g.pcols;
+      const F4 sc0 = Spacing4(p, 1, centre, r2v), sc1 = Spacing4(p, -1, centre, r2v);
+      const F4 sr0 = Spacing4(p, row, centre, r2v), sr1 = Spacing4(p, -row, centre, r2v);
+      const F4 sc = sc0 < sc1 ? sc1 : sc0, sr = sr0 < sr1 ? sr1 : sr0;  // std::max
+      // StencilStep() per lane, the quotients side by side, the division by half_samples
+      // from a table.
+      const D4 qc = params.radius_m / Wide(sc), qr = params.radius_m / Wide(sr);
+      const Cell* centres[kLanes];
+      ptrdiff_t row_step[kLanes], col_step[kLanes];
+      for (int l = 0; l < kLanes; ++l) {
+        centres[l] = p + l;
+        // A dead lane (NaN point, or past the row's end) samples at step 1, inside the border.
+        const int hc = live[l] && sc[l] > 0 ? HalfWidthOf(qc[l], params.max_stencil_half) : 1;
+        const int hr = live[l] && sr[l] > 0 ? HalfWidthOf(qr[l], params.max_stencil_half) : 1;
+        col_step[l] = step_of_half[static_cast<size_t>(hc)];
+        row_step[l] = step_of_half[static_cast<size_t>(hr)] * row;
+      }
+      const Moments4 m = Sum4(centres, row_step, col_step, half_samples, centre, r2);
+      bool fit[kLanes];
+      for (int l = 0; l < kLanes; ++l) fit[l] = live[l] && !(m.n[l] < params.min_neighbours);
+      Fit4 f;
+      FitLanes(m, fit, f);
+      for (int l = 0; l < kLanes; ++l) {
+        if (!fit[l]) continue;
+        Eigen::Vector3f n(f.nx[l], f.ny[l], f.nz[l]);
+        float curv = f.curvature[l];
+        if (!f.ok[l] && !m.Lane(l).Fit(n, curv)) continue;
+        const size_t i = static_cast<size_t>(r) * g.cols + (c0 + l);
+        Orient(n, Eigen::Vector3f(p[l].x, p[l].y, p[l].z), ViewpointOf(scan, i));
+        out.normal[i] = n;
+        out.curvature[i] = curv;
+        ++estimated;
+      }
+    }
+    return estimated;
+  });
+  out.elapsed_ms = MsSince(t0);
+  return out;
+}
 GridWindow RadiusWindow(
     const Scan& scan, const std::vector<uint8_t>& valid, size_t i, double radius_m, int max_half) {
   const int rows = scan.rows(), cols = scan.cols();

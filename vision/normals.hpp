@@ -39,6 +39,10 @@ struct Normals {
 /// Dispatches on scan.IsOrganised().
 Expected<Normals> EstimateNormals(const Scan& scan, const NormalParams& params = {});
 Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams& params = {});
+/// The reference EstimateNormalsOrganised is tested against: the same stencil and fit
+/// computed point by point in scalar code. Same output, bit for bit; slower.
+Expected<Normals> EstimateNormalsOrganisedPointwise(const Scan& scan,
+                                                    const NormalParams& params = {});
 
 /// Organised scans: half-widths [cells] of the grid window around point i that holds every
 /// point within radius_m of it, from the distance of the point to its grid neighbours' rays

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include <pcl/features/normal_3d.h>
@@ -245,6 +246,92 @@ TEST(Normals, RadiusOrganisedNeedsAnOrganisedScanAndValidParams) {
   ASSERT_TRUE(nan.ok());
   EXPECT_EQ(nan->estimated, 0u);
   for (const auto& n : nan->normal) EXPECT_TRUE(std::isnan(n.x()));
+}
+
+}  // namespace
+}  // namespace stevedore
+
+namespace stevedore {
+namespace {
+
+/// Bit patterns: NaN == NaN, and -0 != +0.
+bool SameBits(float a, float b) { return std::memcmp(&a, &b, sizeof(float)) == 0; }
+
+/// EstimateNormalsOrganised equals the point-by-point reference, bit for bit at every point.
+void ExpectSameAsPointwise(const Scan& scan, const NormalParams& params) {
+  auto fast = EstimateNormalsOrganised(scan, params);
+  auto reference = EstimateNormalsOrganisedPointwise(scan, params);
+  ASSERT_TRUE(fast.ok() && reference.ok());
+  EXPECT_EQ(fast->estimated, reference->estimated);
+  size_t differ = 0;
+  for (size_t i = 0; i < scan.size(); ++i) {
+    bool same = SameBits(fast->curvature[i], reference->curvature[i]);
+    for (int k = 0; k < 3; ++k) same = same && SameBits(fast->normal[i][k], reference->normal[i][k]);
+    if (!same && ++differ <= 5)
+      ADD_FAILURE() << "point " << i << ": " << fast->normal[i].transpose() << " "
+                    << fast->curvature[i] << " vs " << reference->normal[i].transpose() << " "
+                    << reference->curvature[i];
+  }
+  EXPECT_EQ(differ, 0u);
+}
+
+// A surface whose point spacing grows across the grid (1.5 -> 9 mm along the columns, 1.5 ->
+// 7.5 mm along the rows: stencil steps 4 down to 1) with 0.8 mm range noise, so neighbouring
+// points often get different steps; a 3 cm depth jump, a hole, scattered invalid cells, an
+// isolated point, a noise-free flat strip and a column count that is not a multiple of the
+// four points the organised stencil takes side by side. Its result must be the point-by-point
+// reference's, bit for bit, for every point.
+TEST(Normals, OrganisedEqualsThePointwiseReferenceBitForBit) {
+  const int rows = 70, cols = 83;
+  Scan scan = Scan::Organised(rows, cols);
+  std::mt19937 rng(11);
+  std::normal_distribution<float> noise(0, 0.0008f);
+  std::uniform_real_distribution<float> u(0, 1);
+  float z = 0;
+  for (int r = 0; r < rows; ++r) {
+    z += 0.0015f + 0.006f * static_cast<float>(r) / rows;
+    float y = 0;
+    for (int c = 0; c < cols; ++c) {
+      y += 0.0015f + 0.0075f * static_cast<float>(c) / cols;
+      const size_t i = static_cast<size_t>(r) * cols + c;
+      float x = 2.0f + 0.3f * y * y + 0.1f * z;  // curved, tilted
+      if (r < 60) x += noise(rng);               // rows 60.. noise-free
+      if (c >= 50 && r >= 30) x += 0.03f;        // depth jump
+      (*scan.points)[i] = pcl::PointXYZ(x, y, z);
+      const bool hole = r >= 10 && r < 16 && c >= 20 && c < 31;
+      const bool isolated = r >= 40 && r < 47 && c >= 5 && c < 12 && !(r == 43 && c == 8);
+      if (hole || isolated || u(rng) < 0.07f)
+        scan.Invalidate(i, ReturnStatus::kNoEcho);
+      else
+        scan.status[i] = ReturnStatus::kValid;
+    }
+  }
+  std::vector<NormalParams> variants(6);
+  variants[1].samples_per_axis = 3, variants[1].max_stencil_half = 12;
+  variants[2].samples_per_axis = 7;
+  variants[3].max_stencil_half = 1;  // step 1, samples beyond max_stencil_half
+  variants[4].radius_m = 0.035, variants[4].min_neighbours = 9;
+  variants[5].threads = 1;
+  for (size_t v = 0; v < variants.size(); ++v) {
+    SCOPED_TRACE(v);
+    auto reference = EstimateNormalsOrganisedPointwise(scan, variants[v]);
+    ASSERT_TRUE(reference.ok());
+    EXPECT_GT(reference->estimated, scan.size() / 10);
+    EXPECT_LT(reference->estimated, scan.CountValid());  // some points have too few neighbours
+    ExpectSameAsPointwise(scan, variants[v]);
+  }
+  // A single valid row: every neighbourhood is a line, where the Newton iteration on the
+  // characteristic cubic stops at once and the closed form takes over.
+  Scan line = Scan::Organised(3, 37);
+  for (int c = 0; c < 37; ++c) {
+    const size_t i = 37 + static_cast<size_t>(c);
+    (*line.points)[i] = pcl::PointXYZ(2.0f, 0.003f * c, 0.0f);
+    line.status[i] = ReturnStatus::kValid;
+  }
+  auto reference = EstimateNormalsOrganisedPointwise(line);
+  ASSERT_TRUE(reference.ok());
+  EXPECT_GT(reference->estimated, 0u);
+  ExpectSameAsPointwise(line, {});
 }
 
 }  // namespace
