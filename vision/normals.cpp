@@ -177,10 +177,10 @@ int StencilStep(float s, const NormalParams& params) {
   return std::max(1, half / (params.samples_per_axis / 2));
 }
 
-// Four points side by side: GCC/Clang vector types (SSE2 on x86-64, NEON on arm64). Per lane
-// they do the same IEEE operations in the same order as the scalar code they stand for, so
-// the results are those of the point-by-point reference (EstimateNormalsOrganisedPointwise)
-// bit for bit; no FMA contraction can happen on the x86-64 baseline.
+// Four points side by side: GCC/Clang vector types (SSE2 on x86-64). Per lane they do the
+// same IEEE operations in the same order as the scalar code they stand for, so the results
+// are those of the point-by-point reference (EstimateNormalsOrganisedPointwise) bit for bit
+// (the x86-64 baseline has no FMA, so nothing is contracted in either).
 using F4 = float __attribute__((vector_size(16)));
 using I4 = int32_t __attribute__((vector_size(16)));
 
@@ -196,11 +196,13 @@ struct Xyz4 {
 };
 Xyz4 Transpose(const Cell* p0, const Cell* p1, const Cell* p2, const Cell* p3) {
   const F4 a = LoadCell(p0), b = LoadCell(p1), c = LoadCell(p2), d = LoadCell(p3);
-  const F4 ab_lo = __builtin_shuffle(a, b, I4{0, 4, 1, 5}), cd_lo = __builtin_shuffle(c, d, I4{0, 4, 1, 5});
-  const F4 ab_hi = __builtin_shuffle(a, b, I4{2, 6, 3, 7}), cd_hi = __builtin_shuffle(c, d, I4{2, 6, 3, 7});
-  return {__builtin_shuffle(ab_lo, cd_lo, I4{0, 1, 4, 5}),
-          __builtin_shuffle(ab_lo, cd_lo, I4{2, 3, 6, 7}),
-          __builtin_shuffle(ab_hi, cd_hi, I4{0, 1, 4, 5})};
+  const F4 ab_lo = __builtin_shufflevector(a, b, 0, 4, 1, 5);
+  const F4 cd_lo = __builtin_shufflevector(c, d, 0, 4, 1, 5);
+  const F4 ab_hi = __builtin_shufflevector(a, b, 2, 6, 3, 7);
+  const F4 cd_hi = __builtin_shufflevector(c, d, 2, 6, 3, 7);
+  return {__builtin_shufflevector(ab_lo, cd_lo, 0, 1, 4, 5),
+          __builtin_shufflevector(ab_lo, cd_lo, 2, 3, 6, 7),
+          __builtin_shufflevector(ab_hi, cd_hi, 0, 1, 4, 5)};
 }
 
 F4 Sqrt(F4 v) {
@@ -270,9 +272,10 @@ struct Fit4 {
   bool ok[kLanes];
 };
 // Four doubles as two pairs, with the operators FitLanes needs: SSE2 compares a pair in one
-// instruction, while GCC splits a 4-double vector's compare into scalar ones (measured: ~10 %
-// of the normals' time in spills); four lanes in one function overlap the latencies of the
-// Newton steps' divisions.
+// instruction, while GCC splits a 4-double vector's compare into scalar ones and spills them
+// (perf: a fifth of the normals' samples on those spills); four lanes in one function overlap
+// the latencies of the Newton steps' divisions (two calls of a 2-lane fit: the fit took as
+// many samples as the stencil sums, against ~0.7 of them now).
 using D2 = double __attribute__((vector_size(16)));
 using L2 = int64_t __attribute__((vector_size(16)));
 using F2 = float __attribute__((vector_size(8)));

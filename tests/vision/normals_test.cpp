@@ -266,7 +266,8 @@ void ExpectSameAsPointwise(const Scan& scan, const NormalParams& params) {
   size_t differ = 0;
   for (size_t i = 0; i < scan.size(); ++i) {
     bool same = SameBits(fast->curvature[i], reference->curvature[i]);
-    for (int k = 0; k < 3; ++k) same = same && SameBits(fast->normal[i][k], reference->normal[i][k]);
+    for (int k = 0; k < 3; ++k)
+      same = same && SameBits(fast->normal[i][k], reference->normal[i][k]);
     if (!same && ++differ <= 5)
       ADD_FAILURE() << "point " << i << ": " << fast->normal[i].transpose() << " "
                     << fast->curvature[i] << " vs " << reference->normal[i].transpose() << " "
