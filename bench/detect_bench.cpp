@@ -15,14 +15,17 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <map>
+#include <utility>
 #include <vector>
 
 #include "apps/common/scan_heap.hpp"
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "vision/detect.hpp"
+#include "vision/groove_split.hpp"
 #include "vision/io/scan_io.hpp"
 #include "vision/normals.hpp"
 #include "vision/pile_frame.hpp"
@@ -154,6 +157,78 @@ void BM_NormalsPclOmp(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(cloud->size());
 }
 BENCHMARK(BM_NormalsPclOmp)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+
+// The segmentation stages alone on the image of the bench scan (normals, pile frame and
+// projection computed once): the watershed, the post-processing with the groove split (the
+// postprocess stage of DetectBoxes) and the growth of the regions into the edge band (part of
+// the geometry stage), each the median over the iterations.
+void BM_Segmentation(benchmark::State& state) {
+  const stevedore::Scan& scan = DefaultScan();
+  static const auto normals = stevedore::EstimateNormalsOrganised(scan);
+  static const auto frame =
+      normals.ok() ? stevedore::FindPileFrame(scan, *normals)
+                   : stevedore::Expected<stevedore::PileFrame>(normals.status());
+  static const auto image =
+      frame.ok() ? stevedore::ProjectZNormals(scan, *normals, *frame)
+                 : stevedore::Expected<stevedore::ZNormalImage>(frame.status());
+  if (!image.ok()) {
+    state.SkipWithError("no image");
+    return;
+  }
+  const stevedore::DetectParams params;
+  cv::Mat1b mask = image->depth == image->depth;  // as DetectBoxes: non-empty, not an edge
+  mask.setTo(0, image->boundary);
+  const int steps = static_cast<int>(std::lround(params.geometry.grow_m / image->pixel_size_m));
+  std::map<std::string, std::vector<double>> part_ms;
+  size_t segments = 0;
+  double checksum = 0;
+  for (auto _ : state) {
+    auto t0 = std::chrono::steady_clock::now();
+    const stevedore::WatershedResult ws = stevedore::SegmentWatershed(*image, params.watershed);
+    auto t1 = std::chrono::steady_clock::now();
+    stevedore::PostProcessResult post = stevedore::PostProcess(ws, *image, params.post);
+    auto t2 = std::chrono::steady_clock::now();
+    stevedore::SplitAlongGrooves(scan, *image, params.post, post);
+    auto t3 = std::chrono::steady_clock::now();
+    const cv::Mat1i grown = stevedore::GrowRegions(post.labels, mask, steps);
+    auto t4 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(grown.data);
+    segments = post.segments.size();
+    // A checksum of every output, to compare two builds (it must not change with speed-ups).
+    uint64_t h = 1469598103934665603ull;
+    auto mix = [&h](const void* data, size_t bytes) {  // FNV-1a over 32-bit words
+      const uint32_t* w = static_cast<const uint32_t*>(data);
+      for (size_t i = 0; i < bytes / 4; ++i) h = (h ^ w[i]) * 1099511628211ull;
+    };
+    for (const cv::Mat1i* m : {&ws.markers, &ws.labels, &std::as_const(post.labels), &grown})
+      mix(m->data, m->total() * sizeof(int));
+    for (const auto* segs : {&ws.segments, &std::as_const(post.segments)})
+      for (const stevedore::ImageSegment& g : *segs) {
+        const double v[] = {double(g.label), double(g.area_px), double(g.bbox.x), double(g.bbox.y),
+                            double(g.bbox.width), double(g.bbox.height), g.rotated.center.x,
+                            g.rotated.center.y, g.rotated.size.width, g.rotated.size.height,
+                            g.rotated.angle, g.fill};
+        mix(v, sizeof(v));
+      }
+    const int counts[] = {post.merged, post.dropped, post.split, post.groove_cuts};
+    mix(counts, sizeof(counts));
+    checksum = static_cast<double>(h >> 12);  // 52 bits: exact in a double
+    auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+    part_ms["watershed"].push_back(ms(t0, t1));
+    part_ms["postprocess"].push_back(ms(t1, t2));
+    part_ms["grooves"].push_back(ms(t2, t3));
+    part_ms["grow"].push_back(ms(t3, t4));
+  }
+  for (auto& [part, ms] : part_ms) {
+    std::nth_element(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(ms.size() / 2), ms.end());
+    state.counters[part + "_ms"] = ms[ms.size() / 2];
+  }
+  state.counters["pixels"] = static_cast<double>(image->znormal.total());
+  state.counters["segments"] = static_cast<double>(segments);
+  state.counters["checksum"] = checksum;
+}
+BENCHMARK(BM_Segmentation)->Unit(benchmark::kMillisecond)->Iterations(10)->UseRealTime();
 
 }  // namespace
 
