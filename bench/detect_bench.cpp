@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <utility>
 #include <vector>
@@ -198,8 +199,12 @@ void BM_Segmentation(benchmark::State& state) {
     // A checksum of every output, to compare two builds (it must not change with speed-ups).
     uint64_t h = 1469598103934665603ull;
     auto mix = [&h](const void* data, size_t bytes) {  // FNV-1a over 32-bit words
-      const uint32_t* w = static_cast<const uint32_t*>(data);
-      for (size_t i = 0; i < bytes / 4; ++i) h = (h ^ w[i]) * 1099511628211ull;
+      const char* p = static_cast<const char*>(data);
+      for (size_t i = 0; i + 4 <= bytes; i += 4) {
+        uint32_t w;
+        std::memcpy(&w, p + i, 4);  // not a uint32_t* cast: the doubles below would alias
+        h = (h ^ w) * 1099511628211ull;
+      }
     };
     for (const cv::Mat1i* m : {&ws.markers, &ws.labels, &std::as_const(post.labels), &grown})
       mix(m->data, m->total() * sizeof(int));
