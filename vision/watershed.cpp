@@ -1,9 +1,12 @@
 #include "vision/watershed.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+
+#include "vision/parallel.hpp"
 
 namespace stevedore {
 
@@ -24,145 +27,262 @@ Status WatershedParams::Validate() const {
   return {};
 }
 
+namespace {
+
+constexpr double kLevelsPerUnit = 8.0;  ///< flooding priorities quantised to 1/8 px levels
+
+/// Meyer's flooding of one connected component `k` of the mask (4-connected, tight bounding
+/// box `box`), on copies of its window (the box plus 2 px: the sources beside it and their
+/// neighbours) without bounds checks. Hierarchical queue: highest priority first, FIFO within
+/// a level, as FIFO lists threaded through the window. Writes only the component's pixels.
+void FloodComponent(const cv::Mat1i& comp, int k, const cv::Rect& box, const cv::Mat1f& priority,
+                    int levels, cv::Mat1i& labels) {
+  const int rows = labels.rows, cols = labels.cols;
+  constexpr int kPad = 2;
+  const int x0 = box.x - kPad, y0 = box.y - kPad;
+  const int w = box.width + 2 * kPad, h = box.height + 2 * kPad;
+  const size_t n = static_cast<size_t>(w) * h;
+  std::vector<int> lab(n, 0), next(n, -1);
+  std::vector<float> pri(n, 0.0f);
+  std::vector<uint8_t> state(n, 0);  // 1: pixel of the component, 2: and queued
+  for (int y = 0; y < h; ++y) {
+    const int r = y0 + y;
+    if (r < 0 || r >= rows) continue;
+    const int ca = std::max(0, x0), cb = std::min(cols, x0 + w);
+    const int* lr = labels[r];
+    const int* cr = comp[r];
+    const float* pr = priority[r];
+    const size_t row = static_cast<size_t>(y) * w;
+    for (int c = ca; c < cb; ++c) {
+      const size_t i = row + static_cast<size_t>(c - x0);
+      // Other components' pixels read as 0: their tasks write them (and no pixel of this one
+      // touches them); pixels outside the mask keep their marker, which may be a source.
+      lab[i] = cr[c] == k || cr[c] == 0 ? lr[c] : 0;
+      pri[i] = pr[c], state[i] = cr[c] == k;
+    }
+  }
+  auto level_of = [&](size_t i) {
+    const double p = std::max(0.0, static_cast<double>(pri[i]));
+    return levels - 1 - std::min(levels - 1, static_cast<int>(p * kLevelsPerUnit));
+  };
+  std::vector<int> head(static_cast<size_t>(levels), -1), tail(static_cast<size_t>(levels), -1);
+  auto push = [&](int level, int i) {
+    int& t = tail[static_cast<size_t>(level)];
+    (t < 0 ? head[static_cast<size_t>(level)] : next[static_cast<size_t>(t)]) = i;
+    t = i;
+  };
+  const int off[4] = {-w, w, -1, 1};  // up, down, left, right
+  auto push_neighbours = [&](int i, int min_level) {
+    for (int o : off) {
+      const size_t j = static_cast<size_t>(i + o);
+      if (state[j] != 1 || lab[j] != 0) continue;
+      state[j] = 2;
+      // A neighbour never floods before the pixel that reached it.
+      push(std::max(min_level, level_of(j)), static_cast<int>(j));
+    }
+  };
+  // The sources in raster order (a subsequence of the whole image's raster order): labelled
+  // pixels of the box and of the ring around it.
+  for (int y = 1; y < h - 1; ++y)
+    for (int x = 1; x < w - 1; ++x) {
+      const int i = y * w + x;
+      if (lab[static_cast<size_t>(i)] > 0) push_neighbours(i, 0);
+    }
+  for (int level = 0; level < levels; ++level)
+    for (int i = head[static_cast<size_t>(level)]; i >= 0; i = next[static_cast<size_t>(i)]) {
+      int best = 0;
+      float best_p = -1e30f;
+      for (int o : off) {
+        const size_t j = static_cast<size_t>(i + o);
+        if (lab[j] > 0 && pri[j] > best_p) best = lab[j], best_p = pri[j];
+      }
+      if (best == 0) continue;
+      lab[static_cast<size_t>(i)] = best;
+      push_neighbours(i, level);
+    }
+  for (int y = kPad; y < h - kPad; ++y) {
+    const int r = y0 + y;
+    int* lr = labels[r];
+    const int* cr = comp[r];
+    const size_t row = static_cast<size_t>(y) * w;
+    for (int c = box.x; c < box.x + box.width; ++c)
+      if (cr[c] == k) lr[c] = lab[row + static_cast<size_t>(c - x0)];
+  }
+}
+
+}  // namespace
+
 cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers,
                            const cv::Mat1b& mask,
                            const cv::Mat1f& priority) {
   // Hierarchical queue (Meyer's flooding): priorities quantised to 1/8 px levels, highest
-  // first, FIFO within a level. O(pixels), deterministic.
+  // first, FIFO within a level. O(pixels), deterministic. A region floods only within the
+  // 4-connected component of the mask it starts in, and the order of one component's pixels
+  // in the queue does not depend on the others': each component is flooded on its own, all
+  // cores (one task a component; the same labels as one queue over the whole image).
   cv::Mat1i labels = markers.clone();
-  const int rows = labels.rows, cols = labels.cols;
   double max_p = 0;
   cv::minMaxLoc(priority, nullptr, &max_p);
-  constexpr double kLevelsPerUnit = 8.0;
   const int levels = static_cast<int>(std::ceil(std::max(0.0, max_p) * kLevelsPerUnit)) + 2;
-  std::vector<std::vector<int>> queue(static_cast<size_t>(levels));
-  auto level_of = [&](int r, int c) {
-    const double p = std::max(0.0, static_cast<double>(priority(r, c)));
-    return levels - 1 - std::min(levels - 1, static_cast<int>(p * kLevelsPerUnit));
-  };
-  cv::Mat1b queued(rows, cols, uint8_t{0});
-  static const int dr[] = {-1, 1, 0, 0}, dc[] = {0, 0, -1, 1};
-  auto push_neighbours = [&](int r, int c) {
-    for (int k = 0; k < 4; ++k) {
-      const int rr = r + dr[k], cc = c + dc[k];
-      if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
-      if (labels(rr, cc) != 0 || !mask(rr, cc) || queued(rr, cc)) continue;
-      queued(rr, cc) = 1;
-      queue[static_cast<size_t>(level_of(rr, cc))].push_back(rr * cols + cc);
-    }
-  };
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < cols; ++c)
-      if (labels(r, c) > 0) push_neighbours(r, c);
-  for (int level = 0; level < levels; ++level) {
-    auto& q = queue[static_cast<size_t>(level)];
-    for (size_t k = 0; k < q.size(); ++k) {  // q grows while we walk it (same-level pixels)
-      const int r = q[k] / cols, c = q[k] % cols;
-      int best = 0;
-      float best_p = -1e30f;
-      for (int j = 0; j < 4; ++j) {
-        const int rr = r + dr[j], cc = c + dc[j];
-        if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
-        if (labels(rr, cc) > 0 && priority(rr, cc) > best_p)
-          best = labels(rr, cc), best_p = priority(rr, cc);
-      }
-      if (best == 0) continue;
-      labels(r, c) = best;
-      for (int j = 0; j < 4; ++j) {
-        const int rr = r + dr[j], cc = c + dc[j];
-        if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
-        if (labels(rr, cc) != 0 || !mask(rr, cc) || queued(rr, cc)) continue;
-        queued(rr, cc) = 1;
-        // A neighbour never floods before the pixel that reached it.
-        queue[static_cast<size_t>(std::max(level, level_of(rr, cc)))].push_back(rr * cols + cc);
-      }
-    }
-    q.clear();
-    q.shrink_to_fit();
-  }
+  cv::Mat1i comp, stats;
+  cv::Mat centroids;
+  const int ncomp = cv::connectedComponentsWithStats(mask, comp, stats, centroids, 4, CV_32S);
+  std::vector<int> order;  // largest first: the last task to start is a small one
+  for (int k = 1; k < ncomp; ++k) order.push_back(k);
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return stats(a, cv::CC_STAT_AREA) > stats(b, cv::CC_STAT_AREA) ||
+           (stats(a, cv::CC_STAT_AREA) == stats(b, cv::CC_STAT_AREA) && a < b);
+  });
+  ParallelTasks(order.size(), 0, [&](size_t t) {
+    const int k = order[t];
+    const cv::Rect box(stats(k, cv::CC_STAT_LEFT), stats(k, cv::CC_STAT_TOP),
+                       stats(k, cv::CC_STAT_WIDTH), stats(k, cv::CC_STAT_HEIGHT));
+    FloodComponent(comp, k, box, priority, levels, labels);
+  });
   return labels;
 }
 
-cv::Mat1i GrowRegions(const cv::Mat1i& labels, const cv::Mat1b& mask, int max_steps) {
-  cv::Mat1i out = labels.clone();
-  std::vector<cv::Point> frontier, next;
-  static const int dr[] = {-1, 1, 0, 0}, dc[] = {0, 0, -1, 1};
+cv::Mat1i GrowRegions(const cv::Mat1i& labels, const cv::Mat1b& mask_in, int max_steps) {
+  const int rows = labels.rows, cols = labels.cols;
+  cv::Mat1i out(labels.size());
+  const cv::Mat1b mask = mask_in.isContinuous() ? mask_in : mask_in.clone();
   // The first frontier: labelled pixels with a free mask pixel beside them (not the interior,
-  // which is most of the image).
-  for (int r = 0; r < out.rows; ++r)
-    for (int c = 0; c < out.cols; ++c) {
-      if (out(r, c) <= 0) continue;
-      for (int k = 0; k < 4; ++k) {
-        const int rr = r + dr[k], cc = c + dc[k];
-        if (rr < 0 || rr >= out.rows || cc < 0 || cc >= out.cols) continue;
-        if (out(rr, cc) == 0 && mask(rr, cc)) {
-          frontier.push_back({c, r});
-          break;
-        }
+  // which is most of the image), in raster order: row bands on all cores, each copying its
+  // rows and listing its frontier, joined in band order.
+  const int nbands = std::clamp(rows / 32, 1, 8);
+  std::vector<std::vector<cv::Point>> band_frontier(static_cast<size_t>(nbands));
+  ParallelTasks(band_frontier.size(), 0, [&](size_t b) {
+    const int r0 = static_cast<int>(rows * b / band_frontier.size());
+    const int r1 = static_cast<int>(rows * (b + 1) / band_frontier.size());
+    auto free = [&](int r, int c) { return labels(r, c) == 0 && mask(r, c); };
+    for (int r = r0; r < r1; ++r) {
+      const int* lr = labels[r];
+      std::copy(lr, lr + cols, out[r]);
+      for (int c = 0; c < cols; ++c) {
+        if (lr[c] <= 0) continue;
+        if ((r > 0 && free(r - 1, c)) || (r + 1 < rows && free(r + 1, c)) ||
+            (c > 0 && free(r, c - 1)) || (c + 1 < cols && free(r, c + 1)))
+          band_frontier[b].push_back({c, r});
       }
     }
+  });
+  std::vector<cv::Point> frontier, next;
+  for (const auto& f : band_frontier) frontier.insert(frontier.end(), f.begin(), f.end());
+  // Breadth-first steps, a pixel to the first frontier pixel that reaches it (up, down, left,
+  // right), on the flat arrays.
+  int* o = out[0];
+  const uint8_t* m = mask[0];
   for (int step = 0; step < max_steps && !frontier.empty(); ++step) {
     next.clear();
     for (const cv::Point& p : frontier) {
-      for (int k = 0; k < 4; ++k) {
-        const int rr = p.y + dr[k], cc = p.x + dc[k];
-        if (rr < 0 || rr >= out.rows || cc < 0 || cc >= out.cols) continue;
-        if (out(rr, cc) != 0 || !mask(rr, cc)) continue;
-        out(rr, cc) = out(p.y, p.x);
-        next.push_back({cc, rr});
-      }
+      const size_t i = static_cast<size_t>(p.y) * cols + p.x;
+      const int l = o[i];
+      auto grow = [&](size_t j, int x, int y) {
+        if (o[j] != 0 || !m[j]) return;
+        o[j] = l;
+        next.push_back({x, y});
+      };
+      if (p.y > 0) grow(i - cols, p.x, p.y - 1);
+      if (p.y + 1 < rows) grow(i + cols, p.x, p.y + 1);
+      if (p.x > 0) grow(i - 1, p.x - 1, p.y);
+      if (p.x + 1 < cols) grow(i + 1, p.x + 1, p.y);
     }
     frontier.swap(next);
   }
   return out;
 }
 
+namespace {
+
+/// A region's entry from the leftmost and rightmost pixel of each of its rows (one point for
+/// a row of one pixel), in row order: the convex hull of these is the hull of all its pixels.
+ImageSegment Describe(int label, int area, const std::vector<cv::Point>& extremes) {
+  ImageSegment s;
+  s.label = label;
+  s.area_px = area;
+  s.bbox = cv::boundingRect(extremes);
+  std::vector<cv::Point> hull;
+  cv::convexHull(extremes, hull);
+  s.rotated = cv::minAreaRect(hull);
+  // +1: a rectangle over pixel centres is one pixel short of the pixels' extent.
+  const double rect_area = (s.rotated.size.width + 1.0) * (s.rotated.size.height + 1.0);
+  s.fill = rect_area > 0 ? std::min(1.0, s.area_px / rect_area) : 0.0;
+  return s;
+}
+
+}  // namespace
+
+ImageSegment DescribeRegion(int label, const std::vector<cv::Point>& pts) {
+  std::vector<cv::Point> extremes;
+  for (size_t k = 0; k < pts.size();) {
+    size_t e = k;
+    while (e + 1 < pts.size() && pts[e + 1].y == pts[k].y) ++e;
+    extremes.push_back(pts[k]);
+    if (e != k) extremes.push_back(pts[e]);
+    k = e + 1;
+  }
+  return Describe(label, static_cast<int>(pts.size()), extremes);
+}
+
 std::vector<ImageSegment> DescribeSegments(const cv::Mat1i& labels) {
-  int max_label = 0;
-  for (int r = 0; r < labels.rows; ++r)
-    for (int c = 0; c < labels.cols; ++c) max_label = std::max(max_label, labels(r, c));
-  // The convex hull of a region is the hull of its leftmost and rightmost pixel in every row:
-  // collect only those (at most two a row) instead of every pixel.
-  const size_t n = static_cast<size_t>(max_label) + 1;
-  std::vector<int> area(n, 0), row_min(n), row_max(n), last_row(n, -1);
-  std::vector<std::vector<cv::Point>> extremes(n);
-  auto flush = [&](size_t l) {
-    if (last_row[l] < 0) return;
-    extremes[l].push_back({row_min[l], last_row[l]});
-    if (row_max[l] != row_min[l]) extremes[l].push_back({row_max[l], last_row[l]});
+  // Row bands on all cores, each with its own areas and row extremes per label; a label's
+  // extremes are its bands' in band order, the sequence one raster scan gives.
+  const int nbands = std::clamp(labels.rows / 32, 1, 8);
+  struct Band {
+    std::vector<int> area;
+    std::vector<std::vector<cv::Point>> extremes;
   };
-  for (int r = 0; r < labels.rows; ++r) {
-    const int* row = labels[r];
-    for (int c = 0; c < labels.cols; ++c) {
-      const int v = row[c];
-      if (v <= 0) continue;
-      const size_t l = static_cast<size_t>(v);
-      ++area[l];
-      if (last_row[l] != r) {
-        flush(l);
-        last_row[l] = r;
-        row_min[l] = row_max[l] = c;
-      } else {
-        row_max[l] = c;  // columns are visited in increasing order
+  std::vector<Band> bands(static_cast<size_t>(nbands));
+  ParallelTasks(bands.size(), 0, [&](size_t b) {
+    const int r0 = static_cast<int>(labels.rows * b / bands.size());
+    const int r1 = static_cast<int>(labels.rows * (b + 1) / bands.size());
+    Band& band = bands[b];
+    for (int r = r0; r < r1; ++r) {
+      const int* row = labels[r];
+      for (int c = 0; c < labels.cols;) {
+        const int v = row[c];
+        if (v <= 0) {
+          ++c;
+          continue;
+        }
+        int e = c + 1;  // the run of v in this row
+        while (e < labels.cols && row[e] == v) ++e;
+        const size_t l = static_cast<size_t>(v);
+        if (l >= band.area.size()) band.area.resize(l + 1, 0), band.extremes.resize(l + 1);
+        std::vector<cv::Point>& ex = band.extremes[l];
+        if (band.area[l] > 0 && ex.back().y == r) {  // a further run of v in this row
+          if (ex.size() >= 2 && ex[ex.size() - 2].y == r) ex.pop_back();
+          ex.push_back({e - 1, r});
+        } else {
+          ex.push_back({c, r});
+          if (e - 1 != c) ex.push_back({e - 1, r});
+        }
+        band.area[l] += e - c;
+        c = e;
       }
     }
-  }
-  for (size_t l = 1; l < n; ++l) flush(l);
-  std::vector<ImageSegment> out;
-  for (size_t l = 1; l < n; ++l) {
-    if (area[l] == 0) continue;
-    ImageSegment s;
-    s.label = static_cast<int>(l);
-    s.area_px = area[l];
-    s.bbox = cv::boundingRect(extremes[l]);
-    std::vector<cv::Point> hull;
-    cv::convexHull(extremes[l], hull);
-    s.rotated = cv::minAreaRect(hull);
-    // +1: a rectangle over pixel centres is one pixel short of the pixels' extent.
-    const double rect_area = (s.rotated.size.width + 1.0) * (s.rotated.size.height + 1.0);
-    s.fill = rect_area > 0 ? std::min(1.0, s.area_px / rect_area) : 0.0;
-    out.push_back(s);
-  }
+  });
+  size_t n = 0;
+  for (const Band& band : bands) n = std::max(n, band.area.size());
+  std::vector<int> present;
+  for (size_t l = 1; l < n; ++l)
+    for (const Band& band : bands)
+      if (l < band.area.size() && band.area[l] > 0) {
+        present.push_back(static_cast<int>(l));
+        break;
+      }
+  std::vector<ImageSegment> out(present.size());
+  ParallelTasks(present.size(), 0, [&](size_t k) {
+    const size_t l = static_cast<size_t>(present[k]);
+    int area = 0;
+    std::vector<cv::Point> extremes;
+    for (const Band& band : bands) {
+      if (l >= band.area.size()) continue;
+      area += band.area[l];
+      extremes.insert(extremes.end(), band.extremes[l].begin(), band.extremes[l].end());
+    }
+    out[k] = Describe(present[k], area, extremes);
+  });
   return out;
 }
 
@@ -186,13 +306,28 @@ WatershedResult SegmentWatershed(const ZNormalImage& image, const WatershedParam
 
   double thr = params.threshold;
   if (thr == 0) {
-    // Otsu over the non-empty pixels only (empty space would dominate the histogram).
-    cv::Mat1b nonempty = z8 > 0;
+    // Otsu over the non-empty pixels only (empty space would dominate the histogram). Otsu
+    // sees only the histogram: the values are counted (row bands, all cores) and handed to
+    // OpenCV sorted.
+    const int nbands = std::clamp(z8.rows / 32, 1, 8);
+    std::vector<std::array<size_t, 256>> hist(static_cast<size_t>(nbands));
+    ParallelTasks(hist.size(), 0, [&](size_t b) {
+      hist[b].fill(0);
+      const int r0 = static_cast<int>(z8.rows * b / hist.size());
+      const int r1 = static_cast<int>(z8.rows * (b + 1) / hist.size());
+      for (int r = r0; r < r1; ++r) {
+        const uint8_t* zr = z8[r];
+        const uint8_t* sr = out.smoothed[r];
+        for (int c = 0; c < z8.cols; ++c)
+          if (zr[c]) ++hist[b][sr[c]];
+      }
+    });
     std::vector<uint8_t> values;
-    values.reserve(static_cast<size_t>(cv::countNonZero(nonempty)));
-    for (int r = 0; r < z8.rows; ++r)
-      for (int c = 0; c < z8.cols; ++c)
-        if (nonempty(r, c)) values.push_back(out.smoothed(r, c));
+    for (int v = 0; v < 256; ++v) {
+      size_t count = 0;
+      for (const auto& h : hist) count += h[static_cast<size_t>(v)];
+      values.insert(values.end(), count, static_cast<uint8_t>(v));
+    }
     if (values.empty()) {
       out.status = FailedPrecondition("watershed: the z-normal image has no data");
       return out;

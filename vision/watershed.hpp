@@ -50,8 +50,12 @@ struct WatershedResult {
 
 WatershedResult SegmentWatershed(const ZNormalImage& image, const WatershedParams& params = {});
 
-/// Regions of a label image (labels >= 1), with rectangles and fill.
+/// Regions of a label image (labels >= 1), with rectangles and fill, in label order.
 std::vector<ImageSegment> DescribeSegments(const cv::Mat1i& labels);
+
+/// The entry DescribeSegments gives for a region `label` whose pixels are `pts`, in row-major
+/// order (as a raster scan collects them).
+ImageSegment DescribeRegion(int label, const std::vector<cv::Point>& pts);
 
 /// Flooding from markers over `mask` in order of decreasing `priority` (a marker-controlled
 /// watershed without lines); pixels outside the mask stay 0.
