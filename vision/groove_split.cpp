@@ -269,7 +269,16 @@ void SplitAlongGrooves(const Scan& scan,
     }
   });
   const int cuts = LabelCutParts(parts, max_label, labels);
-  if (cuts > 0) post.segments = DescribeSegments(labels);
+  // The cut regions' entries from their parts' pixels (the rest of the image is as it was):
+  // the first part in its region's place, the further ones in label order after the rest.
+  std::vector<ImageSegment> added;
+  int fresh = max_label;
+  for (size_t k = 0; k < parts.size(); ++k)
+    for (size_t j = 1; j < parts[k].size(); ++j) {
+      if (j == 1) post.segments[k] = DescribeRegion(post.segments[k].label, parts[k][0]);
+      added.push_back(DescribeRegion(++fresh, parts[k][j]));
+    }
+  post.segments.insert(post.segments.end(), added.begin(), added.end());
   post.groove_cuts += cuts;
   post.groove_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

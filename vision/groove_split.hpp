@@ -21,7 +21,8 @@
 
 namespace stevedore {
 
-/// Splits the regions of `post` (labels and segments) along grooves seen in the points of
+/// Splits the regions of `post` (labels and segments, which describe the labels in label order
+/// as PostProcess leaves them) along grooves seen in the points of
 /// `scan` (post.groove_* parameters; nothing when post.groove_split is false or the image has
 /// no pixel -> points index). Adds the cuts to post.groove_cuts and its time to
 /// post.elapsed_ms.

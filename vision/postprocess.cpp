@@ -44,34 +44,6 @@ Status PostProcessParams::Validate() const {
 
 namespace {
 
-/// Pairs of labels that touch (4-neighbourhood), with the number of touching pixel pairs.
-std::map<std::pair<int, int>, int> Adjacency(const cv::Mat1i& labels) {
-  int max_label = 0;
-  for (int r = 0; r < labels.rows; ++r)
-    for (int c = 0; c < labels.cols; ++c) max_label = std::max(max_label, labels(r, c));
-  const size_t n = static_cast<size_t>(max_label) + 1;
-  std::vector<int> counts(n * n, 0);  // a few hundred labels at most: dense is fastest
-  for (int r = 0; r < labels.rows; ++r) {
-    const int* row = labels[r];
-    const int* below = r + 1 < labels.rows ? labels[r + 1] : nullptr;
-    for (int c = 0; c < labels.cols; ++c) {
-      const int a = row[c];
-      if (a <= 0) continue;
-      if (c + 1 < labels.cols && row[c + 1] > 0 && row[c + 1] != a)
-        counts[static_cast<size_t>(std::min(a, row[c + 1])) * n +
-               static_cast<size_t>(std::max(a, row[c + 1]))]++;
-      if (below && below[c] > 0 && below[c] != a)
-        counts[static_cast<size_t>(std::min(a, below[c])) * n +
-               static_cast<size_t>(std::max(a, below[c]))]++;
-    }
-  }
-  std::map<std::pair<int, int>, int> adj;
-  for (size_t a = 1; a < n; ++a)
-    for (size_t b = a + 1; b < n; ++b)
-      if (counts[a * n + b]) adj[{static_cast<int>(a), static_cast<int>(b)}] = counts[a * n + b];
-  return adj;
-}
-
 int Find(std::vector<int>& parent, int x) {
   while (parent[static_cast<size_t>(x)] != x)
     x = parent[static_cast<size_t>(x)] =
@@ -108,41 +80,138 @@ struct Region {
   std::vector<cv::Point2f> hull;
 };
 
-/// Regions of a label image in one pass: row extremes per label, then their hulls.
-std::vector<Region> Regions(const cv::Mat1i& labels, size_t max_label) {
-  const size_t n = max_label + 1;
-  std::vector<Region> out(n);
-  std::vector<double> sx(n, 0), sy(n, 0);
-  std::vector<int> last_row(n, -1), row_min(n, 0), row_max(n, 0);
-  std::vector<std::vector<cv::Point2f>> extremes(n);
-  auto flush = [&](size_t l) {
-    if (last_row[l] < 0) return;
-    const float r = static_cast<float>(last_row[l]);
-    extremes[l].emplace_back(static_cast<float>(row_min[l]), r);
-    if (row_max[l] != row_min[l]) extremes[l].emplace_back(static_cast<float>(row_max[l]), r);
+/// One pass over the watershed labels 1..n-1 (row bands, all cores): per label its pixel
+/// count, coordinate sums and the leftmost and rightmost pixel of each row (one point for a
+/// row of one pixel) in row order, and the touching pixel pairs (4-neighbourhood) of every
+/// pair of labels. The merge rounds, the slit split and the relabelling work from these and
+/// the labels' own rows instead of scanning the whole image again.
+struct LabelStats {
+  size_t n = 1;
+  std::vector<int> area;
+  std::vector<double> sx, sy;  ///< sums of integers: exact, whatever the order
+  std::vector<std::vector<cv::Point>> extremes;
+  struct Touch {
+    int a = 0, b = 0, count = 0;  ///< a < b
   };
-  for (int r = 0; r < labels.rows; ++r) {
-    const int* row = labels[r];
-    for (int c = 0; c < labels.cols; ++c) {
-      if (row[c] <= 0) continue;
-      const size_t l = static_cast<size_t>(row[c]);
-      ++out[l].area;
-      sx[l] += c, sy[l] += r;
-      if (last_row[l] != r) {
-        flush(l);
-        last_row[l] = r;
-        row_min[l] = row_max[l] = c;
-      } else {
-        row_max[l] = c;
+  std::vector<Touch> touches;  ///< by (a, b)
+};
+
+LabelStats ScanLabels(const cv::Mat1i& labels, int max_label) {
+  LabelStats st;
+  const size_t n = static_cast<size_t>(max_label) + 1;
+  st.n = n;
+  const int rows = labels.rows, cols = labels.cols;
+  // Dense pair counts per band (a few hundred labels at most); above 1024 labels one band
+  // only, as the memory of one n x n table was before.
+  const int nbands = n > 1024 ? 1 : std::clamp(rows / 32, 1, 8);
+  struct Band {
+    std::vector<int> area, pairs;
+    std::vector<double> sx, sy;
+    std::vector<std::vector<cv::Point>> extremes;
+  };
+  std::vector<Band> bands(static_cast<size_t>(nbands));
+  auto valid = [max_label](int v) { return v > 0 && v <= max_label; };
+  ParallelTasks(bands.size(), 0, [&](size_t b) {
+    Band& band = bands[b];
+    band.area.assign(n, 0), band.pairs.assign(n * n, 0);
+    band.sx.assign(n, 0.0), band.sy.assign(n, 0.0);
+    band.extremes.resize(n);
+    auto touch = [&](int p, int q) {
+      band.pairs[static_cast<size_t>(std::min(p, q)) * n + static_cast<size_t>(std::max(p, q))]++;
+    };
+    const int r0 = static_cast<int>(rows * b / bands.size());
+    const int r1 = static_cast<int>(rows * (b + 1) / bands.size());
+    for (int r = r0; r < r1; ++r) {
+      const int* row = labels[r];
+      const int* below = r + 1 < rows ? labels[r + 1] : nullptr;
+      for (int c = 0; c < cols;) {
+        const int v = row[c];
+        if (!valid(v)) {
+          ++c;
+          continue;
+        }
+        int e = c + 1;  // the run of v in this row: [c, e)
+        while (e < cols && row[e] == v) ++e;
+        if (e < cols && valid(row[e])) touch(v, row[e]);
+        if (below)
+          for (int x = c; x < e; ++x)
+            if (valid(below[x]) && below[x] != v) touch(v, below[x]);
+        const size_t l = static_cast<size_t>(v);
+        std::vector<cv::Point>& ex = band.extremes[l];
+        if (band.area[l] > 0 && ex.back().y == r) {  // a further run of v in this row
+          if (ex.size() >= 2 && ex[ex.size() - 2].y == r) ex.pop_back();
+          ex.push_back({e - 1, r});
+        } else {
+          ex.push_back({c, r});
+          if (e - 1 != c) ex.push_back({e - 1, r});
+        }
+        const int len = e - c;
+        band.area[l] += len;
+        band.sx[l] += 0.5 * static_cast<double>(len) * (c + e - 1);  // c + ... + e - 1, exact
+        band.sy[l] += static_cast<double>(len) * r;
+        c = e;
       }
     }
+  });
+  st.area.assign(n, 0), st.sx.assign(n, 0.0), st.sy.assign(n, 0.0);
+  st.extremes.resize(n);
+  for (const Band& band : bands)
+    for (size_t l = 1; l < n; ++l) {
+      st.area[l] += band.area[l], st.sx[l] += band.sx[l], st.sy[l] += band.sy[l];
+      st.extremes[l].insert(st.extremes[l].end(), band.extremes[l].begin(),
+                            band.extremes[l].end());
+    }
+  for (size_t a = 1; a < n; ++a)
+    for (size_t b = a + 1; b < n; ++b) {
+      int count = 0;
+      for (const Band& band : bands) count += band.pairs[a * n + b];
+      if (count) st.touches.push_back({static_cast<int>(a), static_cast<int>(b), count});
+    }
+  return st;
+}
+
+/// The row extremes of the union of labels `members` (in row order, as a raster scan of the
+/// union gives them).
+std::vector<cv::Point> UnionExtremes(const LabelStats& st, const std::vector<int>& members) {
+  if (members.size() == 1) return st.extremes[static_cast<size_t>(members[0])];
+  int y0 = INT32_MAX, y1 = INT32_MIN;
+  for (int l : members) {
+    const auto& ex = st.extremes[static_cast<size_t>(l)];
+    if (ex.empty()) continue;
+    y0 = std::min(y0, ex.front().y), y1 = std::max(y1, ex.back().y);
   }
-  for (size_t l = 1; l < n; ++l) {
-    flush(l);
-    if (out[l].area == 0) continue;
-    out[l].mean = {static_cast<float>(sx[l] / out[l].area), static_cast<float>(sy[l] / out[l].area)};
-    cv::convexHull(extremes[l], out[l].hull);
+  std::vector<cv::Point> out;
+  if (y0 > y1) return out;
+  std::vector<int> lo(static_cast<size_t>(y1 - y0 + 1), INT32_MAX),
+      hi(static_cast<size_t>(y1 - y0 + 1), INT32_MIN);
+  for (int l : members)
+    for (const cv::Point& q : st.extremes[static_cast<size_t>(l)]) {
+      const size_t y = static_cast<size_t>(q.y - y0);
+      lo[y] = std::min(lo[y], q.x), hi[y] = std::max(hi[y], q.x);
+    }
+  for (int y = y0; y <= y1; ++y) {
+    const size_t k = static_cast<size_t>(y - y0);
+    if (lo[k] > hi[k]) continue;
+    out.push_back({lo[k], y});
+    if (hi[k] != lo[k]) out.push_back({hi[k], y});
   }
+  return out;
+}
+
+/// The Region of the union of labels `members`.
+Region MergedRegion(const LabelStats& st, const std::vector<int>& members) {
+  Region out;
+  double sx = 0, sy = 0;
+  for (int l : members) {
+    out.area += st.area[static_cast<size_t>(l)];
+    sx += st.sx[static_cast<size_t>(l)], sy += st.sy[static_cast<size_t>(l)];
+  }
+  if (out.area == 0) return out;
+  out.mean = {static_cast<float>(sx / out.area), static_cast<float>(sy / out.area)};
+  std::vector<cv::Point2f> extremes;
+  for (const cv::Point& q : UnionExtremes(st, members))
+    extremes.emplace_back(static_cast<float>(q.x), static_cast<float>(q.y));
+  cv::convexHull(extremes, out.hull);
   return out;
 }
 
@@ -400,108 +469,176 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
   return false;
 }
 
-/// Splits every region of `labels` along slits (SplitRegion), recursively (an L of three
-/// cartons takes two cuts), giving the new parts fresh labels. Returns the number of cuts.
-int SplitAlongSlits(cv::Mat1i& labels, double pixel_m, const PostProcessParams& params) {
-  if (params.split_min_gap >= 1) return 0;
-  int max_label = 0;
-  for (int r = 0; r < labels.rows; ++r)
-    for (int c = 0; c < labels.cols; ++c) max_label = std::max(max_label, labels(r, c));
-  std::vector<std::vector<cv::Point>> pixels(static_cast<size_t>(max_label) + 1);
-  for (int r = 0; r < labels.rows; ++r)
-    for (int c = 0; c < labels.cols; ++c)
-      if (labels(r, c) > 0) pixels[static_cast<size_t>(labels(r, c))].push_back({c, r});
+/// Cuts pts along slits (SplitRegion), recursively (an L of three cartons takes two cuts):
+/// the parts, the first of them where the region's label stays.
+std::vector<std::vector<cv::Point>> SplitAlongSlits(std::vector<cv::Point> pts, double pixel_m,
+                                                    const PostProcessParams& params) {
+  std::vector<std::vector<cv::Point>> parts;
+  if (params.split_min_gap >= 1) {
+    parts.push_back(std::move(pts));
+    return parts;
+  }
   const int band = std::max(1, static_cast<int>(std::lround(params.split_band_m / pixel_m)));
   const double min_part = params.min_side_m / pixel_m;
-  // Each region is cut on its own (all cores; a region's parts depend only on its pixels),
-  // recursively: an L of three cartons takes two cuts. Then the parts get fresh labels.
-  std::vector<int> regions;
-  for (int l = 1; l <= max_label; ++l)
-    if (!pixels[static_cast<size_t>(l)].empty()) regions.push_back(l);
-  std::vector<std::vector<std::vector<cv::Point>>> parts(regions.size());
-  ParallelTasks(regions.size(), 0, [&](size_t k) {
-    struct Work {
-      std::vector<cv::Point> pts;
-      int depth;
-    };
-    std::vector<Work> work;
-    work.push_back({std::move(pixels[static_cast<size_t>(regions[k])]), 0});
-    while (!work.empty()) {
-      Work w = std::move(work.back());
-      work.pop_back();
-      std::vector<cv::Point> a, b;
-      if (w.depth > 3 || !SplitRegion(w.pts, params.split_min_gap, band, min_part,
-                                      params.min_fill, params.split_any_gap_below_fill, a, b)) {
-        parts[k].push_back(std::move(w.pts));
-        continue;
-      }
-      work.push_back({std::move(b), w.depth + 1});
-      work.push_back({std::move(a), w.depth + 1});
+  struct Work {
+    std::vector<cv::Point> pts;
+    int depth;
+  };
+  std::vector<Work> work;
+  work.push_back({std::move(pts), 0});
+  while (!work.empty()) {
+    Work w = std::move(work.back());
+    work.pop_back();
+    std::vector<cv::Point> a, b;
+    if (w.depth > 3 || !SplitRegion(w.pts, params.split_min_gap, band, min_part, params.min_fill,
+                                    params.split_any_gap_below_fill, a, b)) {
+      parts.push_back(std::move(w.pts));
+      continue;
     }
-  });
-  return LabelCutParts(parts, max_label, labels);
+    work.push_back({std::move(b), w.depth + 1});
+    work.push_back({std::move(a), w.depth + 1});
+  }
+  return parts;
 }
 
 PostProcessResult Evidence(const WatershedResult& ws,
                            const ZNormalImage& image,
                            const PostProcessParams& params) {
   PostProcessResult out;
-  cv::Mat1i labels = ws.labels.clone();
+  const cv::Mat1i& labels = ws.labels;
   int max_label = 0;
   for (const auto& s : ws.segments) max_label = std::max(max_label, s.label);
-  std::vector<int> parent(static_cast<size_t>(max_label) + 1);
+  const LabelStats st = ScanLabels(labels, max_label);
+  const size_t n = st.n;
+  std::vector<int> parent(n);
   std::iota(parent.begin(), parent.end(), 0);
   // Merge touching pairs without an edge between them, longest contact first, re-evaluating
-  // on the merged labels so chains of pieces collapse.
+  // on the merged labels so chains of pieces collapse. A merged region's contacts, pixel
+  // count, centroid and hull follow from its labels' (the image as merged is never built).
   for (int round = 0; round < 4; ++round) {
-    std::vector<int> root(parent.size());
-    for (size_t l = 0; l < parent.size(); ++l) root[l] = Find(parent, static_cast<int>(l));
-    cv::Mat1i current(labels.size(), 0);
-    for (int r = 0; r < labels.rows; ++r)
-      for (int c = 0; c < labels.cols; ++c)
-        if (labels(r, c) > 0) current(r, c) = root[static_cast<size_t>(labels(r, c))];
-    auto adj = Adjacency(current);
-    const std::vector<Region> regions = Regions(current, static_cast<size_t>(max_label));
+    std::vector<int> root(n);
+    for (size_t l = 0; l < n; ++l) root[l] = Find(parent, static_cast<int>(l));
+    std::vector<std::vector<int>> members(n);
+    for (size_t l = 1; l < n; ++l)
+      if (st.area[l] > 0) members[static_cast<size_t>(root[l])].push_back(static_cast<int>(l));
+    std::vector<std::pair<std::pair<int, int>, int>> contacts;
+    for (const LabelStats::Touch& t : st.touches) {
+      const int ra = root[static_cast<size_t>(t.a)], rb = root[static_cast<size_t>(t.b)];
+      if (ra != rb) contacts.push_back({{std::min(ra, rb), std::max(ra, rb)}, t.count});
+    }
+    std::sort(contacts.begin(), contacts.end());
     std::vector<std::pair<int, std::pair<int, int>>> pairs;
-    for (const auto& [p, n] : adj) pairs.push_back({n, p});
+    for (const auto& [p, count] : contacts)
+      if (!pairs.empty() && pairs.back().second == p)
+        pairs.back().first += count;
+      else
+        pairs.push_back({count, p});
     std::sort(pairs.rbegin(), pairs.rend());
+    std::vector<Region> regions(n);
+    std::vector<uint8_t> described(n, 0), touched(n, 0);
+    auto region = [&](int l) -> const Region& {
+      if (!described[static_cast<size_t>(l)])
+        regions[static_cast<size_t>(l)] = MergedRegion(st, members[static_cast<size_t>(l)]),
+        described[static_cast<size_t>(l)] = 1;
+      return regions[static_cast<size_t>(l)];
+    };
     bool any = false;
-    std::set<int> touched;
-    for (const auto& [n, p] : pairs) {
-      if (n < 3 || touched.count(p.first) || touched.count(p.second)) continue;
-      const Region& pa = regions[static_cast<size_t>(p.first)];
-      const Region& pb = regions[static_cast<size_t>(p.second)];
+    for (const auto& [count, p] : pairs) {
+      if (count < 3 || touched[static_cast<size_t>(p.first)] ||
+          touched[static_cast<size_t>(p.second)])
+        continue;
+      const Region& pa = region(p.first);
+      const Region& pb = region(p.second);
       const double fg = CutLineForeground(pa, pb, ws.binary);
       if (fg < params.merge_line_foreground) continue;
       if (UnionFill(pa, pb) < params.merge_min_fill) continue;
       parent[static_cast<size_t>(p.second)] = p.first;
-      touched.insert(p.first), touched.insert(p.second);
+      touched[static_cast<size_t>(p.first)] = touched[static_cast<size_t>(p.second)] = 1;
       ++out.merged;
       any = true;
     }
     if (!any) break;
   }
-  std::set<int> none;
-  cv::Mat1i merged = Relabel(labels, parent, none);
-  out.split = SplitAlongSlits(merged, image.pixel_size_m, params);
-  // Drop what cannot be a carton face.
+  // Merged labels: roots in label order (as Relabel numbers them).
+  std::vector<int> root_id(n, -1), merged_of(n, 0);
+  int next = 1;
+  for (size_t l = 1; l < n; ++l) {
+    int& id = root_id[static_cast<size_t>(Find(parent, static_cast<int>(l)))];
+    if (id < 0) id = next++;
+    merged_of[l] = id;
+  }
+  std::vector<std::vector<int>> members(static_cast<size_t>(next));
+  int max_merged = 0;  // the largest merged label with pixels
+  for (size_t l = 1; l < n; ++l)
+    if (st.area[l] > 0) {
+      members[static_cast<size_t>(merged_of[l])].push_back(static_cast<int>(l));
+      max_merged = std::max(max_merged, merged_of[l]);
+    }
+  std::vector<int> regions;  // merged labels with pixels, in order
+  for (int m = 1; m < next; ++m)
+    if (!members[static_cast<size_t>(m)].empty()) regions.push_back(m);
+  // Per merged region (all cores): its pixels in raster order, from its rows' extent in the
+  // watershed labels; the slit split; each part's rectangle and fill.
+  std::vector<std::vector<std::vector<cv::Point>>> parts(regions.size());
+  std::vector<std::vector<ImageSegment>> part_segs(regions.size());
+  ParallelTasks(regions.size(), 0, [&](size_t k) {
+    const int m = regions[k];
+    const std::vector<cv::Point> rows = UnionExtremes(st, members[static_cast<size_t>(m)]);
+    std::vector<cv::Point> pts;
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const int y = rows[i].y, c0 = rows[i].x;
+      const int c1 = i + 1 < rows.size() && rows[i + 1].y == y ? rows[++i].x : c0;
+      const int* row = labels[y];
+      for (int c = c0; c <= c1; ++c)
+        if (row[c] > 0 && row[c] <= max_label && merged_of[static_cast<size_t>(row[c])] == m)
+          pts.push_back({c, y});
+    }
+    parts[k] = SplitAlongSlits(std::move(pts), image.pixel_size_m, params);
+    for (const auto& part : parts[k]) part_segs[k].push_back(DescribeRegion(0, part));
+  });
+  // Labels as LabelCutParts gives them: a region's first part keeps its label, the further
+  // parts get the next labels above the largest, region by region. Segments in label order.
+  std::vector<ImageSegment*> by_label;
+  for (size_t k = 0; k < regions.size(); ++k) {
+    part_segs[k][0].label = regions[k];
+    by_label.push_back(&part_segs[k][0]);
+  }
+  int max_part = max_merged;
+  for (size_t k = 0; k < regions.size(); ++k)
+    for (size_t j = 1; j < part_segs[k].size(); ++j) {
+      part_segs[k][j].label = ++max_part;
+      by_label.push_back(&part_segs[k][j]);
+      ++out.split;
+    }
+  // Drop what cannot be a carton face; the rest numbered 1.. in label order, every label up
+  // to the largest counted (as Relabel does).
   const double min_side_px = params.min_side_m / image.pixel_size_m;
-  std::vector<int> keep_parent(1, 0);
-  std::set<int> drop;
-  const auto segments = DescribeSegments(merged);
-  int max_merged = 0;
-  for (const auto& s : segments) max_merged = std::max(max_merged, s.label);
-  keep_parent.resize(static_cast<size_t>(max_merged) + 1);
-  std::iota(keep_parent.begin(), keep_parent.end(), 0);
-  for (const auto& s : segments) {
-    const double side = std::min(s.rotated.size.width, s.rotated.size.height) + 1.0;
-    if (side < min_side_px || s.fill < params.min_fill) {
-      drop.insert(s.label);
+  const int max_seg = by_label.empty() ? 0 : by_label.back()->label;
+  std::vector<int> final_of(static_cast<size_t>(max_seg) + 1, -1);
+  for (const ImageSegment* s : by_label) {
+    const double side = std::min(s->rotated.size.width, s->rotated.size.height) + 1.0;
+    if (side < min_side_px || s->fill < params.min_fill) {
+      final_of[static_cast<size_t>(s->label)] = 0;
       ++out.dropped;
     }
   }
-  out.labels = Relabel(merged, keep_parent, drop);
-  out.segments = DescribeSegments(out.labels);
+  next = 1;
+  for (size_t l = 1; l < final_of.size(); ++l)
+    final_of[l] = final_of[l] == 0 ? 0 : next++;
+  for (const ImageSegment* s : by_label) {
+    const int f = final_of[static_cast<size_t>(s->label)];
+    if (f == 0) continue;
+    out.segments.push_back(*s);
+    out.segments.back().label = f;
+  }
+  out.labels = cv::Mat1i(labels.size(), 0);
+  ParallelTasks(regions.size(), 0, [&](size_t k) {
+    for (size_t j = 0; j < parts[k].size(); ++j) {
+      const int f = final_of[static_cast<size_t>(part_segs[k][j].label)];
+      if (f > 0)
+        for (const cv::Point& q : parts[k][j]) out.labels(q.y, q.x) = f;
+    }
+  });
   return out;
 }
 
