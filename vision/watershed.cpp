@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <numeric>
 #include <opencv2/imgproc.hpp>
 
 #include "vision/parallel.hpp"
@@ -31,12 +32,18 @@ namespace {
 
 constexpr double kLevelsPerUnit = 8.0;  ///< flooding priorities quantised to 1/8 px levels
 
-/// Meyer's flooding of one connected component `k` of the mask (4-connected, tight bounding
-/// box `box`), on copies of its window (the box plus 2 px: the sources beside it and their
-/// neighbours) without bounds checks. Hierarchical queue: highest priority first, FIFO within
-/// a level, as FIFO lists threaded through the window. Writes only the component's pixels.
-void FloodComponent(const cv::Mat1i& comp, int k, const cv::Rect& box, const cv::Mat1f& priority,
-                    int levels, cv::Mat1i& labels) {
+/// A run of mask pixels in one row: columns [c0, c1).
+struct Run {
+  int row = 0, c0 = 0, c1 = 0;
+};
+
+/// Meyer's flooding of one connected component of the mask (4-connected; its runs in raster
+/// order, tight bounding box `box`), on copies of its window (the box plus 2 px: the sources
+/// beside it and their neighbours) without bounds checks. Hierarchical queue: highest priority
+/// first, FIFO within a level, as FIFO lists threaded through the window. Writes only the
+/// component's pixels.
+void FloodComponent(const std::vector<Run>& runs, const cv::Rect& box, const cv::Mat1b& mask,
+                    const cv::Mat1f& priority, int levels, cv::Mat1i& labels) {
   const int rows = labels.rows, cols = labels.cols;
   constexpr int kPad = 2;
   const int x0 = box.x - kPad, y0 = box.y - kPad;
@@ -45,20 +52,23 @@ void FloodComponent(const cv::Mat1i& comp, int k, const cv::Rect& box, const cv:
   std::vector<int> lab(n, 0), next(n, -1);
   std::vector<float> pri(n, 0.0f);
   std::vector<uint8_t> state(n, 0);  // 1: pixel of the component, 2: and queued
+  for (const Run& run : runs)
+    std::fill_n(state.begin() + static_cast<std::ptrdiff_t>((run.row - y0) * w + run.c0 - x0),
+                run.c1 - run.c0, uint8_t{1});
   for (int y = 0; y < h; ++y) {
     const int r = y0 + y;
     if (r < 0 || r >= rows) continue;
     const int ca = std::max(0, x0), cb = std::min(cols, x0 + w);
     const int* lr = labels[r];
-    const int* cr = comp[r];
+    const uint8_t* mr = mask[r];
     const float* pr = priority[r];
     const size_t row = static_cast<size_t>(y) * w;
     for (int c = ca; c < cb; ++c) {
       const size_t i = row + static_cast<size_t>(c - x0);
       // Other components' pixels read as 0: their tasks write them (and no pixel of this one
       // touches them); pixels outside the mask keep their marker, which may be a source.
-      lab[i] = cr[c] == k || cr[c] == 0 ? lr[c] : 0;
-      pri[i] = pr[c], state[i] = cr[c] == k;
+      lab[i] = state[i] || !mr[c] ? lr[c] : 0;
+      pri[i] = pr[c];
     }
   }
   auto level_of = [&](size_t i) {
@@ -100,14 +110,16 @@ void FloodComponent(const cv::Mat1i& comp, int k, const cv::Rect& box, const cv:
       lab[static_cast<size_t>(i)] = best;
       push_neighbours(i, level);
     }
-  for (int y = kPad; y < h - kPad; ++y) {
-    const int r = y0 + y;
-    int* lr = labels[r];
-    const int* cr = comp[r];
-    const size_t row = static_cast<size_t>(y) * w;
-    for (int c = box.x; c < box.x + box.width; ++c)
-      if (cr[c] == k) lr[c] = lab[row + static_cast<size_t>(c - x0)];
-  }
+  for (const Run& run : runs)
+    std::copy_n(lab.begin() + static_cast<std::ptrdiff_t>((run.row - y0) * w + run.c0 - x0),
+                run.c1 - run.c0, labels[run.row] + run.c0);
+}
+
+int FindRoot(std::vector<int>& parent, int x) {
+  while (parent[static_cast<size_t>(x)] != x)
+    x = parent[static_cast<size_t>(x)] =
+        parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+  return x;
 }
 
 }  // namespace
@@ -121,23 +133,68 @@ cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers,
   // in the queue does not depend on the others': each component is flooded on its own, all
   // cores (one task a component; the same labels as one queue over the whole image).
   cv::Mat1i labels = markers.clone();
+  const int rows = labels.rows, cols = labels.cols;
   double max_p = 0;
   cv::minMaxLoc(priority, nullptr, &max_p);
   const int levels = static_cast<int>(std::ceil(std::max(0.0, max_p) * kLevelsPerUnit)) + 2;
-  cv::Mat1i comp, stats;
-  cv::Mat centroids;
-  const int ncomp = cv::connectedComponentsWithStats(mask, comp, stats, centroids, 4, CV_32S);
-  std::vector<int> order;  // largest first: the last task to start is a small one
-  for (int k = 1; k < ncomp; ++k) order.push_back(k);
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    return stats(a, cv::CC_STAT_AREA) > stats(b, cv::CC_STAT_AREA) ||
-           (stats(a, cv::CC_STAT_AREA) == stats(b, cv::CC_STAT_AREA) && a < b);
+  // The components from the mask's runs (row bands, all cores), joined where runs of
+  // neighbouring rows overlap (union-find over the runs).
+  const int nbands = std::clamp(rows / 32, 1, 8);
+  std::vector<std::vector<Run>> band_runs(static_cast<size_t>(nbands));
+  ParallelTasks(band_runs.size(), 0, [&](size_t b) {
+    const int r0 = static_cast<int>(rows * b / band_runs.size());
+    const int r1 = static_cast<int>(rows * (b + 1) / band_runs.size());
+    for (int r = r0; r < r1; ++r) {
+      const uint8_t* mr = mask[r];
+      for (int c = 0; c < cols;) {
+        if (!mr[c]) {
+          ++c;
+          continue;
+        }
+        const int c0 = c;
+        while (c < cols && mr[c]) ++c;
+        band_runs[b].push_back({r, c0, c});
+      }
+    }
   });
+  std::vector<Run> runs;
+  for (const auto& br : band_runs) runs.insert(runs.end(), br.begin(), br.end());
+  std::vector<int> parent(runs.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  for (size_t above = 0, k = 0; k < runs.size(); ++k) {
+    // Runs of the row above that may overlap run k: from the first one ending after its start.
+    while (above < k && (runs[above].row < runs[k].row - 1 ||
+                         (runs[above].row == runs[k].row - 1 && runs[above].c1 <= runs[k].c0)))
+      ++above;
+    for (size_t j = above; j < k && runs[j].row == runs[k].row - 1 && runs[j].c0 < runs[k].c1;
+         ++j) {
+      const int a = FindRoot(parent, static_cast<int>(j)), b = FindRoot(parent, static_cast<int>(k));
+      if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
+    }
+  }
+  std::vector<int> comp_of(runs.size(), -1);
+  std::vector<std::vector<Run>> comp_runs;
+  std::vector<cv::Rect> boxes;
+  std::vector<size_t> area;
+  for (size_t k = 0; k < runs.size(); ++k) {
+    int& id = comp_of[static_cast<size_t>(FindRoot(parent, static_cast<int>(k)))];
+    if (id < 0) {
+      id = static_cast<int>(comp_runs.size());
+      comp_runs.emplace_back();
+      boxes.push_back({runs[k].c0, runs[k].row, runs[k].c1 - runs[k].c0, 1});
+      area.push_back(0);
+    }
+    const size_t c = static_cast<size_t>(id);
+    comp_runs[c].push_back(runs[k]);
+    boxes[c] |= cv::Rect(runs[k].c0, runs[k].row, runs[k].c1 - runs[k].c0, 1);
+    area[c] += static_cast<size_t>(runs[k].c1 - runs[k].c0);
+  }
+  std::vector<size_t> order(comp_runs.size());  // largest first: the last task is a small one
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return area[a] > area[b]; });
   ParallelTasks(order.size(), 0, [&](size_t t) {
-    const int k = order[t];
-    const cv::Rect box(stats(k, cv::CC_STAT_LEFT), stats(k, cv::CC_STAT_TOP),
-                       stats(k, cv::CC_STAT_WIDTH), stats(k, cv::CC_STAT_HEIGHT));
-    FloodComponent(comp, k, box, priority, levels, labels);
+    const size_t c = order[t];
+    FloodComponent(comp_runs[c], boxes[c], mask, priority, levels, labels);
   });
   return labels;
 }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "vision/postprocess.hpp"
 
@@ -104,6 +105,232 @@ TEST(GrowRegions, MeetHalfwayAndStopAtTheMask) {
   const cv::Mat1i all = GrowRegions(labels, mask, 100);
   EXPECT_EQ(all(0, 4), 1);
   EXPECT_EQ(all(0, 6), 2);
+}
+
+// The serial versions the parallel ones replaced (one queue over the whole image, one raster
+// scan): the parallel ones must give the same labels and segments.
+cv::Mat1i SerialFlood(const cv::Mat1i& markers, const cv::Mat1b& mask, const cv::Mat1f& priority) {
+  cv::Mat1i labels = markers.clone();
+  const int rows = labels.rows, cols = labels.cols;
+  double max_p = 0;
+  cv::minMaxLoc(priority, nullptr, &max_p);
+  const int levels = static_cast<int>(std::ceil(std::max(0.0, max_p) * 8.0)) + 2;
+  std::vector<std::vector<int>> queue(static_cast<size_t>(levels));
+  auto level_of = [&](int r, int c) {
+    const double p = std::max(0.0, static_cast<double>(priority(r, c)));
+    return levels - 1 - std::min(levels - 1, static_cast<int>(p * 8.0));
+  };
+  cv::Mat1b queued(rows, cols, uint8_t{0});
+  const int dr[] = {-1, 1, 0, 0}, dc[] = {0, 0, -1, 1};
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c)
+      if (labels(r, c) > 0)
+        for (int k = 0; k < 4; ++k) {
+          const int rr = r + dr[k], cc = c + dc[k];
+          if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
+          if (labels(rr, cc) != 0 || !mask(rr, cc) || queued(rr, cc)) continue;
+          queued(rr, cc) = 1;
+          queue[static_cast<size_t>(level_of(rr, cc))].push_back(rr * cols + cc);
+        }
+  for (int level = 0; level < levels; ++level) {
+    auto& q = queue[static_cast<size_t>(level)];
+    for (size_t k = 0; k < q.size(); ++k) {
+      const int r = q[k] / cols, c = q[k] % cols;
+      int best = 0;
+      float best_p = -1e30f;
+      for (int j = 0; j < 4; ++j) {
+        const int rr = r + dr[j], cc = c + dc[j];
+        if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
+        if (labels(rr, cc) > 0 && priority(rr, cc) > best_p)
+          best = labels(rr, cc), best_p = priority(rr, cc);
+      }
+      if (best == 0) continue;
+      labels(r, c) = best;
+      for (int j = 0; j < 4; ++j) {
+        const int rr = r + dr[j], cc = c + dc[j];
+        if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
+        if (labels(rr, cc) != 0 || !mask(rr, cc) || queued(rr, cc)) continue;
+        queued(rr, cc) = 1;
+        queue[static_cast<size_t>(std::max(level, level_of(rr, cc)))].push_back(rr * cols + cc);
+      }
+    }
+  }
+  return labels;
+}
+
+cv::Mat1i SerialGrow(const cv::Mat1i& labels, const cv::Mat1b& mask, int max_steps) {
+  cv::Mat1i out = labels.clone();
+  std::vector<cv::Point> frontier, next;
+  const int dr[] = {-1, 1, 0, 0}, dc[] = {0, 0, -1, 1};
+  for (int r = 0; r < out.rows; ++r)
+    for (int c = 0; c < out.cols; ++c) {
+      if (out(r, c) <= 0) continue;
+      for (int k = 0; k < 4; ++k) {
+        const int rr = r + dr[k], cc = c + dc[k];
+        if (rr < 0 || rr >= out.rows || cc < 0 || cc >= out.cols) continue;
+        if (out(rr, cc) == 0 && mask(rr, cc)) {
+          frontier.push_back({c, r});
+          break;
+        }
+      }
+    }
+  for (int step = 0; step < max_steps && !frontier.empty(); ++step) {
+    next.clear();
+    for (const cv::Point& p : frontier)
+      for (int k = 0; k < 4; ++k) {
+        const int rr = p.y + dr[k], cc = p.x + dc[k];
+        if (rr < 0 || rr >= out.rows || cc < 0 || cc >= out.cols) continue;
+        if (out(rr, cc) != 0 || !mask(rr, cc)) continue;
+        out(rr, cc) = out(p.y, p.x);
+        next.push_back({cc, rr});
+      }
+    frontier.swap(next);
+  }
+  return out;
+}
+
+std::vector<ImageSegment> SerialDescribe(const cv::Mat1i& labels) {
+  double max_label = 0;
+  cv::minMaxLoc(labels, nullptr, &max_label);
+  std::vector<std::vector<cv::Point>> pts(static_cast<size_t>(std::max(0.0, max_label)) + 1);
+  for (int r = 0; r < labels.rows; ++r)
+    for (int c = 0; c < labels.cols; ++c)
+      if (labels(r, c) > 0) pts[static_cast<size_t>(labels(r, c))].push_back({c, r});
+  std::vector<ImageSegment> out;
+  for (size_t l = 1; l < pts.size(); ++l) {
+    if (pts[l].empty()) continue;
+    ImageSegment s;
+    s.label = static_cast<int>(l);
+    s.area_px = static_cast<int>(pts[l].size());
+    s.bbox = cv::boundingRect(pts[l]);
+    std::vector<cv::Point> hull;
+    cv::convexHull(pts[l], hull);
+    s.rotated = cv::minAreaRect(hull);
+    const double rect_area = (s.rotated.size.width + 1.0) * (s.rotated.size.height + 1.0);
+    s.fill = std::min(1.0, s.area_px / rect_area);
+    out.push_back(s);
+  }
+  return out;
+}
+
+void ExpectSameSegments(const std::vector<ImageSegment>& a, const std::vector<ImageSegment>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].label, b[k].label);
+    EXPECT_EQ(a[k].area_px, b[k].area_px);
+    EXPECT_EQ(a[k].bbox, b[k].bbox);
+    EXPECT_EQ(a[k].rotated.center, b[k].rotated.center);
+    EXPECT_EQ(a[k].rotated.size, b[k].rotated.size);
+    EXPECT_EQ(a[k].rotated.angle, b[k].rotated.angle);
+    EXPECT_EQ(a[k].fill, b[k].fill);
+  }
+}
+
+bool SameImage(const cv::Mat1i& a, const cv::Mat1i& b) {
+  return a.size() == b.size() && cv::countNonZero(a != b) == 0;
+}
+
+/// A pile-like scene: rotated and touching rectangles (faces, some bridged into one component),
+/// a few touching the image border, seeded holes; the binary image, its distance transform and
+/// the watershed's markers.
+struct Scene {
+  cv::Mat1b binary;
+  cv::Mat1f distance;
+  cv::Mat1i markers;
+};
+
+Scene RandomScene(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> pos(-20, 300), size(15, 90), angle(0, 89), hole(0, 319);
+  Scene s;
+  s.binary = cv::Mat1b(280, 320, uint8_t{0});
+  for (int k = 0; k < 14; ++k) {
+    const cv::RotatedRect rr(cv::Point2f(pos(rng), pos(rng) * 0.85f),
+                             cv::Size2f(size(rng), size(rng)), angle(rng) < 60 ? 0 : angle(rng));
+    cv::Point2f q[4];
+    rr.points(q);
+    std::vector<cv::Point> poly(q, q + 4);
+    cv::fillConvexPoly(s.binary, poly, cv::Scalar(255));
+  }
+  for (int k = 0; k < 60; ++k) s.binary(hole(rng) % 280, hole(rng)) = 0;
+  cv::distanceTransform(s.binary, s.distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  cv::connectedComponents(s.distance > 6.0f, s.markers, 4, CV_32S);
+  return s;
+}
+
+TEST(FloodFromMarkers, EqualsOneQueueOverTheWholeImage) {
+  for (uint32_t seed = 1; seed <= 12; ++seed) {
+    Scene s = RandomScene(seed);
+    // Markers outside the mask flood it too (a source beside a component).
+    if (seed % 3 == 0) s.markers(0, 0) = 99, s.markers(140, 0) = 98;
+    const cv::Mat1i want = SerialFlood(s.markers, s.binary, s.distance);
+    EXPECT_TRUE(SameImage(FloodFromMarkers(s.markers, s.binary, s.distance), want))
+        << "seed " << seed;
+    // Flat priorities: every tie is decided by the queue order alone.
+    const cv::Mat1f flat(s.distance.size(), 1.0f);
+    EXPECT_TRUE(SameImage(FloodFromMarkers(s.markers, s.binary, flat),
+                          SerialFlood(s.markers, s.binary, flat)))
+        << "seed " << seed;
+  }
+}
+
+TEST(DescribeSegments, EqualsOneRasterScan) {
+  for (uint32_t seed = 1; seed <= 6; ++seed) {
+    Scene s = RandomScene(seed);
+    const cv::Mat1i labels = SerialFlood(s.markers, s.binary, s.distance);
+    ExpectSameSegments(DescribeSegments(labels), SerialDescribe(labels));
+    // Interleaved labels: several runs of one label in a row.
+    cv::Mat1i stripes = labels.clone();
+    for (int r = 0; r < stripes.rows; ++r)
+      for (int c = 0; c < stripes.cols; ++c)
+        if (stripes(r, c) > 0 && (c / 3 + r / 50) % 2) stripes(r, c) = 200 + (c / 40) % 3;
+    ExpectSameSegments(DescribeSegments(stripes), SerialDescribe(stripes));
+  }
+}
+
+TEST(DescribeRegion, EqualsTheEntryOfDescribeSegments) {
+  const Scene s = RandomScene(4);
+  const cv::Mat1i labels = SerialFlood(s.markers, s.binary, s.distance);
+  for (const ImageSegment& seg : DescribeSegments(labels)) {
+    std::vector<cv::Point> pts;
+    for (int r = 0; r < labels.rows; ++r)
+      for (int c = 0; c < labels.cols; ++c)
+        if (labels(r, c) == seg.label) pts.push_back({c, r});
+    ExpectSameSegments({DescribeRegion(seg.label, pts)}, {seg});
+  }
+}
+
+TEST(GrowRegions, EqualsTheSerialGrowth) {
+  for (uint32_t seed = 1; seed <= 6; ++seed) {
+    const Scene s = RandomScene(seed);
+    cv::Mat1i labels = SerialFlood(s.markers, s.binary, s.distance);
+    cv::Mat1b mask;
+    cv::dilate(s.binary, mask, cv::Mat(), cv::Point(-1, -1), 4);
+    // Shrink the regions so that they compete for the band between them.
+    cv::Mat1b inner;
+    cv::erode(s.binary, inner, cv::Mat(), cv::Point(-1, -1), 3);
+    labels.setTo(0, inner == 0);
+    for (int steps : {1, 5, 40})
+      EXPECT_TRUE(SameImage(GrowRegions(labels, mask, steps), SerialGrow(labels, mask, steps)))
+          << "seed " << seed << ", " << steps << " steps";
+  }
+}
+
+TEST(PostProcess, SegmentsDescribeTheLabels) {
+  // The post-processing builds its segments from the regions' pixels without a scan of the
+  // final image: they must be what a scan gives, for merges, splits and drops alike.
+  for (uint32_t seed = 1; seed <= 6; ++seed) {
+    const Scene s = RandomScene(seed);
+    WatershedResult ws;
+    ws.binary = s.binary;
+    ws.labels = SerialFlood(s.markers, s.binary, s.distance);
+    ws.segments = DescribeSegments(ws.labels);
+    PostProcessParams p;
+    p.min_side_m = 0.04;  // 20 px at 2 mm
+    const PostProcessResult pp = PostProcess(ws, Image(ws.labels.rows, ws.labels.cols, {}), p);
+    ExpectSameSegments(pp.segments, SerialDescribe(pp.labels));
+    EXPECT_GT(pp.segments.size(), 0u) << "seed " << seed;
+  }
 }
 
 TEST(PostProcess, EvidenceMergesAFaceSplitWithoutAnEdgeAndKeepsRealEdges) {
