@@ -159,7 +159,6 @@ void BM_NormalsPclOmp(benchmark::State& state) {
 }
 BENCHMARK(BM_NormalsPclOmp)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
-
 // The segmentation stages alone on the image of the bench scan (normals, pile frame and
 // projection computed once): the watershed, the post-processing with the groove split (the
 // postprocess stage of DetectBoxes) and the growth of the regions into the edge band (part of
@@ -167,12 +166,12 @@ BENCHMARK(BM_NormalsPclOmp)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRe
 void BM_Segmentation(benchmark::State& state) {
   const stevedore::Scan& scan = DefaultScan();
   static const auto normals = stevedore::EstimateNormalsOrganised(scan);
-  static const auto frame =
-      normals.ok() ? stevedore::FindPileFrame(scan, *normals)
-                   : stevedore::Expected<stevedore::PileFrame>(normals.status());
-  static const auto image =
-      frame.ok() ? stevedore::ProjectZNormals(scan, *normals, *frame)
-                 : stevedore::Expected<stevedore::ZNormalImage>(frame.status());
+  static const auto frame = normals.ok()
+                                ? stevedore::FindPileFrame(scan, *normals)
+                                : stevedore::Expected<stevedore::PileFrame>(normals.status());
+  static const auto image = frame.ok()
+                                ? stevedore::ProjectZNormals(scan, *normals, *frame)
+                                : stevedore::Expected<stevedore::ZNormalImage>(frame.status());
   if (!image.ok()) {
     state.SkipWithError("no image");
     return;
@@ -210,16 +209,18 @@ void BM_Segmentation(benchmark::State& state) {
       mix(m->data, m->total() * sizeof(int));
     for (const auto* segs : {&ws.segments, &std::as_const(post.segments)})
       for (const stevedore::ImageSegment& g : *segs) {
-        const double v[] = {double(g.label), double(g.area_px), double(g.bbox.x), double(g.bbox.y),
-                            double(g.bbox.width), double(g.bbox.height), g.rotated.center.x,
-                            g.rotated.center.y, g.rotated.size.width, g.rotated.size.height,
-                            g.rotated.angle, g.fill};
+        const double v[] = {double(g.label),       double(g.area_px),    double(g.bbox.x),
+                            double(g.bbox.y),      double(g.bbox.width), double(g.bbox.height),
+                            g.rotated.center.x,    g.rotated.center.y,   g.rotated.size.width,
+                            g.rotated.size.height, g.rotated.angle,      g.fill};
         mix(v, sizeof(v));
       }
     const int counts[] = {post.merged, post.dropped, post.split, post.groove_cuts};
     mix(counts, sizeof(counts));
     checksum = static_cast<double>(h >> 12);  // 52 bits: exact in a double
-    auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+    auto ms = [](auto a, auto b) {
+      return std::chrono::duration<double, std::milli>(b - a).count();
+    };
     part_ms["watershed"].push_back(ms(t0, t1));
     part_ms["postprocess"].push_back(ms(t1, t2));
     part_ms["grooves"].push_back(ms(t2, t3));

@@ -158,8 +158,7 @@ LabelStats ScanLabels(const cv::Mat1i& labels, int max_label) {
   for (const Band& band : bands)
     for (size_t l = 1; l < n; ++l) {
       st.area[l] += band.area[l], st.sx[l] += band.sx[l], st.sy[l] += band.sy[l];
-      st.extremes[l].insert(st.extremes[l].end(), band.extremes[l].begin(),
-                            band.extremes[l].end());
+      st.extremes[l].insert(st.extremes[l].end(), band.extremes[l].begin(), band.extremes[l].end());
     }
   for (size_t a = 1; a < n; ++a)
     for (size_t b = a + 1; b < n; ++b) {
@@ -471,7 +470,8 @@ bool SplitRegion(const std::vector<cv::Point>& pts, double min_gap, int band, do
 
 /// Cuts pts along slits (SplitRegion), recursively (an L of three cartons takes two cuts):
 /// the parts, the first of them where the region's label stays.
-std::vector<std::vector<cv::Point>> SplitAlongSlits(std::vector<cv::Point> pts, double pixel_m,
+std::vector<std::vector<cv::Point>> SplitAlongSlits(std::vector<cv::Point> pts,
+                                                    double pixel_m,
                                                     const PostProcessParams& params) {
   std::vector<std::vector<cv::Point>> parts;
   if (params.split_min_gap >= 1) {
@@ -623,8 +623,7 @@ PostProcessResult Evidence(const WatershedResult& ws,
     }
   }
   next = 1;
-  for (size_t l = 1; l < final_of.size(); ++l)
-    final_of[l] = final_of[l] == 0 ? 0 : next++;
+  for (size_t l = 1; l < final_of.size(); ++l) final_of[l] = final_of[l] == 0 ? 0 : next++;
   for (const ImageSegment* s : by_label) {
     const int f = final_of[static_cast<size_t>(s->label)];
     if (f == 0) continue;

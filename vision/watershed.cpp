@@ -42,8 +42,12 @@ struct Run {
 /// beside it and their neighbours) without bounds checks. Hierarchical queue: highest priority
 /// first, FIFO within a level, as FIFO lists threaded through the window. Writes only the
 /// component's pixels.
-void FloodComponent(const std::vector<Run>& runs, const cv::Rect& box, const cv::Mat1b& mask,
-                    const cv::Mat1f& priority, int levels, cv::Mat1i& labels) {
+void FloodComponent(const std::vector<Run>& runs,
+                    const cv::Rect& box,
+                    const cv::Mat1b& mask,
+                    const cv::Mat1f& priority,
+                    int levels,
+                    cv::Mat1i& labels) {
   const int rows = labels.rows, cols = labels.cols;
   constexpr int kPad = 2;
   const int x0 = box.x - kPad, y0 = box.y - kPad;
@@ -168,7 +172,8 @@ cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers,
       ++above;
     for (size_t j = above; j < k && runs[j].row == runs[k].row - 1 && runs[j].c0 < runs[k].c1;
          ++j) {
-      const int a = FindRoot(parent, static_cast<int>(j)), b = FindRoot(parent, static_cast<int>(k));
+      const int a = FindRoot(parent, static_cast<int>(j)),
+                b = FindRoot(parent, static_cast<int>(k));
       if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
     }
   }
@@ -191,7 +196,8 @@ cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers,
   }
   std::vector<size_t> order(comp_runs.size());  // largest first: the last task is a small one
   std::iota(order.begin(), order.end(), size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return area[a] > area[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return area[a] > area[b]; });
   ParallelTasks(order.size(), 0, [&](size_t t) {
     const size_t c = order[t];
     FloodComponent(comp_runs[c], boxes[c], mask, priority, levels, labels);
