@@ -97,9 +97,19 @@ std::vector<uint32_t> PointsNearFace(const ZNormalImage& image,
           out.push_back(image.pixel_points[k]);
       }
   }
-  // The slabs' rectangles overlap at the top corners: each point once.
-  std::sort(out.begin(), out.end());
-  out.erase(std::unique(out.begin(), out.end()), out.end());
+  // The slabs' rectangles overlap at the top corners: each point once, in index order (what
+  // sort + unique gave), through a bitmap over the indices' span instead of a sort.
+  if (out.empty()) return out;
+  const auto [lo_it, hi_it] = std::minmax_element(out.begin(), out.end());
+  const uint32_t lo = *lo_it;
+  std::vector<uint64_t> bits((static_cast<size_t>(*hi_it - lo) >> 6) + 1, 0);
+  for (uint32_t i : out) bits[(i - lo) >> 6] |= uint64_t{1} << ((i - lo) & 63);
+  out.clear();
+  for (size_t w = 0; w < bits.size(); ++w)
+    for (uint64_t word = bits[w]; word; word &= word - 1) {
+      const size_t bit = static_cast<size_t>(__builtin_ctzll(word));
+      out.push_back(lo + static_cast<uint32_t>(w * 64 + bit));
+    }
   return out;
 }
 
@@ -202,23 +212,40 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     det.regions = GrowRegions(det.post.labels, mask, steps);
   }
   const cv::Mat1i& labels = det.regions;
-  const int cols = labels.cols;
   int max_label = 0;
   for (const auto& s : det.post.segments) max_label = std::max(max_label, s.label);
+  // Members per label in point order: contiguous chunks of the scan, one per thread, each
+  // collecting its own lists, appended in chunk order (the same lists as one serial pass).
   std::vector<std::vector<uint32_t>> members(static_cast<size_t>(max_label) + 1);
-  for (size_t i = 0; i < scan.size(); ++i) {
-    const int p = det.image.point_pixel[i];
-    if (p < 0 || !det.image.point_front[i]) continue;
-    const int l = labels(p / cols, p % cols);
-    if (l > 0) members[static_cast<size_t>(l)].push_back(static_cast<uint32_t>(i));
+  {
+    const cv::Mat1i dense = labels.isContinuous() ? labels : labels.clone();
+    const int* label_of_pixel = dense.ptr<int>(0);
+    const size_t chunks = static_cast<size_t>(ResolveThreads(params.refine.threads));
+    const size_t num_labels = members.size();
+    std::vector<std::vector<std::vector<uint32_t>>> part(chunks);
+    ParallelTasks(chunks, params.refine.threads, [&](size_t c) {
+      auto& mine = c == 0 ? members : part[c];
+      mine.resize(num_labels);
+      const size_t b = scan.size() * c / chunks, e = scan.size() * (c + 1) / chunks;
+      for (size_t i = b; i < e; ++i) {
+        const int p = det.image.point_pixel[i];
+        if (p < 0 || !det.image.point_front[i]) continue;
+        const int l = label_of_pixel[p];
+        if (l > 0) mine[static_cast<size_t>(l)].push_back(static_cast<uint32_t>(i));
+      }
+    });
+    for (size_t c = 1; c < chunks; ++c)
+      for (size_t l = 0; l < num_labels; ++l)
+        members[l].insert(members[l].end(), part[c][l].begin(), part[c][l].end());
   }
   const Eigen::Matrix3d R_sp = det.frame.T_sensor_pile.linear();
   const Eigen::Vector3d pile_x = R_sp.col(0), pile_y = R_sp.col(1), pile_n = R_sp.col(2);
   const BoxGeometryParams& g = params.geometry;
   // Per segment, on refine.threads cores like the refinement (one task a segment; the results
-  // are assembled in segment order, so they do not depend on the thread count): the box or why it was rejected, and for an
-  // accepted box all its points (rounded edges and veil included: the robust plane and the
-  // rectangle band deal with them) and its PCA plane, the start of the refinement.
+  // are assembled in segment order, so they do not depend on the thread count): the box or why
+  // it was rejected, and for an accepted box all its points (rounded edges and veil included:
+  // the robust plane and the rectangle band deal with them) and its PCA plane, the start of the
+  // refinement.
   struct Candidate {
     bool accepted = false;
     DetectedBox box;
@@ -227,7 +254,17 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     Plane start;
   };
   std::vector<Candidate> candidates(det.post.segments.size());
-  ParallelTasks(candidates.size(), params.refine.threads, [&](size_t k) {
+  // Biggest segments first: the last task handed out is then a small one, not a 20k-point face
+  // that leaves the other core idle.
+  std::vector<size_t> by_size(candidates.size());
+  for (size_t k = 0; k < by_size.size(); ++k) by_size[k] = k;
+  auto segment_points = [&](size_t k) {
+    return members[static_cast<size_t>(det.post.segments[k].label)].size();
+  };
+  std::stable_sort(by_size.begin(), by_size.end(),
+                   [&](size_t a, size_t b) { return segment_points(a) > segment_points(b); });
+  ParallelTasks(candidates.size(), params.refine.threads, [&](size_t task) {
+    const size_t k = by_size[task];
     const ImageSegment& seg = det.post.segments[k];
     Candidate& cand = candidates[k];
     const auto& idx = members[static_cast<size_t>(seg.label)];
@@ -239,20 +276,23 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
                    std::to_string(g.min_points) + ")";
       return;
     }
-    std::vector<Eigen::Vector3d> pts;
-    pts.reserve(idx.size());
-    for (uint32_t i : idx) pts.push_back((*scan.points)[i].getVector3fMap().cast<double>());
-    if (params.refine.enabled) cand.all_pts = pts;
-    // Plane by PCA, then again without the points beyond 3 sigma (rounded edges, veil).
+    std::vector<Eigen::Vector3d> all;
+    all.reserve(idx.size());
+    for (uint32_t i : idx) all.push_back((*scan.points)[i].getVector3fMap().cast<double>());
+    // Plane by PCA, then again without the points beyond 3 sigma (rounded edges, veil); `pts`
+    // are the points of the last fit.
     double rmse = 0;
-    auto plane = FitPlane(pts, &rmse);
+    auto plane = FitPlane(all, &rmse);
+    std::vector<Eigen::Vector3d> inliers;
+    const std::vector<Eigen::Vector3d>* fit_pts = &all;
     if (plane) {
-      std::vector<Eigen::Vector3d> inliers;
+      inliers.reserve(all.size());
       const double cut = 3 * std::max(rmse, 0.001);
-      for (const auto& p : pts)
+      for (const auto& p : all)
         if (std::abs(plane->Distance(p)) < cut) inliers.push_back(p);
-      if (inliers.size() >= 3) plane = FitPlane(inliers, &rmse), pts.swap(inliers);
+      if (inliers.size() >= 3) plane = FitPlane(inliers, &rmse), fit_pts = &inliers;
     }
+    const std::vector<Eigen::Vector3d>& pts = *fit_pts;
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     for (const auto& p : pts) centroid += p;
     centroid /= static_cast<double>(pts.size());
@@ -322,8 +362,10 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     box.first_width = box.width;
     box.first_height = box.height;
     box.quaternion_wxyz = QuaternionWxyzFromRotation(R_sb);
+    if (params.refine.enabled) cand.all_pts = std::move(all);  // pts no longer used
     cand.start = *plane;
-    if (cand.start.normal.dot(n) < 0) cand.start.normal = -cand.start.normal, cand.start.d = -cand.start.d;
+    if (cand.start.normal.dot(n) < 0)
+      cand.start.normal = -cand.start.normal, cand.start.d = -cand.start.d;
     cand.accepted = true;
   });
   std::vector<std::vector<Eigen::Vector3d>> box_points;
@@ -345,15 +387,23 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     const PoseRefineParams& rp = params.refine;
     std::vector<FaceRefineResult> refined(det.boxes.size());
     std::vector<DepthResult> depths(det.boxes.size());
+    // Biggest faces first, as the candidates above.
+    std::vector<size_t> order(det.boxes.size());
+    for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+      return box_points[a].size() > box_points[b].size();
+    });
     if (rp.enabled)
-      ParallelTasks(det.boxes.size(), rp.threads, [&](size_t k) {
+      ParallelTasks(det.boxes.size(), rp.threads, [&](size_t task) {
+        const size_t k = order[task];
         refined[k] = RefineFace(box_points[k], box_planes[k], det.frame.T_sensor_pile, rp);
       });
     det.timing_ms["refine"] = MsSince(t_refine);
     // Depth from a visible top or side face (issue 4), its own stage.
     const auto t_depth = std::chrono::steady_clock::now();
     if (rp.enabled && params.depth.enabled)
-      ParallelTasks(det.boxes.size(), rp.threads, [&](size_t k) {
+      ParallelTasks(det.boxes.size(), rp.threads, [&](size_t task) {
+        const size_t k = order[task];
         if (refined[k].status.ok())
           depths[k] = MeasureDepth(scan, &det.normals,
                                    PointsNearFace(det.image, refined[k], params.depth),

@@ -24,6 +24,14 @@ double Quantile(std::vector<double> v, double q) {
   return v[i];
 }
 
+/// One candidate point, converted once for the three sides and their two traces each: the
+/// point, its viewpoint, the unit ray from that viewpoint and its measured range.
+struct CandidatePoint {
+  Eigen::Vector3d p, vp, ray = Eigen::Vector3d::Zero();  // ray: zero for a zero range
+  double range = 0;
+  uint32_t index = 0;
+};
+
 /// One side of the front face: the adjacent face's outward axis, the edge's offset from the
 /// centre along it, and the axis along the edge with its half length.
 struct Side {
@@ -34,7 +42,7 @@ struct Side {
 
 FaceDepth MeasureFace(const Scan& scan,
                       const Normals* normals,
-                      const std::vector<uint32_t>& candidates,
+                      const std::vector<CandidatePoint>& candidates,
                       const FaceRefineResult& front,
                       const Side& side,
                       const DepthParams& params) {
@@ -55,8 +63,8 @@ FaceDepth MeasureFace(const Scan& scan,
   {
     const Plane ideal{side.axis, -side.axis.dot(c + side.edge * side.axis)};
     bool seen = false;
-    for (uint32_t i : candidates)
-      if (ideal.Distance(ViewpointOf(scan, i).cast<double>()) > 0) {
+    for (const CandidatePoint& cp : candidates)
+      if (ideal.Distance(cp.vp) > 0) {
         seen = true;
         break;
       }
@@ -69,8 +77,9 @@ FaceDepth MeasureFace(const Scan& scan,
   // 1. Slab along the edge, normals along the outward axis.
   std::vector<uint32_t> slab;
   std::vector<Eigen::Vector3d> pts;
-  for (uint32_t i : candidates) {
-    const Eigen::Vector3d p = point(i);
+  for (const CandidatePoint& cp : candidates) {
+    const uint32_t i = cp.index;
+    const Eigen::Vector3d& p = cp.p;
     const Eigen::Vector3d rel = p - c;
     const double t = rel.dot(inward);
     if (t < 0.003 || t > params.max_depth_m) continue;
@@ -142,12 +151,11 @@ FaceDepth MeasureFace(const Scan& scan,
   // max_gap_m of depth. False when no face starts at the front face's edge.
   auto trace = [&](const Plane& pl) {
     rays.clear();
-    for (uint32_t i : candidates) {
-      const Eigen::Vector3d vp = ViewpointOf(scan, i).cast<double>();
-      const Eigen::Vector3d dir = point(i) - vp;
-      const double range = dir.norm();
+    for (const CandidatePoint& cp : candidates) {
+      const Eigen::Vector3d& vp = cp.vp;
+      const double range = cp.range;
       if (!(range > 0)) continue;
-      const Eigen::Vector3d ray = dir / range;
+      const Eigen::Vector3d& ray = cp.ray;
       const double denom = pl.normal.dot(ray);
       if (std::abs(denom) < 1e-3) continue;
       const double s = -(pl.normal.dot(vp) + pl.d) / denom;
@@ -161,7 +169,7 @@ FaceDepth MeasureFace(const Scan& scan,
                       excess > params.ray_tolerance_m    ? kHole
                       : excess < -params.ray_tolerance_m ? kOccluded
                                                          : kOn,
-                      i});
+                      cp.index});
     }
     std::sort(rays.begin(), rays.end(), [](const Ray& x, const Ray& y) { return x.t < y.t; });
     first = 0;
@@ -329,9 +337,19 @@ DepthResult MeasureDepth(const Scan& scan,
       {"top", front.y_axis, front.x_axis, 0.5 * front.height, 0.5 * front.width},
       {"left", -front.x_axis, front.y_axis, 0.5 * front.width, 0.5 * front.height},
       {"right", front.x_axis, front.y_axis, 0.5 * front.width, 0.5 * front.height}};
+  std::vector<CandidatePoint> points(valid.size());
+  for (size_t k = 0; k < valid.size(); ++k) {
+    CandidatePoint& cp = points[k];
+    cp.index = valid[k];
+    cp.p = (*scan.points)[cp.index].getVector3fMap().cast<double>();
+    cp.vp = ViewpointOf(scan, cp.index).cast<double>();
+    const Eigen::Vector3d dir = cp.p - cp.vp;
+    cp.range = dir.norm();
+    if (cp.range > 0) cp.ray = dir / cp.range;
+  }
   const FaceDepth* best = nullptr;
   for (const Side& side : sides) {
-    r.faces.push_back(MeasureFace(scan, normals, valid, front, side, params));
+    r.faces.push_back(MeasureFace(scan, normals, points, front, side, params));
     const FaceDepth& f = r.faces.back();
     if (!f.status.ok()) continue;
     if (!std::isfinite(r.depth_min_m) || f.extent_m > r.depth_min_m) r.depth_min_m = f.extent_m;

@@ -57,10 +57,16 @@ Eigen::Vector4d Extents(const std::vector<Vec2>& p,
     const size_t n = s.size();
     const size_t i_lo = static_cast<size_t>(std::floor(trim * static_cast<double>(n - 1)));
     const size_t i_hi = n - 1 - i_lo;
-    std::nth_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(i_lo), s.end());
-    const double lo = s[i_lo];
-    std::nth_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(i_hi), s.end());
-    const double hi = s[i_hi];
+    double lo, hi;
+    if (i_lo == 0) {  // fewer than 1 / trim points (the orientation sweep): min and max
+      const auto [mn, mx] = std::minmax_element(s.begin(), s.end());
+      lo = *mn, hi = *mx;
+    } else {
+      std::nth_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(i_lo), s.end());
+      lo = s[i_lo];
+      std::nth_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(i_hi), s.end());
+      hi = s[i_hi];
+    }
     const double widen = (hi - lo) * trim / (1.0 - 2.0 * trim);
     return {lo - widen, hi + widen};
   };

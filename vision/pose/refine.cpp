@@ -181,10 +181,10 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
   const double spread = params.rect_band_sigmas * 1.4826 * (abs_dist.empty() ? 0.0 : *mid_abs);
   const double behind = std::max(params.rect_behind_m, spread);
   const double front = std::max(params.rect_front_m, spread);
-  std::vector<Eigen::Vector3d> band;
+  std::vector<uint32_t> band;  // indices into points
   band.reserve(points.size());
   for (size_t i = 0; i < points.size(); ++i)
-    if (dist[i] >= -behind && dist[i] <= front) band.push_back(points[i]);
+    if (dist[i] >= -behind && dist[i] <= front) band.push_back(static_cast<uint32_t>(i));
   r.rmse_m = r.inlier_count > 0 ? std::sqrt(sum_sq / r.inlier_count) : 0.0;
   r.rect_points = static_cast<int>(band.size());
 
@@ -195,7 +195,7 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
                               static_cast<size_t>(params.rect_fit_points));
   std::vector<Eigen::Vector3d> rect_sub;
   rect_sub.reserve(band.size() / rect_stride + 1);
-  for (size_t i = 0; i < band.size(); i += rect_stride) rect_sub.push_back(band[i]);
+  for (size_t i = 0; i < band.size(); i += rect_stride) rect_sub.push_back(points[band[i]]);
   RectangleFitParams rp;
   rp.up = pile_y;
   rp.x_reference = pile_x;
@@ -215,7 +215,7 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
   // a dense face edge does not), over every band point.
   std::vector<double> su(band.size()), sv(band.size());
   for (size_t i = 0; i < band.size(); ++i) {
-    const Eigen::Vector3d t = band[i] - rect.center;
+    const Eigen::Vector3d t = points[band[i]] - rect.center;
     su[i] = t.dot(r.x_axis);
     sv[i] = t.dot(r.y_axis);
   }
