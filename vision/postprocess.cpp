@@ -138,13 +138,7 @@ LabelStats ScanLabels(const cv::Mat1i& labels, int max_label) {
             if (valid(below[x]) && below[x] != v) touch(v, below[x]);
         const size_t l = static_cast<size_t>(v);
         std::vector<cv::Point>& ex = band.extremes[l];
-        if (band.area[l] > 0 && ex.back().y == r) {  // a further run of v in this row
-          if (ex.size() >= 2 && ex[ex.size() - 2].y == r) ex.pop_back();
-          ex.push_back({e - 1, r});
-        } else {
-          ex.push_back({c, r});
-          if (e - 1 != c) ex.push_back({e - 1, r});
-        }
+        AddRunToRowExtremes(ex, band.area[l] > 0, c, e, r);
         const int len = e - c;
         band.area[l] += len;
         band.sx[l] += 0.5 * static_cast<double>(len) * (c + e - 1);  // c + ... + e - 1, exact

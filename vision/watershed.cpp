@@ -313,13 +313,7 @@ std::vector<ImageSegment> DescribeSegments(const cv::Mat1i& labels) {
         const size_t l = static_cast<size_t>(v);
         if (l >= band.area.size()) band.area.resize(l + 1, 0), band.extremes.resize(l + 1);
         std::vector<cv::Point>& ex = band.extremes[l];
-        if (band.area[l] > 0 && ex.back().y == r) {  // a further run of v in this row
-          if (ex.size() >= 2 && ex[ex.size() - 2].y == r) ex.pop_back();
-          ex.push_back({e - 1, r});
-        } else {
-          ex.push_back({c, r});
-          if (e - 1 != c) ex.push_back({e - 1, r});
-        }
+        AddRunToRowExtremes(ex, band.area[l] > 0, c, e, r);
         band.area[l] += e - c;
         c = e;
       }

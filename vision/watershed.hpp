@@ -57,6 +57,20 @@ std::vector<ImageSegment> DescribeSegments(const cv::Mat1i& labels);
 /// order (as a raster scan collects them).
 ImageSegment DescribeRegion(int label, const std::vector<cv::Point>& pts);
 
+/// Adds the run of pixels [c, e) of row r to a region's row extremes (per row its leftmost and
+/// rightmost pixel, rows in scan order, as DescribeRegion takes them); `has_pixels`: the region
+/// already has pixels (a further run in the same row then moves that row's right end).
+inline void AddRunToRowExtremes(std::vector<cv::Point>& ex, bool has_pixels, int c, int e,
+                                int r) {
+  if (has_pixels && ex.back().y == r) {
+    if (ex.size() >= 2 && ex[ex.size() - 2].y == r) ex.pop_back();
+    ex.push_back({e - 1, r});
+  } else {
+    ex.push_back({c, r});
+    if (e - 1 != c) ex.push_back({e - 1, r});
+  }
+}
+
 /// Flooding from markers over `mask` in order of decreasing `priority` (a marker-controlled
 /// watershed without lines); pixels outside the mask stay 0.
 cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers,
