@@ -611,6 +611,9 @@ TEST_F(ServiceTest, CancelledRequestFreesItsWork) {
   auto stub = daemon_->Stub();
   v1::ServiceStatus before;
   ASSERT_TRUE(Status(*stub, before).ok());
+  // The request is made before the worker is occupied: simulating it while the trigger runs
+  // let the trigger finish first on a fresh CI machine (the detect then ran, completed 2).
+  v1::DetectRequest req = InlineRequest(SimScan("standard", 3, 300));
   auto busy = std::async(std::launch::async, [&] {
     auto s2 = daemon_->Stub();
     grpc::ClientContext ctx;
@@ -625,7 +628,6 @@ TEST_F(ServiceTest, CancelledRequestFreesItsWork) {
   }
   grpc::ClientContext ctx;
   v1::DetectResult r;
-  v1::DetectRequest req = InlineRequest(SimScan("standard", 3, 300));
   auto call = std::async(std::launch::async, [&] { return stub->Detect(&ctx, req, &r); });
   for (int i = 0; i < 500; ++i) {
     v1::ServiceStatus st;
