@@ -32,7 +32,7 @@ struct Moments {
     xx += x * x, xy += x * y, xz += x * z, yy += y * y, yz += y * z, zz += z * z;
   }
   /// Add() if `in`, else adds zeros (x, y, z may then be NaN): the organised stencil's
-  /// point-by-point path, the same arithmetic as its side-by-side one (LaneMoments).
+  /// point-by-point path, the same arithmetic as its side-by-side one (Sum4).
   void AddMasked(bool in, float x, float y, float z) {
     const float w = in ? 1.0f : 0.0f;
     x = in ? x : 0.0f, y = in ? y : 0.0f, z = in ? z : 0.0f;
@@ -384,6 +384,15 @@ void Orient(Eigen::Vector3f& n, const Eigen::Vector3f& p, const Eigen::Vector3f&
   if (n.dot(viewpoint - p) < 0) n = -n;
 }
 
+/// Stores the fit of point i at grid cell p, oriented towards its viewpoint (both organised
+/// paths).
+void StoreFit(Normals& out, const Scan& scan, size_t i, const Cell& p, Eigen::Vector3f n,
+              float curvature) {
+  Orient(n, Eigen::Vector3f(p.x, p.y, p.z), ViewpointOf(scan, i));
+  out.normal[i] = n;
+  out.curvature[i] = curvature;
+}
+
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -504,10 +513,7 @@ Expected<Normals> EstimateNormalsOrganisedPointwise(const Scan& scan, const Norm
       Eigen::Vector3f n;
       float curv;
       if (!m.Fit(n, curv)) continue;
-      const size_t i = static_cast<size_t>(r) * g.cols + c;
-      Orient(n, Eigen::Vector3f(p.x, p.y, p.z), ViewpointOf(scan, i));
-      out.normal[i] = n;
-      out.curvature[i] = curv;
+      StoreFit(out, scan, static_cast<size_t>(r) * g.cols + c, p, n, curv);
       ++estimated;
     }
     return estimated;
@@ -570,10 +576,7 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
         Eigen::Vector3f n(f.nx[l], f.ny[l], f.nz[l]);
         float curv = f.curvature[l];
         if (!f.ok[l] && !m.Lane(l).Fit(n, curv)) continue;
-        const size_t i = static_cast<size_t>(r) * g.cols + (c0 + l);
-        Orient(n, Eigen::Vector3f(p[l].x, p[l].y, p[l].z), ViewpointOf(scan, i));
-        out.normal[i] = n;
-        out.curvature[i] = curv;
+        StoreFit(out, scan, static_cast<size_t>(r) * g.cols + (c0 + l), p[l], n, curv);
         ++estimated;
       }
     }
@@ -582,6 +585,7 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
   out.elapsed_ms = MsSince(t0);
   return out;
 }
+
 GridWindow RadiusWindow(
     const Scan& scan, const std::vector<uint8_t>& valid, size_t i, double radius_m, int max_half) {
   const int rows = scan.rows(), cols = scan.cols();

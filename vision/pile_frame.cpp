@@ -101,7 +101,7 @@ Expected<PileFrame> FindPileFrame(const Scan& scan,
   // the most inliers wins, as in one loop.
   std::uniform_int_distribution<size_t> pick(0, sample.size() - 1);
   struct Trial {
-    size_t a, b, c;
+    uint32_t a, b, c;
   };
   std::vector<Trial> trials(static_cast<size_t>(params.ransac_iterations));
   for (Trial& tr : trials) {
@@ -114,11 +114,10 @@ Expected<PileFrame> FindPileFrame(const Scan& scan,
   for (uint32_t i : sample) sample_points.push_back(point(i)), sample_normals.push_back(normal(i));
   std::vector<size_t> counts(trials.size(), 0);
   std::vector<Plane> planes(trials.size());
-  ParallelBlocks(trials.size(), 0, [&](size_t t0_, size_t t1_) {
-    for (size_t it = t0_; it < t1_; ++it) {
-      const Eigen::Vector3d a = point(static_cast<uint32_t>(trials[it].a)),
-                            b = point(static_cast<uint32_t>(trials[it].b)),
-                            c = point(static_cast<uint32_t>(trials[it].c));
+  ParallelBlocks(trials.size(), 0, [&](size_t lo, size_t hi) {
+    for (size_t it = lo; it < hi; ++it) {
+      const Eigen::Vector3d a = point(trials[it].a), b = point(trials[it].b),
+                            c = point(trials[it].c);
       Eigen::Vector3d n = (b - a).cross(c - a);
       if (n.norm() < 1e-9) continue;
       n.normalize();
