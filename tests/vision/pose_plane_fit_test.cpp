@@ -1,6 +1,9 @@
+#include <ceres/ceres.h>
+#include <ceres/manifold.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "tests/vision/pose_test_faces.hpp"
 #include "vision/pose/plane_fit.hpp"
@@ -151,6 +154,82 @@ TEST(PlaneFitTest, LeastSquaresMatchesPca) {
   EXPECT_LT(std::abs(r.plane.Distance(face.center) -
                      pca->Distance(face.center) * r.plane.normal.dot(pca->normal)),
             1e-6);
+}
+
+// FitPlaneRobust puts all distances in one residual block as sign(r) sqrt(rho(r^2)). Its cost
+// must be the textbook robust cost, one block per point with Ceres's loss attached, and its
+// minimiser that cost's minimiser: the reference problem here is that textbook form.
+struct PointDistance {
+  explicit PointDistance(const Eigen::Vector3d& p) : p(p) {}
+  template <typename T>
+  bool operator()(const T* n, const T* d, T* r) const {
+    r[0] = n[0] * T(p.x()) + n[1] * T(p.y()) + n[2] * T(p.z()) + d[0];
+    return true;
+  }
+  Eigen::Vector3d p;
+};
+
+double ReferenceCost(const std::vector<Eigen::Vector3d>& points, PlaneLoss loss, double scale,
+                     Plane* plane, bool solve) {
+  ceres::Problem problem;
+  for (const auto& p : points) {
+    ceres::LossFunction* rho = nullptr;
+    if (loss == PlaneLoss::kHuber) rho = new ceres::HuberLoss(scale);
+    if (loss == PlaneLoss::kCauchy) rho = new ceres::CauchyLoss(scale);
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<PointDistance, 1, 3, 1>(new PointDistance(p)), rho,
+        plane->normal.data(), &plane->d);
+  }
+  problem.SetManifold(plane->normal.data(), new ceres::SphereManifold<3>());
+  if (solve) {
+    ceres::Solver::Options options;
+    options.linear_solver_type = ceres::DENSE_QR;
+    options.max_num_iterations = 500;
+    options.function_tolerance = 1e-15;
+    options.gradient_tolerance = 1e-15;
+    options.parameter_tolerance = 1e-15;
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+  }
+  double cost = 0;
+  problem.Evaluate(ceres::Problem::EvaluateOptions{}, &cost, nullptr, nullptr, nullptr);
+  return cost;
+}
+
+TEST(PlaneFitTest, OneBlockSolveHasTheCostAndMinimiserOfOneBlockPerPoint) {
+  const auto face = MakeFace(Spec(0.2, 0.03, 6));
+  for (PlaneLoss loss : {PlaneLoss::kNone, PlaneLoss::kHuber, PlaneLoss::kCauchy}) {
+    SCOPED_TRACE(PlaneLossName(loss));
+    PlaneFitParams p;
+    p.loss = loss;
+    p.graduated = false;
+    p.max_iterations = 500;
+    p.function_tolerance = 1e-15;
+    // Start both from the truth tilted by ~3 deg and shifted 5 mm: inside the basin, not at the
+    // answer.
+    Plane start = face.plane();
+    start.normal = (start.normal + 0.05 * face.x_axis).normalized();
+    start.d -= 0.005;
+    const PlaneFitResult r = FitPlaneRobust(face.points, p, &start);
+    ASSERT_TRUE(r.status.ok()) << r.status.ToString();
+
+    // The cost FitPlaneRobust reports is the per-point robust cost at its plane ...
+    Plane at = r.plane;
+    EXPECT_NEAR(ReferenceCost(face.points, loss, p.loss_scale_m, &at, false), r.final_cost,
+                1e-12 * r.final_cost);
+    // ... and its plane is where the per-point problem ends up.
+    Plane ref = start;
+    const double ref_cost = ReferenceCost(face.points, loss, p.loss_scale_m, &ref, true);
+    EXPECT_NEAR(r.final_cost, ref_cost, 1e-9 * ref_cost);
+    EXPECT_GT(r.plane.normal.dot(ref.normal), std::cos(1e-6));
+    EXPECT_NEAR(r.plane.Distance(face.center), ref.Distance(face.center), 1e-8);
+    // And the loss mattered: the least-squares plane is elsewhere.
+    if (loss == PlaneLoss::kCauchy) {
+      Plane ls = start;
+      ReferenceCost(face.points, PlaneLoss::kNone, p.loss_scale_m, &ls, true);
+      EXPECT_GT(std::abs(ls.Distance(face.center) - r.plane.Distance(face.center)), 1e-4);
+    }
+  }
 }
 
 }  // namespace

@@ -11,29 +11,55 @@ namespace stevedore {
 
 namespace {
 
-/// r = n . (p - c) + d_c for one point p, with the centroid c subtracted beforehand (better
-/// conditioning: d_c is the distance of the plane from the centroid, not from the origin).
-class PointPlaneDistance final : public ceres::SizedCostFunction<1, 3, 1> {
+/// All the point-to-plane distances of one solve in one Ceres residual block, each through the
+/// robust loss: residual i is sign(r_i) sqrt(rho(r_i^2)) with r_i = n . q_i + d_c (q_i = p_i - c,
+/// the centroid subtracted beforehand: better conditioning, d_c is the plane's distance from the
+/// centroid). Half the sum of their squares is half the sum of rho(r_i^2): exactly the cost of
+/// one block per point with the loss attached, so the minimiser is the same; but Ceres keeps one
+/// block (one evaluation call, one Jacobian block) instead of hundreds, which was ~20 % of a
+/// whole detection in the profile. The loss is Ceres's own (HuberLoss, CauchyLoss), swapped per
+/// solve of the graduated scheme; null means least squares.
+class PlaneDistances final : public ceres::CostFunction {
  public:
-  explicit PointPlaneDistance(const Eigen::Vector3d& q) : q_(q) {}
+  /// Every `stride`-th of `q` (which must outlive this).
+  PlaneDistances(const std::vector<Eigen::Vector3d>& q, size_t stride) : q_(q), stride_(stride) {
+    set_num_residuals(static_cast<int>((q.size() + stride - 1) / stride));
+    mutable_parameter_block_sizes()->push_back(3);
+    mutable_parameter_block_sizes()->push_back(1);
+  }
+  void set_loss(const ceres::LossFunction* loss) { loss_ = loss; }
+
   bool Evaluate(double const* const* parameters,
                 double* residuals,
                 double** jacobians) const override {
-    const double* n = parameters[0];
-    residuals[0] = n[0] * q_(0) + n[1] * q_(1) + n[2] * q_(2) + parameters[1][0];
-    if (jacobians) {
-      if (jacobians[0]) {
-        jacobians[0][0] = q_(0);
-        jacobians[0][1] = q_(1);
-        jacobians[0][2] = q_(2);
+    const Eigen::Vector3d n(parameters[0][0], parameters[0][1], parameters[0][2]);
+    const double d = parameters[1][0];
+    double* jn = jacobians ? jacobians[0] : nullptr;
+    double* jd = jacobians ? jacobians[1] : nullptr;
+    int k = 0;
+    for (size_t i = 0; i < q_.size(); i += stride_, ++k) {
+      const Eigen::Vector3d& q = q_[i];
+      const double r = n.dot(q) + d;
+      double res = r, slope = 1.0;  // residual and d residual / d r
+      if (loss_) {
+        double rho[3];
+        loss_->Evaluate(r * r, rho);
+        const double root = std::sqrt(rho[0]);
+        res = std::copysign(root, r);
+        // d/dr sqrt(rho(r^2)) = rho'(r^2) |r| / sqrt(rho(r^2)); -> rho'(0) = 1 as r -> 0.
+        slope = root > 0 ? rho[1] * std::abs(r) / root : 1.0;
       }
-      if (jacobians[1]) jacobians[1][0] = 1.0;
+      residuals[k] = res;
+      if (jn) jn[3 * k] = slope * q.x(), jn[3 * k + 1] = slope * q.y(), jn[3 * k + 2] = slope * q.z();
+      if (jd) jd[k] = slope;
     }
     return true;
   }
 
  private:
-  Eigen::Vector3d q_;
+  const std::vector<Eigen::Vector3d>& q_;
+  size_t stride_;
+  const ceres::LossFunction* loss_ = nullptr;
 };
 
 std::unique_ptr<ceres::LossFunction> MakeLoss(PlaneLoss loss, double scale) {
@@ -153,9 +179,8 @@ PlaneFitResult FitPlaneRobust(const std::vector<Eigen::Vector3d>& points,
     scales.push_back(params.loss_scale_m);
   }
 
-  std::vector<std::unique_ptr<PointPlaneDistance>> costs;
-  costs.reserve(points.size());
-  for (const auto& p : points) costs.push_back(std::make_unique<PointPlaneDistance>(p - centroid));
+  std::vector<Eigen::Vector3d> centred(points.size());
+  for (size_t i = 0; i < points.size(); ++i) centred[i] = points[i] - centroid;
 
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // 4 parameters: J^T J is 4 x 4
@@ -167,35 +192,33 @@ PlaneFitResult FitPlaneRobust(const std::vector<Eigen::Vector3d>& points,
 
   // Two problems: the wide-scale solves of the graduated scheme only need to find the basin,
   // so they run on an evenly strided subset of coarse_points; the last solve (loss_scale_m)
-  // runs on all points. LossFunctionWrapper lets each solve swap in its scale; it is declared
-  // before the problems, which hold pointers to it (not owned).
-  ceres::LossFunctionWrapper loss(MakeLoss(params.loss, scales[0]).release(),
-                                  ceres::TAKE_OWNERSHIP);
+  // runs on all points. The cost functions are declared before the problems, which hold
+  // pointers to them (not owned).
+  const size_t coarse_stride =
+      params.coarse_points > 0
+          ? std::max<size_t>(1, points.size() / static_cast<size_t>(params.coarse_points))
+          : 1;
+  PlaneDistances fine_cost(centred, 1), coarse_cost(centred, coarse_stride);
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  auto make_problem = [&](size_t stride) {
+  auto make_problem = [&](PlaneDistances* cost) {
     auto problem = std::make_unique<ceres::Problem>(problem_options);
-    for (size_t i = 0; i < costs.size(); i += stride)
-      problem->AddResidualBlock(costs[i].get(), &loss, n.data(), &d_c);
+    problem->AddResidualBlock(cost, nullptr, n.data(), &d_c);
     problem->SetManifold(n.data(), new ceres::SphereManifold<3>());
     return problem;
   };
-  const size_t coarse_stride =
-      params.coarse_points > 0
-          ? std::max<size_t>(1, costs.size() / static_cast<size_t>(params.coarse_points))
-          : 1;
-  std::unique_ptr<ceres::Problem> coarse;
-  if (scales.size() > 1) coarse = make_problem(coarse_stride);
-  const std::unique_ptr<ceres::Problem> fine =
-      coarse_stride == 1 && coarse ? std::move(coarse) : make_problem(1);
-  ceres::Problem* coarse_problem = coarse ? coarse.get() : fine.get();
+  const bool separate_coarse = scales.size() > 1 && coarse_stride > 1;
+  const std::unique_ptr<ceres::Problem> fine = make_problem(&fine_cost);
+  const std::unique_ptr<ceres::Problem> coarse =
+      separate_coarse ? make_problem(&coarse_cost) : nullptr;
 
   ceres::Solver::Summary summary;
   for (size_t k = 0; k < scales.size(); ++k) {
     const bool last = k + 1 == scales.size();
-    if (k > 0) loss.Reset(MakeLoss(params.loss, scales[k]).release(), ceres::TAKE_OWNERSHIP);
-    ceres::Solve(options, last ? fine.get() : coarse_problem, &summary);
+    const std::unique_ptr<ceres::LossFunction> loss = MakeLoss(params.loss, scales[k]);
+    PlaneDistances& cost = last || !coarse ? fine_cost : coarse_cost;
+    cost.set_loss(loss.get());
+    ceres::Solve(options, last || !coarse ? fine.get() : coarse.get(), &summary);
     r.iterations += static_cast<int>(summary.iterations.size()) - 1;
     ++r.solves;
     if (!summary.IsSolutionUsable()) {
