@@ -78,6 +78,14 @@ double MeasureSpacing(const DensityGrid& face) {
   return *mid;
 }
 
+/// Gives a dead buffer's memory back to the heap now, not at the end of the function: in a fresh
+/// process every page of the stage's peak is a first-touch page fault (the peak is what the
+/// next stages reuse), so the peak is kept low.
+template <typename T>
+void Release(std::vector<T>& v) {
+  std::vector<T>().swap(v);
+}
+
 }  // namespace
 
 Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
@@ -261,6 +269,7 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     // Max over k x k footprints == dilation of the centre image by a k x k box.
     cv::dilate(depth0, depth, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k0, k0)));
   }
+  depth0.release();
 
   // Density equalisation (thesis 4.1.1): where the local spacing is below the target, only a
   // share (spacing / target)^2 of the points paints the image. The choice hashes the point's
@@ -280,6 +289,8 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
       paint[k] = (static_cast<double>(x >> 11) / 9007199254740992.0) < keep;
     }
   }
+
+  Release(u), Release(v);
 
   // Occlusion: a point far behind the front-most surface at its pixel paints nothing.
   cv::Mat1f z0(rows, cols, 0.0f), z;
@@ -319,10 +330,14 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
       scatter(paint_point);
     }
   }
+  img.projected = kept.size();
+  Release(kept), Release(h), Release(zn), Release(pix), Release(edge_point), Release(fill);
+  Release(footprint), Release(paint);
   if (params.adaptive_footprint)
     z = z0;
   else
     cv::dilate(z0, z, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k0, k0)));
+  z0.release();
   // Edge vote over a window: edges win over faces where enough of the points are edge points.
   {
     const cv::Size win(params.edge_window_px, params.edge_window_px);
@@ -358,6 +373,7 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
       img.edges = horizontal | vertical;
     }
   }
+  edge_count.release(), all_count.release();
 
   // Depth edges: neighbouring pixels whose front surfaces differ by more than depth_edge_m.
   // A pixel is on a boundary when a 4-neighbour differs by more than depth_edge_m (both
@@ -394,7 +410,6 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   img.znormal = z;
   img.depth = depth;
 
-  img.projected = kept.size();
   img.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return img;
