@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <set>
 #include <string>
@@ -566,6 +567,49 @@ TEST(Ply, OrganisedShuffledOrderGivesTheSameGrid) {
         EXPECT_EQ(read->status, scan.status);  // kNoEcho exactly where the file has no vertex
       }
     }
+  }
+}
+
+// Our own layout (float x, y, z, intensity, int row, col, native order) is read with typed
+// loads, any other with per-field converters: both give the same scan, in any vertex order.
+TEST(Ply, OwnLayoutReadsAsTheGenericLayout) {
+  const Scan scan = MakeOrganised(13, 11, 4, {.rgb = false, .label = false, .profiles = false});
+  std::vector<size_t> cells;
+  for (size_t i = 0; i < scan.size(); ++i)
+    if (scan.IsValid(i)) cells.push_back(i);
+  std::mt19937 rng(5);
+  std::shuffle(cells.begin(), cells.end(), rng);
+  std::vector<std::vector<double>> rows;
+  for (size_t i : cells) {
+    const auto& p = (*scan.points)[i];
+    rows.push_back({p.x, p.y, p.z, scan.intensity[i], static_cast<double>(i / scan.cols()),
+                    static_cast<double>(i % scan.cols())});
+  }
+  // A non-finite coordinate makes an invalid cell on both paths.
+  rows.push_back({std::numeric_limits<double>::infinity(), 0, 1, 7, 0,
+                  static_cast<double>(scan.cols())});
+  for (const std::string type : {"int", "short"}) {  // int: the typed path; short: the other
+    auto read = Ply(HandPly("binary_little_endian",
+                            {{"x", "float"},
+                             {"y", "float"},
+                             {"z", "float"},
+                             {"intensity", "float"},
+                             {"row", type},
+                             {"col", type}},
+                            rows, ""));
+    ASSERT_TRUE(read.ok()) << type << ": " << read.status().ToString();
+    ASSERT_EQ(read->cols(), scan.cols() + 1) << type;
+    for (int r = 0; r < scan.rows(); ++r)
+      for (int c = 0; c < scan.cols(); ++c) {
+        const size_t i = static_cast<size_t>(r * scan.cols() + c);
+        const size_t j = static_cast<size_t>(r * read->cols() + c);
+        ASSERT_EQ(read->status[j], scan.status[i]) << type << " cell " << i;
+        if (!scan.IsValid(i)) continue;
+        EXPECT_EQ(std::memcmp(&(*read->points)[j], &(*scan.points)[i], 3 * sizeof(float)), 0)
+            << type << " cell " << i;
+        EXPECT_EQ(read->intensity[j], scan.intensity[i]) << type << " cell " << i;
+      }
+    EXPECT_EQ(read->status[static_cast<size_t>(scan.cols())], ReturnStatus::kInvalid) << type;
   }
 }
 

@@ -25,6 +25,7 @@
 #include <bit>
 #include <cassert>
 #include <climits>
+#include <cstring>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -639,6 +640,58 @@ class DirectVertices {
   Loader load_[kSlots] = {};
 };
 
+/// The layout this product writes (float x, y, z[, intensity], int row, col; native byte
+/// order; no colour or label), read with plain typed loads. DirectVertices' per-field loader
+/// calls (8 indirect calls and double conversions per vertex) were most of a 1.1 M-point
+/// read; a float through SaturateToFloat(double) is the float itself, so the scan is the same.
+class NativeVertices {
+ public:
+  static bool Fits(const PlyElement& vertex, const VertexProps& props, bool swap) {
+    const auto is = [&](int index, ScalarType type) {
+      return index >= 0 && vertex.properties[static_cast<size_t>(index)].type == type;
+    };
+    return !swap && props.red < 0 && props.label < 0 && is(props.x, ScalarType::kF32) &&
+           is(props.y, ScalarType::kF32) && is(props.z, ScalarType::kF32) &&
+           (props.intensity < 0 || is(props.intensity, ScalarType::kF32)) &&
+           is(props.row, ScalarType::kI32) && is(props.col, ScalarType::kI32);
+  }
+  NativeVertices(const uint8_t* data, const PlyElement& vertex, const VertexProps& props)
+      : data_(data), stride_(vertex.MinEntryBytes()) {
+    std::vector<size_t> offsets;
+    size_t off = 0;
+    for (const auto& p : vertex.properties) {
+      offsets.push_back(off);
+      off += io_detail::ScalarSize(p.type);
+    }
+    x_ = offsets[static_cast<size_t>(props.x)], y_ = offsets[static_cast<size_t>(props.y)];
+    z_ = offsets[static_cast<size_t>(props.z)];
+    intensity_ = props.intensity >= 0 ? offsets[static_cast<size_t>(props.intensity)] : 0;
+    row_ = offsets[static_cast<size_t>(props.row)], col_ = offsets[static_cast<size_t>(props.col)];
+  }
+
+  int64_t Row(size_t i) const { return Load<int32_t>(i, row_); }
+  int64_t Col(size_t i) const { return Load<int32_t>(i, col_); }
+  pcl::PointXYZ Xyz(size_t i) const {
+    return {Load<float>(i, x_), Load<float>(i, y_), Load<float>(i, z_)};
+  }
+  float Intensity(size_t i) const { return Load<float>(i, intensity_); }
+  float Colour(size_t, int) const { return 0.0f; }  // Fits() excludes colour
+  int64_t Label(size_t) const { return 0; }         // and labels
+  float MaxColour() const { return 0.0f; }
+
+ private:
+  template <typename T>
+  T Load(size_t i, size_t offset) const {
+    T v;
+    std::memcpy(&v, data_ + i * stride_ + offset, sizeof(T));
+    return v;
+  }
+
+  const uint8_t* data_;
+  size_t stride_;
+  size_t x_ = 0, y_ = 0, z_ = 0, intensity_ = 0, row_ = 0, col_ = 0;
+};
+
 /// Builds the grid of an organised file from its vertices (in any order): checks row/col
 /// against the grid comment or derives the grid from them, rejects duplicates, fills
 /// unvisited cells with NaN / kNoEcho.
@@ -832,10 +885,14 @@ Expected<Scan> ParsePly(std::span<const uint8_t> bytes,
   if (organised) {
     const bool swap = (header.encoding == Encoding::kBinaryLittleEndian) !=
                       (std::endian::native == std::endian::little);
-    auto built = direct ? BuildOrganised(DirectVertices(vertex_data, *vertex, props, swap), *vertex,
-                                         props, float_colour, header, options, name)
-                        : BuildOrganised(StagedVertices{xyz, intensity, colour, row_col, label},
-                                         *vertex, props, float_colour, header, options, name);
+    auto built =
+        !direct ? BuildOrganised(StagedVertices{xyz, intensity, colour, row_col, label}, *vertex,
+                                 props, float_colour, header, options, name)
+        : NativeVertices::Fits(*vertex, props, swap)
+            ? BuildOrganised(NativeVertices(vertex_data, *vertex, props), *vertex, props,
+                             float_colour, header, options, name)
+            : BuildOrganised(DirectVertices(vertex_data, *vertex, props, swap), *vertex, props,
+                             float_colour, header, options, name);
     if (!built.ok()) return built.status();
     scan = std::move(*built);
   } else {
