@@ -89,7 +89,11 @@ void BM_DetectCommand(benchmark::State& state) {
     return;
   }
   const std::string json = path + ".json";
+  // A fresh process's time is bimodal on the cell VM (its new heap pages are sometimes backed
+  // by the host at once, sometimes not): the median and the range, beside the mean.
+  std::vector<double> ms;
   for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
     pid_t pid = 0;
     const char* argv[] = {STEVEDORE_CLI, "detect", path.c_str(), "--json", json.c_str(), nullptr};
     if (posix_spawn(&pid, STEVEDORE_CLI, nullptr, nullptr, const_cast<char* const*>(argv),
@@ -103,11 +107,19 @@ void BM_DetectCommand(benchmark::State& state) {
       state.SkipWithError("stevedore detect failed");
       break;
     }
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                     .count());
+  }
+  if (!ms.empty()) {
+    std::sort(ms.begin(), ms.end());
+    state.counters["median_ms"] = ms[ms.size() / 2];
+    state.counters["min_ms"] = ms.front();
+    state.counters["max_ms"] = ms.back();
   }
   state.counters["points"] = static_cast<double>(DefaultScan().CountValid());
   std::remove(json.c_str());
 }
-BENCHMARK(BM_DetectCommand)->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+BENCHMARK(BM_DetectCommand)->Unit(benchmark::kMillisecond)->Iterations(7)->UseRealTime();
 
 void BM_NormalsOrganised(benchmark::State& state) {
   const stevedore::Scan& scan = DefaultScan();
