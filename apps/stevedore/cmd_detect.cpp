@@ -1,4 +1,5 @@
 // stevedore detect: find the visible cartons of a scan.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -144,8 +145,11 @@ int RunDetect(int argc, char** argv) {
   if (!threads) return Fail(cmd, threads.status());
   params->normals.threads = static_cast<int>(*threads);
   const std::string path = args.positionals()[0];
+  const auto t_read = std::chrono::steady_clock::now();
   auto scan = ReadScan(path);
   if (!scan) return Fail(cmd, scan.status());
+  const double read_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_read).count();
   const Detection det = DetectBoxes(*scan, *params);
   if (!det.status.ok() && det.status.code() != StatusCode::kFailedPrecondition)
     return Fail(cmd, det.status);
@@ -163,6 +167,7 @@ int RunDetect(int argc, char** argv) {
   if (!json_out || *json_out != "-") {
     if (!det.status.ok()) std::printf("no boxes: %s\n", det.status.message().c_str());
     PrintTable(det);
+    std::printf("read %s (%zu cells) in %.1f ms\n", path.c_str(), scan->size(), read_ms);
   }
   if (auto dir = args.Get("debug-dir"))
     if (Status s = WriteDebug(*scan, det, *dir); !s.ok()) return Fail(cmd, s);
