@@ -60,8 +60,7 @@ ImageSegment DescribeRegion(int label, const std::vector<cv::Point>& pts);
 /// Adds the run of pixels [c, e) of row r to a region's row extremes (per row its leftmost and
 /// rightmost pixel, rows in scan order, as DescribeRegion takes them); `has_pixels`: the region
 /// already has pixels (a further run in the same row then moves that row's right end).
-inline void AddRunToRowExtremes(std::vector<cv::Point>& ex, bool has_pixels, int c, int e,
-                                int r) {
+inline void AddRunToRowExtremes(std::vector<cv::Point>& ex, bool has_pixels, int c, int e, int r) {
   if (has_pixels && ex.back().y == r) {
     if (ex.size() >= 2 && ex[ex.size() - 2].y == r) ex.pop_back();
     ex.push_back({e - 1, r});
@@ -70,6 +69,11 @@ inline void AddRunToRowExtremes(std::vector<cv::Point>& ex, bool has_pixels, int
     if (e - 1 != c) ex.push_back({e - 1, r});
   }
 }
+
+/// Euclidean distance [px] of every non-zero pixel of `binary` to the nearest zero pixel (0 on
+/// zero pixels; pixels outside the image are not zeros): the values of cv::distanceTransform
+/// with DIST_L2 and DIST_MASK_PRECISE, on all cores.
+cv::Mat1f DistanceToBackground(const cv::Mat1b& binary);
 
 /// Flooding from markers over `mask` in order of decreasing `priority` (a marker-controlled
 /// watershed without lines); pixels outside the mask stay 0.

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -65,7 +66,8 @@ TEST(Watershed, ThinBridgeDoesNotMergeTwoFaces) {
 
 TEST(Watershed, SmallFaceNextToLargeOneGetsItsOwnMarker) {
   // A global fraction of the largest distance (as in the thesis) would lose the small face.
-  const WatershedResult ws = SegmentWatershed(Image(300, 420, {{5, 5, 290, 290}, {300, 120, 40, 40}}));
+  const WatershedResult ws =
+      SegmentWatershed(Image(300, 420, {{5, 5, 290, 290}, {300, 120, 40, 40}}));
   ASSERT_TRUE(ws.status.ok());
   EXPECT_EQ(ws.segments.size(), 2u);
 }
@@ -258,6 +260,43 @@ Scene RandomScene(uint32_t seed) {
   return s;
 }
 
+bool SameImage(const cv::Mat1f& a, const cv::Mat1f& b) {
+  return a.size() == b.size() && std::memcmp(a.data, b.data, a.total() * sizeof(float)) == 0;
+}
+
+cv::Mat1f OpenCvDistance(const cv::Mat1b& binary) {
+  cv::Mat1f d;
+  cv::distanceTransform(binary, d, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  return d;
+}
+
+TEST(DistanceToBackground, EqualsOpenCvsPreciseTransform) {
+  for (uint32_t seed = 1; seed <= 12; ++seed) {
+    const cv::Mat1b binary = RandomScene(seed).binary;
+    EXPECT_TRUE(SameImage(DistanceToBackground(binary), OpenCvDistance(binary))) << seed;
+  }
+  // Sparse zeros (long parabola envelopes), columns and rows without a zero, thin images, a
+  // single zero, all zeros, no zero at all.
+  std::mt19937 rng(7);
+  for (int density : {2, 50, 400}) {
+    cv::Mat1b noise(97, 211);
+    for (int r = 0; r < noise.rows; ++r)
+      for (int c = 0; c < noise.cols; ++c)
+        noise(r, c) = std::uniform_int_distribution<int>(0, density)(rng) == 0 ? 0 : 255;
+    noise.col(5).setTo(255), noise.col(100).setTo(255), noise.row(40).setTo(255);
+    EXPECT_TRUE(SameImage(DistanceToBackground(noise), OpenCvDistance(noise))) << density;
+  }
+  cv::Mat1b one_zero(60, 90, uint8_t{255});
+  one_zero(59, 0) = 0;
+  cv::Mat1b column(300, 1, uint8_t{255});
+  column(120, 0) = 0;
+  cv::Mat1b row(1, 300, uint8_t{255});
+  row(0, 7) = 0;
+  for (const cv::Mat1b& m :
+       {one_zero, column, row, cv::Mat1b(20, 30, uint8_t{0}), cv::Mat1b(20, 30, uint8_t{255})})
+    EXPECT_TRUE(SameImage(DistanceToBackground(m), OpenCvDistance(m))) << m.size();
+}
+
 TEST(FloodFromMarkers, EqualsOneQueueOverTheWholeImage) {
   for (uint32_t seed = 1; seed <= 12; ++seed) {
     Scene s = RandomScene(seed);
@@ -433,7 +472,7 @@ TEST(PostProcess, ThesisMergesSmallFragmentsAndPrunesOverlapsHalfHalf) {
   for (int k = 0; k < 4; ++k) ws.labels(cv::Rect(10 + k * 90, 190, 80, 80)).setTo(l++);
   ws.labels(cv::Rect(10, 100, 38, 80)).setTo(l++);  // two halves of one face
   ws.labels(cv::Rect(50, 100, 38, 80)).setTo(l++);
-  ws.labels(cv::Rect(370, 285, 8, 8)).setTo(l++);   // a lone crumb: discarded
+  ws.labels(cv::Rect(370, 285, 8, 8)).setTo(l++);  // a lone crumb: discarded
   ws.segments = DescribeSegments(ws.labels);
   PostProcessParams p;
   p.method = PostProcessParams::Method::kThesis;
