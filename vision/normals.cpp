@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <numeric>
 
 #include "vision/parallel.hpp"
@@ -120,24 +121,37 @@ struct Cell {
 };
 struct PaddedGrid {
   int rows = 0, cols = 0, pad = 0, pcols = 0;
-  std::vector<Cell> cells;
+  /// Not a std::vector: its value-initialisation would be one more pass over ~20 MB, on one
+  /// thread; MakeGrid writes every cell once, the rows in parallel.
+  std::unique_ptr<Cell[]> cells;
   size_t At(int r, int c) const {
     return static_cast<size_t>(r + pad) * static_cast<size_t>(pcols) + static_cast<size_t>(c + pad);
   }
 };
 
-PaddedGrid MakeGrid(const Scan& scan, int pad) {
+PaddedGrid MakeGrid(const Scan& scan, int pad, int threads) {
   PaddedGrid g;
   g.rows = scan.rows(), g.cols = scan.cols(), g.pad = pad, g.pcols = g.cols + 2 * pad + kLanes;
-  g.cells.assign(static_cast<size_t>(g.rows + 2 * pad) * static_cast<size_t>(g.pcols),
-                 Cell{kNaN, kNaN, kNaN, 0.0f});
+  const int padded_rows = g.rows + 2 * pad;
+  g.cells.reset(new Cell[static_cast<size_t>(padded_rows) * static_cast<size_t>(g.pcols)]);
   const auto& pts = scan.points->points;
-  for (int r = 0; r < g.rows; ++r)
-    for (int c = 0; c < g.cols; ++c) {
-      const size_t i = static_cast<size_t>(r) * g.cols + c;
-      if (!scan.IsValid(i)) continue;
-      g.cells[g.At(r, c)] = Cell{pts[i].x, pts[i].y, pts[i].z, 0.0f};
+  ParallelBlocks(static_cast<size_t>(padded_rows), threads, [&](size_t b, size_t e) {
+    constexpr Cell kNone{kNaN, kNaN, kNaN, 0.0f};
+    for (int pr = static_cast<int>(b); pr < static_cast<int>(e); ++pr) {
+      Cell* row = &g.cells[static_cast<size_t>(pr) * static_cast<size_t>(g.pcols)];
+      const int r = pr - pad;
+      if (r < 0 || r >= g.rows) {
+        std::fill(row, row + g.pcols, kNone);
+        continue;
+      }
+      std::fill(row, row + pad, kNone);
+      std::fill(row + pad + g.cols, row + g.pcols, kNone);
+      for (int c = 0; c < g.cols; ++c) {
+        const size_t i = static_cast<size_t>(r) * g.cols + c;
+        row[pad + c] = scan.IsValid(i) ? Cell{pts[i].x, pts[i].y, pts[i].z, 0.0f} : kNone;
+      }
     }
+  });
   return g;
 }
 
@@ -216,8 +230,12 @@ F4 Sqrt(F4 v) {
 
 /// Spacing() of the four points at `p` .. p + 3 (centres px, py, pz) along the grid offset
 /// `off` (cells): k = 1, else k = 2, else 0. A cell beyond the grid is a NaN of the border,
-/// which fails like Spacing()'s end of the grid.
-F4 Spacing4(const Cell* p, ptrdiff_t off, const Xyz4& c, F4 r2) {
+/// which fails like Spacing()'s end of the grid. (Inlined: GCC kept it a call, 2.5 % of the
+/// normals' perf samples.)
+__attribute__((always_inline)) inline F4 Spacing4(const Cell* p,
+                                                  ptrdiff_t off,
+                                                  const Xyz4& c,
+                                                  F4 r2) {
   const Xyz4 a = Transpose(p + off, p + off + 1, p + off + 2, p + off + 3);
   const Xyz4 b = Transpose(p + 2 * off, p + 2 * off + 1, p + 2 * off + 2, p + 2 * off + 3);
   const F4 ax = a.x - c.x, ay = a.y - c.y, az = a.z - c.z;
@@ -230,12 +248,6 @@ F4 Spacing4(const Cell* p, ptrdiff_t off, const Xyz4& c, F4 r2) {
 /// The Moments of four points as vectors, lane l = point l.
 struct Moments4 {
   F4 n{}, sx{}, sy{}, sz{}, xx{}, xy{}, xz{}, yy{}, yz{}, zz{};
-  Moments Lane(int l) const {
-    Moments m;
-    m.n = n[l], m.sx = sx[l], m.sy = sy[l], m.sz = sz[l];
-    m.xx = xx[l], m.xy = xy[l], m.xz = xz[l], m.yy = yy[l], m.yz = yz[l], m.zz = zz[l];
-    return m;
-  }
 };
 
 /// Moments::AddMasked of the stencil samples of four points at once: point l at centre[l],
@@ -246,149 +258,304 @@ Moments4 Sum4(const Cell* const centre[kLanes], const ptrdiff_t row_step[kLanes]
   auto keep = [](F4 v, I4 m) { return reinterpret_cast<F4>(reinterpret_cast<I4>(v) & m); };
   const F4 rr = F4{} + r2, one = F4{} + 1.0f;
   Moments4 s;
+  auto add = [&](const Cell* const row[kLanes], int kc) {
+    const Xyz4 q = Transpose(row[0] + kc * col_step[0], row[1] + kc * col_step[1],
+                             row[2] + kc * col_step[2], row[3] + kc * col_step[3]);
+    const F4 dx0 = q.x - p.x, dy0 = q.y - p.y, dz0 = q.z - p.z;
+    const I4 in = dx0 * dx0 + dy0 * dy0 + dz0 * dz0 <= rr;  // all-zero lanes for NaN
+    const F4 dx = keep(dx0, in), dy = keep(dy0, in), dz = keep(dz0, in);
+    s.n += keep(one, in), s.sx += dx, s.sy += dy, s.sz += dz;
+    s.xx += dx * dx, s.xy += dx * dy, s.xz += dx * dz;
+    s.yy += dy * dy, s.yz += dy * dz, s.zz += dz * dz;
+  };
   for (int kr = -half; kr <= half; ++kr) {
     const Cell* row[kLanes];
     for (int l = 0; l < kLanes; ++l) row[l] = centre[l] + kr * row_step[l];
-    for (int kc = -half; kc <= half; ++kc) {
-      const Xyz4 q = Transpose(row[0] + kc * col_step[0], row[1] + kc * col_step[1],
-                               row[2] + kc * col_step[2], row[3] + kc * col_step[3]);
-      const F4 dx0 = q.x - p.x, dy0 = q.y - p.y, dz0 = q.z - p.z;
-      const I4 in = dx0 * dx0 + dy0 * dy0 + dz0 * dz0 <= rr;  // all-zero lanes for NaN
-      const F4 dx = keep(dx0, in), dy = keep(dy0, in), dz = keep(dz0, in);
-      s.n += keep(one, in), s.sx += dx, s.sy += dy, s.sz += dz;
-      s.xx += dx * dx, s.xy += dx * dy, s.xz += dx * dz;
-      s.yy += dy * dy, s.yz += dy * dz, s.zz += dz * dz;
+    if (kr != 0) {
+      for (int kc = -half; kc <= half; ++kc) add(row, kc);
+      continue;
     }
+    for (int kc = -half; kc < 0; ++kc) add(row, kc);
+    // The point itself, offset (0, 0, 0) where it is valid: it adds 1 to n and +0 to every
+    // other sum, which leaves it unchanged (a sum of these terms is never -0, nor NaN), so
+    // only n is counted. (n holds small integers: exact in any order.)
+    const F4 ox = p.x - p.x, oy = p.y - p.y, oz = p.z - p.z;
+    s.n += keep(one, ox * ox + oy * oy + oz * oz <= rr);
+    for (int kc = 1; kc <= half; ++kc) add(row, kc);
   }
   return s;
 }
 
-/// Moments::Fit of four points, two at a time, where `fit` is set. Lane l: ok[l] if its
-/// Newton iteration converged to a finite, non-degenerate normal, which is then exactly
-/// Moments::Fit's (normal[l], curvature[l]); every other lane is left to Moments::Fit (not
-/// converged, degenerate, non-finite: rare, and the closed form is not repeated here).
-struct Fit4 {
-  float nx[kLanes], ny[kLanes], nz[kLanes], curvature[kLanes];
-  bool ok[kLanes];
+/// The points of a row that reach the eigen solve, gathered from its blocks of kLanes: the
+/// solve takes kFitLanes of them side by side, only points with enough neighbours (no lane
+/// spent on an invalid point or a too small neighbourhood). Lane k: the Moments of point
+/// index[k] (grid cell cell[k]) as float columns.
+constexpr int kFitLanes = 8;
+struct FitBatch {
+  alignas(16) float n[kFitLanes], sx[kFitLanes], sy[kFitLanes], sz[kFitLanes];
+  alignas(16) float xx[kFitLanes], xy[kFitLanes], xz[kFitLanes];
+  alignas(16) float yy[kFitLanes], yz[kFitLanes], zz[kFitLanes];
+  size_t index[kFitLanes];
+  const Cell* cell[kFitLanes];
+  int count = 0;
+  void Push(const Moments4& m, int l, size_t i, const Cell* p) {
+    const int k = count++;
+    n[k] = m.n[l], sx[k] = m.sx[l], sy[k] = m.sy[l], sz[k] = m.sz[l];
+    xx[k] = m.xx[l], xy[k] = m.xy[l], xz[k] = m.xz[l];
+    yy[k] = m.yy[l], yz[k] = m.yz[l], zz[k] = m.zz[l];
+    index[k] = i, cell[k] = p;
+  }
+  /// Fills the lanes from `count` on with a zero-variance neighbourhood, which the solve skips.
+  void Pad() {
+    for (int k = count; k < kFitLanes; ++k) {
+      n[k] = 1, sx[k] = sy[k] = sz[k] = 0;
+      xx[k] = xy[k] = xz[k] = yy[k] = yz[k] = zz[k] = 0;
+    }
+  }
+  Moments Lane(int k) const {
+    Moments m;
+    m.n = n[k], m.sx = sx[k], m.sy = sy[k], m.sz = sz[k];
+    m.xx = xx[k], m.xy = xy[k], m.xz = xz[k], m.yy = yy[k], m.yz = yz[k], m.zz = zz[k];
+    return m;
+  }
 };
-// Four doubles as two pairs, with the operators FitLanes needs: SSE2 compares a pair in one
+
+/// Moments::Fit of the kFitLanes points of a batch, two at a time. Lane k: ok[k] if its
+/// Newton iteration converged to a finite, non-degenerate normal, which is then exactly
+/// Moments::Fit's (normal[k], curvature[k]); every other lane is left to Moments::Fit (not
+/// converged, degenerate, non-finite: rare, and the closed form is not repeated here).
+struct FitResult {
+  alignas(16) float nx[kFitLanes], ny[kFitLanes], nz[kFitLanes], curvature[kFitLanes];
+  bool ok[kFitLanes];
+};
+// kFitLanes doubles as pairs, with the operators FitLanes needs: SSE2 compares a pair in one
 // instruction, while GCC splits a 4-double vector's compare into scalar ones and spills them
-// (perf: a fifth of the normals' samples on those spills); four lanes in one function overlap
-// the latencies of the Newton steps' divisions (two calls of a 2-lane fit: the fit took as
-// many samples as the stencil sums, against ~0.7 of them now).
+// (perf: a fifth of the normals' samples on those spills). Eight lanes in one function
+// overlap the latencies of the Newton steps' divisions: four lanes left the solve latency
+// bound (perf: over a third of the normals' samples, as many as the stencil sums).
 using D2 = double __attribute__((vector_size(16)));
 using L2 = int64_t __attribute__((vector_size(16)));
 using F2 = float __attribute__((vector_size(8)));
-struct D4 {
-  D2 lo, hi;
-  double operator[](int l) const { return l < 2 ? lo[l] : hi[l - 2]; }
+template <int P>
+struct DP {
+  D2 v[P];
+  double operator[](int l) const { return v[l / 2][l % 2]; }
 };
-struct L4 {
-  L2 lo, hi;
-  bool operator[](int l) const { return (l < 2 ? lo[l] : hi[l - 2]) != 0; }
+template <int P>
+struct LP {
+  L2 v[P];
+  bool operator[](int l) const { return v[l / 2][l % 2] != 0; }
 };
-D4 operator+(const D4& a, const D4& b) { return {a.lo + b.lo, a.hi + b.hi}; }
-D4 operator-(const D4& a, const D4& b) { return {a.lo - b.lo, a.hi - b.hi}; }
-D4 operator*(const D4& a, const D4& b) { return {a.lo * b.lo, a.hi * b.hi}; }
-D4 operator/(const D4& a, const D4& b) { return {a.lo / b.lo, a.hi / b.hi}; }
-D4 operator*(double a, const D4& b) { return {a * b.lo, a * b.hi}; }
-D4 operator*(const D4& a, double b) { return {a.lo * b, a.hi * b}; }
-D4 operator/(double a, const D4& b) { return {a / b.lo, a / b.hi}; }
-L4 operator>(const D4& a, double b) { return {a.lo > b, a.hi > b}; }
-L4 operator<(double a, const D4& b) { return {a < b.lo, a < b.hi}; }
-L4 operator<(const D4& a, const D4& b) { return {a.lo < b.lo, a.hi < b.hi}; }
-L4 operator<=(const D4& a, const D4& b) { return {a.lo <= b.lo, a.hi <= b.hi}; }
-L4 operator>=(const D4& a, const D4& b) { return {a.lo >= b.lo, a.hi >= b.hi}; }
-L4 operator&(const L4& a, const L4& b) { return {a.lo & b.lo, a.hi & b.hi}; }
-L4 operator|(const L4& a, const L4& b) { return {a.lo | b.lo, a.hi | b.hi}; }
-L4 operator~(const L4& a) { return {~a.lo, ~a.hi}; }
+template <int P, typename Op>
+DP<P> Map(const DP<P>& a, const DP<P>& b, Op op) {
+  DP<P> r;
+  for (int k = 0; k < P; ++k) r.v[k] = op(a.v[k], b.v[k]);
+  return r;
+}
+template <int P, typename Op>
+LP<P> Compare(const DP<P>& a, const DP<P>& b, Op op) {
+  LP<P> r;
+  for (int k = 0; k < P; ++k) r.v[k] = op(a.v[k], b.v[k]);
+  return r;
+}
+template <int P>
+DP<P> Splat(double a) {
+  DP<P> r;
+  for (int k = 0; k < P; ++k) r.v[k] = D2{a, a};
+  return r;
+}
+template <int P>
+DP<P> operator+(const DP<P>& a, const DP<P>& b) {
+  return Map(a, b, [](D2 x, D2 y) { return x + y; });
+}
+template <int P>
+DP<P> operator-(const DP<P>& a, const DP<P>& b) {
+  return Map(a, b, [](D2 x, D2 y) { return x - y; });
+}
+template <int P>
+DP<P> operator*(const DP<P>& a, const DP<P>& b) {
+  return Map(a, b, [](D2 x, D2 y) { return x * y; });
+}
+template <int P>
+DP<P> operator/(const DP<P>& a, const DP<P>& b) {
+  return Map(a, b, [](D2 x, D2 y) { return x / y; });
+}
+template <int P>
+DP<P> operator*(double a, const DP<P>& b) {
+  return Splat<P>(a) * b;
+}
+template <int P>
+DP<P> operator*(const DP<P>& a, double b) {
+  return a * Splat<P>(b);
+}
+template <int P>
+DP<P> operator/(double a, const DP<P>& b) {
+  return Splat<P>(a) / b;
+}
+template <int P>
+LP<P> operator>(const DP<P>& a, double b) {
+  return Compare(a, Splat<P>(b), [](D2 x, D2 y) { return x > y; });
+}
+template <int P>
+LP<P> operator<(double a, const DP<P>& b) {
+  return Compare(Splat<P>(a), b, [](D2 x, D2 y) { return x < y; });
+}
+template <int P>
+LP<P> operator<(const DP<P>& a, const DP<P>& b) {
+  return Compare(a, b, [](D2 x, D2 y) { return x < y; });
+}
+template <int P>
+LP<P> operator<=(const DP<P>& a, const DP<P>& b) {
+  return Compare(a, b, [](D2 x, D2 y) { return x <= y; });
+}
+template <int P>
+LP<P> operator>=(const DP<P>& a, const DP<P>& b) {
+  return Compare(a, b, [](D2 x, D2 y) { return x >= y; });
+}
+template <int P>
+LP<P> operator&(const LP<P>& a, const LP<P>& b) {
+  LP<P> r;
+  for (int k = 0; k < P; ++k) r.v[k] = a.v[k] & b.v[k];
+  return r;
+}
+template <int P>
+LP<P> operator|(const LP<P>& a, const LP<P>& b) {
+  LP<P> r;
+  for (int k = 0; k < P; ++k) r.v[k] = a.v[k] | b.v[k];
+  return r;
+}
+template <int P>
+LP<P> operator~(const LP<P>& a) {
+  LP<P> r;
+  for (int k = 0; k < P; ++k) r.v[k] = ~a.v[k];
+  return r;
+}
+template <int P>
+bool Any(const LP<P>& a) {
+  L2 any = a.v[0];
+  for (int k = 1; k < P; ++k) any |= a.v[k];
+  return (any[0] | any[1]) != 0;
+}
 /// a where m is all ones, else b.
-D4 Select(const L4& m, const D4& a, const D4& b) {
-  auto pick = [](L2 k, D2 x, D2 y) {
-    return reinterpret_cast<D2>((reinterpret_cast<L2>(x) & k) | (reinterpret_cast<L2>(y) & ~k));
-  };
-  return {pick(m.lo, a.lo, b.lo), pick(m.hi, a.hi, b.hi)};
+template <int P>
+DP<P> Select(const LP<P>& m, const DP<P>& a, const DP<P>& b) {
+  DP<P> r;
+  for (int k = 0; k < P; ++k)
+    r.v[k] = reinterpret_cast<D2>((reinterpret_cast<L2>(a.v[k]) & m.v[k]) |
+                                  (reinterpret_cast<L2>(b.v[k]) & ~m.v[k]));
+  return r;
 }
-D4 Abs(const D4& a) {
-  return {reinterpret_cast<D2>(reinterpret_cast<L2>(a.lo) & INT64_MAX),
-          reinterpret_cast<D2>(reinterpret_cast<L2>(a.hi) & INT64_MAX)};
+template <int P>
+DP<P> Abs(const DP<P>& a) {
+  DP<P> r;
+  for (int k = 0; k < P; ++k)
+    r.v[k] = reinterpret_cast<D2>(reinterpret_cast<L2>(a.v[k]) & INT64_MAX);
+  return r;
 }
+template <int P>
+DP<P> Sqrt(const DP<P>& a) {
+  DP<P> r;
+  for (int k = 0; k < P; ++k) {
+#if defined(__SSE2__)
+    r.v[k] = _mm_sqrt_pd(a.v[k]);  // IEEE square root, as std::sqrt
+#else
+    r.v[k] = D2{std::sqrt(a.v[k][0]), std::sqrt(a.v[k][1])};
+#endif
+  }
+  return r;
+}
+using D4 = DP<2>;
 D4 Wide(F4 v) {
-  return {__builtin_convertvector(__builtin_shufflevector(v, v, 0, 1), D2),
-          __builtin_convertvector(__builtin_shufflevector(v, v, 2, 3), D2)};
+  return {{__builtin_convertvector(__builtin_shufflevector(v, v, 0, 1), D2),
+           __builtin_convertvector(__builtin_shufflevector(v, v, 2, 3), D2)}};
 }
-F4 Narrow(const D4& v) {
-  const F2 lo = __builtin_convertvector(v.lo, F2), hi = __builtin_convertvector(v.hi, F2);
-  return __builtin_shufflevector(lo, hi, 0, 1, 2, 3);
+/// Lanes [0, 2P) of a float column, widened.
+template <int P>
+DP<P> Wide(const float* a) {
+  DP<P> r;
+  for (int k = 0; k < P; ++k) {
+    F2 f;
+    std::memcpy(&f, a + 2 * k, sizeof(f));
+    r.v[k] = __builtin_convertvector(f, D2);
+  }
+  return r;
+}
+template <int P>
+void Narrow(const DP<P>& v, float* out) {
+  for (int k = 0; k < P; ++k) {
+    const F2 f = __builtin_convertvector(v.v[k], F2);
+    std::memcpy(out + 2 * k, &f, sizeof(f));
+  }
 }
 
-void FitLanes(const Moments4& s, const bool fit[kLanes], Fit4& out) {
+void FitLanes(const FitBatch& s, FitResult& out) {
   // Moments::Fit line by line; Eigen's orders spelled out: trace c00 + (c11 + c22),
   // determinant by the first row's cofactors, squaredNorm (x^2 + y^2) + z^2.
-  const D4 inv = 1.0 / Wide(s.n);
-  const D4 mx = Wide(s.sx) * inv, my = Wide(s.sy) * inv, mz = Wide(s.sz) * inv;
-  const D4 c00 = Wide(s.xx) * inv - mx * mx;
-  const D4 c01 = Wide(s.xy) * inv - mx * my;
-  const D4 c02 = Wide(s.xz) * inv - mx * mz;
-  const D4 c11 = Wide(s.yy) * inv - my * my;
-  const D4 c12 = Wide(s.yz) * inv - my * mz;
-  const D4 c22 = Wide(s.zz) * inv - mz * mz;
-  const D4 sum = c00 + (c11 + c22);
-  const D4 b = c00 * c11 - c01 * c01 + c00 * c22 - c02 * c02 + c11 * c22 - c12 * c12;
-  const D4 det = c00 * (c11 * c22 - c12 * c12) - c01 * (c01 * c22 - c12 * c02) +
-                 c02 * (c01 * c12 - c11 * c02);
-  const L4 wanted = {L2{fit[0] ? -1 : 0, fit[1] ? -1 : 0}, L2{fit[2] ? -1 : 0, fit[3] ? -1 : 0}};
-  L4 active = wanted & (sum > 0.0), converged{};
-  D4 lambda{};
+  constexpr int P = kFitLanes / 2;
+  using D = DP<P>;
+  using L = LP<P>;
+  const D inv = 1.0 / Wide<P>(s.n);
+  const D mx = Wide<P>(s.sx) * inv, my = Wide<P>(s.sy) * inv, mz = Wide<P>(s.sz) * inv;
+  const D c00 = Wide<P>(s.xx) * inv - mx * mx;
+  const D c01 = Wide<P>(s.xy) * inv - mx * my;
+  const D c02 = Wide<P>(s.xz) * inv - mx * mz;
+  const D c11 = Wide<P>(s.yy) * inv - my * my;
+  const D c12 = Wide<P>(s.yz) * inv - my * mz;
+  const D c22 = Wide<P>(s.zz) * inv - mz * mz;
+  const D sum = c00 + (c11 + c22);
+  const D b = c00 * c11 - c01 * c01 + c00 * c22 - c02 * c02 + c11 * c22 - c12 * c12;
+  const D det =
+      c00 * (c11 * c22 - c12 * c12) - c01 * (c01 * c22 - c12 * c02) + c02 * (c01 * c12 - c11 * c02);
+  L active = sum > 0.0, converged{};
+  D lambda{};
   for (int it = 0; it < 32; ++it) {
-    const L2 any = active.lo | active.hi;
-    if ((any[0] | any[1]) == 0) break;
-    const D4 f = ((lambda - sum) * lambda + b) * lambda - det;
-    const D4 df = (3.0 * lambda - 2.0 * sum) * lambda + b;
-    const L4 go = active & (df > 0.0);
-    const D4 step = f / df;
+    if (!Any(active)) break;
+    const D f = ((lambda - sum) * lambda + b) * lambda - det;
+    const D df = (3.0 * lambda - 2.0 * sum) * lambda + b;
+    const L go = active & (df > 0.0);
+    const D step = f / df;
     lambda = Select(go, lambda - step, lambda);
-    const L4 done = go & (Abs(step) <= 1e-13 * sum);
+    const L done = go & (Abs(step) <= 1e-13 * sum);
     converged = converged | done;
     active = go & ~done;
   }
   // C - lambda I, as Eigen computes it (off the diagonal c - lambda * 0).
-  const D4 zero = lambda * 0.0;
-  const D4 m00 = c00 - lambda, m11 = c11 - lambda, m22 = c22 - lambda;
-  const D4 m01 = c01 - zero, m02 = c02 - zero, m12 = c12 - zero;
+  const D zero = lambda * 0.0;
+  const D m00 = c00 - lambda, m11 = c11 - lambda, m22 = c22 - lambda;
+  const D m01 = c01 - zero, m02 = c02 - zero, m12 = c12 - zero;
   // Rows r0 = (m00, m01, m02), r1 = (m01, m11, m12), r2 = (m02, m12, m22); their crosses.
-  const D4 a0 = m01 * m12 - m02 * m11, a1 = m02 * m01 - m00 * m12, a2 = m00 * m11 - m01 * m01;
-  const D4 b0 = m01 * m22 - m02 * m12, b1 = m02 * m02 - m00 * m22, b2 = m00 * m12 - m01 * m02;
-  const D4 e0 = m11 * m22 - m12 * m12, e1 = m12 * m02 - m01 * m22, e2 = m01 * m12 - m11 * m02;
-  const D4 n01 = a0 * a0 + a1 * a1 + a2 * a2, n02 = b0 * b0 + b1 * b1 + b2 * b2,
-           n12 = e0 * e0 + e1 * e1 + e2 * e2;
-  const L4 pick01 = (n01 >= n02) & (n01 >= n12), pick02 = n02 >= n12;
-  const D4 v0 = Select(pick01, a0, Select(pick02, b0, e0)),
-           v1 = Select(pick01, a1, Select(pick02, b1, e1)),
-           v2 = Select(pick01, a2, Select(pick02, b2, e2));
-  D4 best_norm = n01;  // std::max({n01, n02, n12})
+  const D a0 = m01 * m12 - m02 * m11, a1 = m02 * m01 - m00 * m12, a2 = m00 * m11 - m01 * m01;
+  const D b0 = m01 * m22 - m02 * m12, b1 = m02 * m02 - m00 * m22, b2 = m00 * m12 - m01 * m02;
+  const D e0 = m11 * m22 - m12 * m12, e1 = m12 * m02 - m01 * m22, e2 = m01 * m12 - m11 * m02;
+  const D n01 = a0 * a0 + a1 * a1 + a2 * a2, n02 = b0 * b0 + b1 * b1 + b2 * b2,
+          n12 = e0 * e0 + e1 * e1 + e2 * e2;
+  const L pick01 = (n01 >= n02) & (n01 >= n12), pick02 = n02 >= n12;
+  const D v0 = Select(pick01, a0, Select(pick02, b0, e0)),
+          v1 = Select(pick01, a1, Select(pick02, b1, e1)),
+          v2 = Select(pick01, a2, Select(pick02, b2, e2));
+  D best_norm = n01;  // std::max({n01, n02, n12})
   best_norm = Select(best_norm < n02, n02, best_norm);
   best_norm = Select(best_norm < n12, n12, best_norm);
-  D4 root;
-  root.lo = D2{std::sqrt(best_norm.lo[0]), std::sqrt(best_norm.lo[1])};
-  root.hi = D2{std::sqrt(best_norm.hi[0]), std::sqrt(best_norm.hi[1])};
-  const F4 nx = Narrow(v0 / root), ny = Narrow(v1 / root), nz = Narrow(v2 / root);
-  const F4 curvature = Narrow(Select(0.0 < lambda, lambda, D4{}) / sum);  // max(0, l) / sum
-  for (int l = 0; l < kLanes; ++l) {
-    out.nx[l] = nx[l], out.ny[l] = ny[l], out.nz[l] = nz[l], out.curvature[l] = curvature[l];
-    out.ok[l] = converged[l] && best_norm[l] > 0 && std::isfinite(nx[l]) &&
-                std::isfinite(ny[l]) && std::isfinite(nz[l]);
-  }
+  const D root = Sqrt(best_norm);
+  Narrow(v0 / root, out.nx), Narrow(v1 / root, out.ny), Narrow(v2 / root, out.nz);
+  Narrow(Select(0.0 < lambda, lambda, D{}) / sum, out.curvature);  // max(0, l) / sum
+  for (int k = 0; k < kFitLanes; ++k)
+    out.ok[k] = converged[k] && best_norm[k] > 0 && std::isfinite(out.nx[k]) &&
+                std::isfinite(out.ny[k]) && std::isfinite(out.nz[k]);
 }
 void Orient(Eigen::Vector3f& n, const Eigen::Vector3f& p, const Eigen::Vector3f& viewpoint) {
   if (n.dot(viewpoint - p) < 0) n = -n;
 }
 
-/// Stores the fit of point i at grid cell p, oriented towards its viewpoint (both organised
-/// paths).
-void StoreFit(Normals& out, const Scan& scan, size_t i, const Cell& p, Eigen::Vector3f n,
+/// Stores the fit of point i at grid cell p, oriented towards `viewpoint`, ViewpointOf(scan,
+/// i): one per row, which both organised paths look up once (it divides i by the columns).
+void StoreFit(Normals& out,
+              size_t i,
+              const Cell& p,
+              const Eigen::Vector3f& viewpoint,
+              Eigen::Vector3f n,
               float curvature) {
-  Orient(n, Eigen::Vector3f(p.x, p.y, p.z), ViewpointOf(scan, i));
+  Orient(n, Eigen::Vector3f(p.x, p.y, p.z), viewpoint);
   out.normal[i] = n;
   out.curvature[i] = curvature;
 }
@@ -459,7 +626,7 @@ Expected<OrganisedSetup> SetUpOrganised(const Scan& scan, const NormalParams& pa
   o.half_samples = params.samples_per_axis / 2;
   // As wide as the farthest stencil sample (half_samples * step <= max_stencil_half, or
   // half_samples at step 1) and the farthest spacing neighbour (2 cells).
-  o.grid = MakeGrid(scan, std::max({params.max_stencil_half, o.half_samples, 2}));
+  o.grid = MakeGrid(scan, std::max({params.max_stencil_half, o.half_samples, 2}), params.threads);
   return o;
 }
 
@@ -492,6 +659,7 @@ Expected<Normals> EstimateNormalsOrganisedPointwise(const Scan& scan, const Norm
   out.organised_path = true;
   out.estimated = ForRowChunks(g.rows, params.threads, [&](int r) {
     size_t estimated = 0;
+    const Eigen::Vector3f viewpoint = ViewpointOf(scan, static_cast<size_t>(r) * g.cols);
     for (int c = 0; c < g.cols; ++c) {
       const size_t g0 = g.At(r, c);
       const Cell p = g.cells[g0];
@@ -513,7 +681,7 @@ Expected<Normals> EstimateNormalsOrganisedPointwise(const Scan& scan, const Norm
       Eigen::Vector3f n;
       float curv;
       if (!m.Fit(n, curv)) continue;
-      StoreFit(out, scan, static_cast<size_t>(r) * g.cols + c, p, n, curv);
+      StoreFit(out, static_cast<size_t>(r) * g.cols + c, p, viewpoint, n, curv);
       ++estimated;
     }
     return estimated;
@@ -533,13 +701,38 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
   std::vector<ptrdiff_t> step_of_half(static_cast<size_t>(params.max_stencil_half) + 1);
   for (int h = 1; h <= params.max_stencil_half; ++h)
     step_of_half[static_cast<size_t>(h)] = std::max(1, h / half_samples);
-  Normals out = Empty(scan.size());
+  // Each point's slots are written in its row's task, NaN first: Empty()'s fill would be one
+  // more pass over the 17 MB of results, on one thread. (Eigen leaves the normals
+  // uninitialised here.)
+  Normals out;
+  out.normal.resize(scan.size());
+  out.curvature.resize(scan.size());
   out.organised_path = true;
   // kLanes neighbouring points of a row at a time, everything side by side: the spacing, the
   // stencil sums (each lane at its own steps: they follow the neighbour distances, range
   // noise included, so neighbouring points often differ by one) and the eigen solve.
   out.estimated = ForRowChunks(g.rows, params.threads, [&](int r) {
     size_t estimated = 0;
+    const size_t row_begin = static_cast<size_t>(r) * g.cols, row_end = row_begin + g.cols;
+    std::fill(&out.normal[row_begin], &out.normal[0] + row_end, Eigen::Vector3f(kNaN, kNaN, kNaN));
+    std::fill(&out.curvature[row_begin], &out.curvature[0] + row_end, kNaN);
+    const Eigen::Vector3f viewpoint = ViewpointOf(scan, row_begin);
+    FitBatch batch;
+    auto fit_batch = [&] {
+      batch.Pad();
+      FitResult f;
+      FitLanes(batch, f);
+      size_t fitted = 0;
+      for (int k = 0; k < batch.count; ++k) {
+        Eigen::Vector3f n(f.nx[k], f.ny[k], f.nz[k]);
+        float curv = f.curvature[k];
+        if (!f.ok[k] && !batch.Lane(k).Fit(n, curv)) continue;
+        StoreFit(out, batch.index[k], *batch.cell[k], viewpoint, n, curv);
+        ++fitted;
+      }
+      batch.count = 0;
+      return fitted;
+    };
     for (int c0 = 0; c0 < g.cols; c0 += kLanes) {
       const Cell* p = &g.cells[g.At(r, c0)];
       bool live[kLanes], any = false;
@@ -567,19 +760,13 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
         row_step[l] = step_of_half[static_cast<size_t>(hr)] * row;
       }
       const Moments4 m = Sum4(centres, row_step, col_step, half_samples, centre, r2);
-      bool fit[kLanes];
-      for (int l = 0; l < kLanes; ++l) fit[l] = live[l] && !(m.n[l] < params.min_neighbours);
-      Fit4 f;
-      FitLanes(m, fit, f);
       for (int l = 0; l < kLanes; ++l) {
-        if (!fit[l]) continue;
-        Eigen::Vector3f n(f.nx[l], f.ny[l], f.nz[l]);
-        float curv = f.curvature[l];
-        if (!f.ok[l] && !m.Lane(l).Fit(n, curv)) continue;
-        StoreFit(out, scan, static_cast<size_t>(r) * g.cols + (c0 + l), p[l], n, curv);
-        ++estimated;
+        if (!live[l] || m.n[l] < params.min_neighbours) continue;
+        batch.Push(m, l, static_cast<size_t>(r) * g.cols + (c0 + l), p + l);
+        if (batch.count == kFitLanes) estimated += fit_batch();
       }
     }
+    if (batch.count > 0) estimated += fit_batch();
     return estimated;
   });
   out.elapsed_ms = MsSince(t0);
