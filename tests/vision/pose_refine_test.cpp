@@ -2,6 +2,7 @@
 // plausibility gates: synthetic faces with noise, veil outliers and rounded edges.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -10,6 +11,7 @@
 #include "vision/pose/depth.hpp"
 #include "vision/pose/orientation.hpp"
 #include "vision/pose/refine.hpp"
+#include "vision/pose/select.hpp"
 #include "vision/scan.hpp"
 
 namespace stevedore {
@@ -48,6 +50,36 @@ double TiltDeg(const FaceRefineResult& r) {
 
 const std::vector<BoxCatalogueEntry> kCatalogue = {{"A", 0.40, 0.30, 0.30, 0.02},
                                                    {"B", 0.60, 0.40, 0.40, 0.02}};
+
+// KthSmallest brackets the k-th value from a strided sample and falls back to nth_element when
+// the bracket misses: the same value as nth_element for every k, on noise, ties, sorted and
+// reversed input (strided samples of those are exact or far off), large and small n.
+TEST(KthSmallest, EqualsNthElement) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.002);
+  std::uniform_int_distribution<int> level(0, 5);
+  std::vector<double> scratch;
+  for (size_t n : {1u, 5u, 2047u, 2048u, 5000u, 20011u}) {
+    std::vector<std::vector<double>> inputs(5, std::vector<double>(n));
+    for (size_t i = 0; i < n; ++i) {
+      inputs[0][i] = std::abs(noise(rng));
+      inputs[1][i] = level(rng) * 0.001;  // ties
+      inputs[2][i] = static_cast<double>(i);
+      inputs[3][i] = -static_cast<double>(i);
+      // A sample that misses the median: periodic values aligned with the sample stride.
+      inputs[4][i] = (i % (n / 256 + 1) == 0) ? 1.0 : noise(rng);
+    }
+    for (const auto& v : inputs)
+      for (size_t k : {size_t{0}, n / 10, n / 2, n - 1 - n / 10, n - 1}) {
+        std::vector<double> ref = v;
+        std::nth_element(ref.begin(), ref.begin() + static_cast<std::ptrdiff_t>(k), ref.end());
+        EXPECT_EQ(KthSmallest(
+                      n, k, [&](size_t i) { return v[i]; }, scratch),
+                  ref[k])
+            << "n " << n << " k " << k;
+      }
+  }
+}
 
 TEST(PoseRefine, DefaultsValidateAndBadValuesNameTheField) {
   EXPECT_TRUE(PoseRefineParams{}.Validate().ok());

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include "vision/pose/plane_fit.hpp"
+#include "vision/pose/select.hpp"
 
 namespace stevedore {
 
@@ -18,10 +20,10 @@ std::string Num(double v) {
   return s;
 }
 
-double Quantile(std::vector<double> v, double q) {
+double Quantile(const std::vector<double>& v, double q, std::vector<double>& scratch) {
   const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
-  return v[i];
+  return KthSmallest(
+      v.size(), i, [&](size_t k) { return v[k]; }, scratch);
 }
 
 /// One candidate point, converted once for the three sides and their two traces each: the
@@ -223,7 +225,8 @@ FaceDepth MeasureFace(const Scan& scan,
     return f;
   }
   const double q = params.extent_quantile;
-  const double lo = Quantile(t, q), hi = Quantile(t, 1 - q);
+  std::vector<double> scratch;
+  const double lo = Quantile(t, q, scratch), hi = Quantile(t, 1 - q, scratch);
   f.extent_m = hi + (hi - lo) * q / (1 - 2 * q);
   f.status = Status::Ok();
 
@@ -235,7 +238,7 @@ FaceDepth MeasureFace(const Scan& scan,
     const Eigen::Vector3d r = (point(i) - ViewpointOf(scan, i).cast<double>()).normalized();
     view.push_back(std::asin(std::min(1.0, std::abs(r.dot(plane.normal)))) / kDeg);
   }
-  f.view_deg = view.empty() ? 0.0 : Quantile(view, 0.5);
+  f.view_deg = view.empty() ? 0.0 : Quantile(view, 0.5, scratch);
 
   // 4. Far edge: the rays crossing the plane just beyond the far end.
   for (size_t k = first; k < rays.size(); ++k) {
@@ -326,22 +329,28 @@ DepthResult MeasureDepth(const Scan& scan,
       r.status = InvalidArgument("depth: candidate " + std::to_string(i) + " is not a point");
       return r;
     }
-  std::vector<uint32_t> valid;
-  valid.reserve(candidates.size());
-  for (uint32_t i : candidates)
-    if (scan.IsValid(i)) valid.push_back(i);
-  if (!std::is_sorted(valid.begin(), valid.end()))  // DetectBoxes hands them in sorted
-    std::sort(valid.begin(), valid.end());
-  valid.erase(std::unique(valid.begin(), valid.end()), valid.end());
+  // Each valid candidate once, in index order. DetectBoxes hands them in strictly increasing:
+  // then the points are converted in the same pass that tests them (one read of each point).
+  std::vector<uint32_t> sorted;
+  const std::vector<uint32_t>* order = &candidates;
+  if (std::adjacent_find(candidates.begin(), candidates.end(), std::greater_equal<uint32_t>()) !=
+      candidates.end()) {
+    sorted = candidates;
+    std::sort(sorted.begin(), sorted.end());
+    sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
+    order = &sorted;
+  }
   const Side sides[3] = {
       {"top", front.y_axis, front.x_axis, 0.5 * front.height, 0.5 * front.width},
       {"left", -front.x_axis, front.y_axis, 0.5 * front.width, 0.5 * front.height},
       {"right", front.x_axis, front.y_axis, 0.5 * front.width, 0.5 * front.height}};
-  std::vector<CandidatePoint> points(valid.size());
-  for (size_t k = 0; k < valid.size(); ++k) {
-    CandidatePoint& cp = points[k];
-    cp.index = valid[k];
-    cp.p = (*scan.points)[cp.index].getVector3fMap().cast<double>();
+  std::vector<CandidatePoint> points;
+  points.reserve(order->size());
+  for (uint32_t i : *order) {
+    if (!scan.IsValid(i)) continue;
+    CandidatePoint& cp = points.emplace_back();
+    cp.index = i;
+    cp.p = (*scan.points)[i].getVector3fMap().cast<double>();
     cp.vp = ViewpointOf(scan, cp.index).cast<double>();
     const Eigen::Vector3d dir = cp.p - cp.vp;
     cp.range = dir.norm();

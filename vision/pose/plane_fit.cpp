@@ -7,6 +7,8 @@
 #include <cmath>
 #include <memory>
 
+#include "vision/pose/select.hpp"
+
 namespace stevedore {
 
 namespace {
@@ -74,11 +76,10 @@ std::unique_ptr<ceres::LossFunction> MakeLoss(PlaneLoss loss, double scale) {
   return nullptr;
 }
 
-double MedianAbs(std::vector<double> v) {
-  for (double& x : v) x = std::abs(x);
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
+double MedianAbs(const std::vector<double>& v) {
+  std::vector<double> scratch;
+  return KthSmallest(
+      v.size(), v.size() / 2, [&](size_t i) { return std::abs(v[i]); }, scratch);
 }
 
 }  // namespace
@@ -170,7 +171,7 @@ PlaneFitResult FitPlaneRobust(const std::vector<Eigen::Vector3d>& points,
   if (params.loss != PlaneLoss::kNone && params.graduated) {
     std::vector<double> residuals(points.size());
     for (size_t i = 0; i < points.size(); ++i) residuals[i] = n.dot(points[i] - centroid) + d_c;
-    double s = 3.0 * 1.4826 * MedianAbs(std::move(residuals));
+    double s = 3.0 * 1.4826 * MedianAbs(residuals);
     scales.clear();
     while (s > params.loss_scale_m && scales.size() < 5) {
       scales.push_back(s);

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "vision/pose/rectangle_fit.hpp"
+#include "vision/pose/select.hpp"
 
 namespace stevedore {
 
@@ -174,11 +175,13 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
   }
   // The band widens with the robust spread (1.4826 MAD) of the distances: a bulging face keeps
   // its outline, a flat one sheds the veil just behind its edges.
-  std::vector<double> abs_dist(dist.size());
-  for (size_t i = 0; i < dist.size(); ++i) abs_dist[i] = std::abs(dist[i]);
-  auto mid_abs = abs_dist.begin() + static_cast<std::ptrdiff_t>(abs_dist.size() / 2);
-  std::nth_element(abs_dist.begin(), mid_abs, abs_dist.end());
-  const double spread = params.rect_band_sigmas * 1.4826 * (abs_dist.empty() ? 0.0 : *mid_abs);
+  std::vector<double> scratch;
+  const double mad =
+      dist.empty() ? 0.0
+                   : KthSmallest(
+                         dist.size(), dist.size() / 2,
+                         [&](size_t i) { return std::abs(dist[i]); }, scratch);
+  const double spread = params.rect_band_sigmas * 1.4826 * mad;
   const double behind = std::max(params.rect_behind_m, spread);
   const double front = std::max(params.rect_front_m, spread);
   std::vector<uint32_t> band;  // indices into points
