@@ -5,6 +5,8 @@
 #include <limits>
 #include <string>
 
+#include "vision/pose/select.hpp"
+
 namespace stevedore {
 
 namespace {
@@ -245,8 +247,8 @@ RectangleFitResult FitRectangle(const std::vector<Eigen::Vector3d>& points,
   const Eigen::Vector3d corner = r.center - 0.5 * r.width * r.x_axis - 0.5 * r.height * r.y_axis;
   for (const auto& p : points) {
     const Eigen::Vector3d t = p - corner;
-    const int ix = static_cast<int>(std::floor(t.dot(r.x_axis) / r.width * nx));
-    const int iy = static_cast<int>(std::floor(t.dot(r.y_axis) / r.height * ny));
+    const int ix = FloorOrNegative(t.dot(r.x_axis) / r.width * nx);
+    const int iy = FloorOrNegative(t.dot(r.y_axis) / r.height * ny);
     if (ix < 0 || iy < 0 || ix > nx || iy > ny) continue;  // trimmed away
     occupied[static_cast<size_t>(std::min(iy, ny - 1)) * nx + std::min(ix, nx - 1)] = 1;
   }

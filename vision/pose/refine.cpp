@@ -167,12 +167,14 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
   // Inliers over all points; the band about the plane for the rectangle. Distances are
   // positive towards the sensor, so the rounded edges and the veil are negative.
   std::vector<double> dist(points.size());
-  double sum_sq = 0;
+  double sum_sq = 0;  // the count and the sum in locals: in `r` they went through memory
+  int inliers = 0;
   for (size_t i = 0; i < points.size(); ++i) {
-    dist[i] = plane.Distance(points[i]);
-    if (std::abs(dist[i]) <= params.inlier_threshold_m)
-      ++r.inlier_count, sum_sq += dist[i] * dist[i];
+    const double di = plane.Distance(points[i]);
+    dist[i] = di;
+    if (std::abs(di) <= params.inlier_threshold_m) ++inliers, sum_sq += di * di;
   }
+  r.inlier_count = inliers;
   // The band widens with the robust spread (1.4826 MAD) of the distances: a bulging face keeps
   // its outline, a flat one sheds the veil just behind its edges.
   std::vector<double> scratch;
@@ -259,8 +261,8 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
   }
   std::vector<uint8_t> occupied(static_cast<size_t>(nx) * static_cast<size_t>(ny), 0);
   for (size_t i = 0; i < band.size(); ++i) {
-    const int ix = static_cast<int>(std::floor((su[i] - u0) / r.width * nx));
-    const int iy = static_cast<int>(std::floor((sv[i] - v0) / r.height * ny));
+    const int ix = FloorOrNegative((su[i] - u0) / r.width * nx);
+    const int iy = FloorOrNegative((sv[i] - v0) / r.height * ny);
     if (ix < 0 || iy < 0 || ix >= nx || iy >= ny) continue;
     occupied[static_cast<size_t>(iy) * static_cast<size_t>(nx) + static_cast<size_t>(ix)] = 1;
   }

@@ -2,7 +2,8 @@
 // The k-th smallest of n values (what std::nth_element leaves at position k) without reordering
 // all n of them: the medians and quantiles of the pose stages (a face's |plane distances|, the
 // depth samples) run over 10-20 k values, where introselect's partitions cost more than the
-// distance computation before them (perf of BM_DetectBoxes).
+// distance computation before them (perf of BM_DetectBoxes). And the floor of the coverage
+// grids' cell indices, the other per-point step of those stages.
 
 #include <algorithm>
 #include <cmath>
@@ -37,22 +38,29 @@ double KthSmallest(size_t n, size_t k, ValueAt&& value, std::vector<double>& scr
   const size_t at = k * kSample / n;
   const double lo = sample[at > kHalfWindow ? at - kHalfWindow : 0];
   const double hi = sample[std::min(kSample - 1, at + kHalfWindow)];
-  scratch.clear();
-  size_t below = 0, above = 0;
+  // Branch-free: which class a value falls in is a coin toss near the bracket, and the
+  // mispredictions cost more than the stores of the values outside it.
+  scratch.assign(n, 0.0);
+  double* inside = scratch.data();
+  size_t below = 0, above = 0, kept = 0;
   for (size_t i = 0; i < n; ++i) {
     const double v = value(i);
-    if (v < lo)
-      ++below;
-    else if (v > hi)
-      ++above;
-    else if (v == v)  // NaN falls in no class and is caught by the count below
-      scratch.push_back(v);
+    const bool lower = v < lo, upper = v > hi;
+    inside[kept] = v;
+    kept += static_cast<size_t>(v >= lo && v <= hi);  // NaN is in no class: see the count
+    below += static_cast<size_t>(lower), above += static_cast<size_t>(upper);
   }
-  if (below + above + scratch.size() != n || k < below || k >= below + scratch.size())
-    return select_all();
+  if (below + above + kept != n || k < below || k >= below + kept) return select_all();
+  scratch.resize(kept);
   const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - below);
   std::nth_element(scratch.begin(), kth, scratch.end());
   return *kth;
 }
+
+/// static_cast<int>(std::floor(x)) where x >= 0, and -1 where x < 0: the cell index of a
+/// coverage grid, which skips negative ones (NaN and values beyond the int range convert as
+/// they did through std::floor). Truncation instead of floor's library call: without -march
+/// there is no SSE4.1 round instruction, and the grids run over every band point of a face.
+inline int FloorOrNegative(double x) { return x < 0 ? -1 : static_cast<int>(x); }
 
 }  // namespace stevedore
