@@ -278,7 +278,12 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
     }
     std::vector<Eigen::Vector3d> all;
     all.reserve(idx.size());
-    for (uint32_t i : idx) all.push_back((*scan.points)[i].getVector3fMap().cast<double>());
+    // Sparse runs of the scan (a region's pixels over many profiles): requested a few ahead.
+    constexpr size_t kAhead = 16;
+    for (size_t m = 0; m < idx.size(); ++m) {
+      if (m + kAhead < idx.size()) __builtin_prefetch(&(*scan.points)[idx[m + kAhead]]);
+      all.push_back((*scan.points)[idx[m]].getVector3fMap().cast<double>());
+    }
     // Plane by PCA, then again without the points beyond 3 sigma (rounded edges, veil); `pts`
     // are the points of the last fit.
     double rmse = 0;

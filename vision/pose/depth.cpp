@@ -346,7 +346,16 @@ DepthResult MeasureDepth(const Scan& scan,
       {"right", front.x_axis, front.y_axis, 0.5 * front.width, 0.5 * front.height}};
   std::vector<CandidatePoint> points;
   points.reserve(order->size());
-  for (uint32_t i : *order) {
+  // The candidates are sparse runs of the scan (a slab's pixels over many profiles): the loads
+  // of their points and status bytes stalled this loop, so they are requested a few ahead.
+  constexpr size_t kAhead = 16;
+  for (size_t k = 0; k < order->size(); ++k) {
+    if (k + kAhead < order->size()) {
+      const uint32_t ahead = (*order)[k + kAhead];
+      __builtin_prefetch(&(*scan.points)[ahead]);
+      if (!scan.status.empty()) __builtin_prefetch(&scan.status[ahead]);
+    }
+    const uint32_t i = (*order)[k];
     if (!scan.IsValid(i)) continue;
     CandidatePoint& cp = points.emplace_back();
     cp.index = i;

@@ -45,10 +45,10 @@ double KthSmallest(size_t n, size_t k, ValueAt&& value, std::vector<double>& scr
   size_t below = 0, above = 0, kept = 0;
   for (size_t i = 0; i < n; ++i) {
     const double v = value(i);
-    const bool lower = v < lo, upper = v > hi;
     inside[kept] = v;
     kept += static_cast<size_t>(v >= lo && v <= hi);  // NaN is in no class: see the count
-    below += static_cast<size_t>(lower), above += static_cast<size_t>(upper);
+    below += static_cast<size_t>(v < lo);
+    above += static_cast<size_t>(v > hi);
   }
   if (below + above + kept != n || k < below || k >= below + kept) return select_all();
   scratch.resize(kept);
