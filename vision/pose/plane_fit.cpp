@@ -76,12 +76,6 @@ std::unique_ptr<ceres::LossFunction> MakeLoss(PlaneLoss loss, double scale) {
   return nullptr;
 }
 
-double MedianAbs(const std::vector<double>& v) {
-  std::vector<double> scratch;
-  return KthSmallest(
-      v.size(), v.size() / 2, [&](size_t i) { return std::abs(v[i]); }, scratch);
-}
-
 }  // namespace
 
 const char* PlaneLossName(PlaneLoss loss) {
@@ -171,7 +165,8 @@ PlaneFitResult FitPlaneRobust(const std::vector<Eigen::Vector3d>& points,
   if (params.loss != PlaneLoss::kNone && params.graduated) {
     std::vector<double> residuals(points.size());
     for (size_t i = 0; i < points.size(); ++i) residuals[i] = n.dot(points[i] - centroid) + d_c;
-    double s = 3.0 * 1.4826 * MedianAbs(residuals);
+    std::vector<double> scratch;
+    double s = 3.0 * 1.4826 * MedianAbs(residuals, scratch);
     scales.clear();
     while (s > params.loss_scale_m && scales.size() < 5) {
       scales.push_back(s);

@@ -178,10 +178,7 @@ FaceRefineResult RefineFace(const std::vector<Eigen::Vector3d>& points,
   // The band widens with the robust spread (1.4826 MAD) of the distances: a bulging face keeps
   // its outline, a flat one sheds the veil just behind its edges.
   std::vector<double> scratch;
-  const double mad = dist.empty() ? 0.0
-                                  : KthSmallest(
-                                        dist.size(), dist.size() / 2,
-                                        [&](size_t i) { return std::abs(dist[i]); }, scratch);
+  const double mad = MedianAbs(dist, scratch);
   const double spread = params.rect_band_sigmas * 1.4826 * mad;
   const double behind = std::max(params.rect_behind_m, spread);
   const double front = std::max(params.rect_front_m, spread);

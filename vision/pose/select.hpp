@@ -40,7 +40,7 @@ double KthSmallest(size_t n, size_t k, ValueAt&& value, std::vector<double>& scr
   const double hi = sample[std::min(kSample - 1, at + kHalfWindow)];
   // Branch-free: which class a value falls in is a coin toss near the bracket, and the
   // mispredictions cost more than the stores of the values outside it.
-  scratch.assign(n, 0.0);
+  scratch.resize(n);  // every slot read below is written first
   double* inside = scratch.data();
   size_t below = 0, above = 0, kept = 0;
   for (size_t i = 0; i < n; ++i) {
@@ -55,6 +55,14 @@ double KthSmallest(size_t n, size_t k, ValueAt&& value, std::vector<double>& scr
   const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - below);
   std::nth_element(scratch.begin(), kth, scratch.end());
   return *kth;
+}
+
+/// The median of |v[i]| (KthSmallest at n / 2), 0 for no values: the robust spread (MAD) of
+/// plane distances, in the plane fit's graduated scale and refine's rectangle band.
+inline double MedianAbs(const std::vector<double>& v, std::vector<double>& scratch) {
+  if (v.empty()) return 0.0;
+  return KthSmallest(
+      v.size(), v.size() / 2, [&](size_t i) { return std::abs(v[i]); }, scratch);
 }
 
 /// static_cast<int>(std::floor(x)) where x >= 0, and -1 where x < 0: the cell index of a
