@@ -21,9 +21,7 @@ std::vector<size_t> ValidIndices(const Scan& scan) {
   return out;
 }
 
-namespace {
-
-Scan Compact(const Scan& scan, const std::vector<size_t>& keep) {
+Scan Unorganise(const Scan& scan, const std::vector<size_t>& keep) {
   Scan out = Scan::Unorganised(keep.size());
   out.frame_id = scan.frame_id;
   if (scan.HasIntensity()) out.intensity.resize(keep.size());
@@ -36,6 +34,8 @@ Scan Compact(const Scan& scan, const std::vector<size_t>& keep) {
   out.points->is_dense = true;
   return out;
 }
+
+namespace {
 
 cv::Vec3b LabelColour(uint32_t label) {
   uint32_t h = label * 2654435761u;
@@ -110,7 +110,8 @@ Status WriteSimulation(const SimResult& result, const std::string& dir) {
   const std::vector<size_t> keep = ValidIndices(result.scan);
   PlyWriteOptions flat;
   flat.organised = false;
-  if (Status s = WritePly(Compact(result.scan, keep), dir + "/scan_unorganised.ply", flat); !s.ok())
+  if (Status s = WritePly(Unorganise(result.scan, keep), dir + "/scan_unorganised.ply", flat);
+      !s.ok())
     return s;
   std::vector<uint32_t> instance(keep.size()), plane(keep.size());
   for (size_t k = 0; k < keep.size(); ++k) {

@@ -22,4 +22,8 @@ std::string Summary(const SimResult& result);
 /// Indices of the valid cells in row-major order: the point order of the files written above.
 std::vector<size_t> ValidIndices(const Scan& scan);
 
+/// The points `keep` of `scan` (indices into it, in that order) as an unorganised scan with
+/// their intensity and colour: what a file or a gRPC upload without the grid carries.
+Scan Unorganise(const Scan& scan, const std::vector<size_t>& keep);
+
 }  // namespace stevedore::sim

@@ -2,12 +2,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numeric>
+#include <random>
+#include <sstream>
 #include <vector>
 
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
 #include "apps/stevedore/detect_common.hpp"
 #include "sim/ground_truth.hpp"
+#include "sim/output.hpp"
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "vision/box_eval.hpp"
@@ -114,6 +118,51 @@ void Explain(const std::vector<FaceRectangle>& faces,
   }
 }
 
+/// The realism effects by name, for --effects.
+std::vector<std::pair<std::string, bool*>> Effects(sim::RealismParams& r) {
+  return {{"range_walk", &r.range_walk.enabled},
+          {"faces", &r.faces.enabled},
+          {"flaps_tape", &r.flaps_tape.enabled},
+          {"film", &r.film.enabled},
+          {"dust", &r.dust.enabled},
+          {"multipath", &r.multipath.enabled},
+          {"mixed_pixels", &r.mixed_pixels.enabled},
+          {"sweep", &r.sweep.enabled}};
+}
+
+/// --effects LIST: exactly the named effects on, for every scene ("none": all off).
+Status SelectEffects(const std::string& list, std::vector<sim::ScenePreset>& presets) {
+  std::vector<std::string> names;
+  std::stringstream in(list);
+  for (std::string name; std::getline(in, name, ',');)
+    if (name != "none") names.push_back(name);
+  sim::RealismParams probe;
+  for (const std::string& name : names) {
+    const auto all = Effects(probe);
+    if (std::none_of(all.begin(), all.end(), [&](const auto& e) { return e.first == name; }))
+      return InvalidArgument(
+          "--effects: unknown effect '" + name +
+          "' (range_walk, faces, flaps_tape, film, dust, multipath, mixed_pixels, sweep, none)");
+  }
+  for (sim::ScenePreset& p : presets)
+    for (auto& [name, on] : Effects(p.realism))
+      *on = std::find(names.begin(), names.end(), name) != names.end();
+  return Status::Ok();
+}
+
+/// The scan as detection receives it: "organised" (the simulator's grid), "unorganised" (the
+/// valid points in grid order, without the grid: a PLY or an upload) or "shuffled" (the same
+/// in an order drawn from `seed`).
+Scan InputScan(const Scan& scan, const std::string& input, uint64_t seed) {
+  if (input == "organised") return scan;
+  std::vector<size_t> keep = sim::ValidIndices(scan);
+  if (input == "shuffled") {
+    std::mt19937_64 rng(seed ^ 0x5eed5eedull);
+    std::shuffle(keep.begin(), keep.end(), rng);
+  }
+  return sim::Unorganise(scan, keep);
+}
+
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
   const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
@@ -195,8 +244,9 @@ int RunEval(int argc, char** argv) {
   const std::string cmd = "eval";
   Args args(argc, argv, {"help", "pose-table", "explain"});
   if (!args.status().ok()) return Fail(cmd, args.status());
-  if (Status s = args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set",
-                                  "method", "pose-table", "catalogue", "explain"});
+  if (Status s =
+          args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set", "method",
+                           "pose-table", "catalogue", "explain", "input", "effects"});
       !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {
@@ -206,6 +256,7 @@ int RunEval(int argc, char** argv) {
         "       [--set STAGE.FIELD=VALUE ...]\n"
         "                      [--profiles N] [--method watershed|SEGMENTER] [--pose-table]\n"
         "                      [--catalogue FILE.json] [--explain]\n"
+        "                      [--input organised|unorganised|shuffled] [--effects LIST]\n"
         "Simulates each scene, detects, and scores against the ground truth: precision,\n"
         "recall and F1 at IoU 0.8 and 0.5, over/under-segmentation, geometry errors.\n"
         "--pose-table: then the pose errors of the correctly detected boxes (IoU >= 0.8),\n"
@@ -213,7 +264,11 @@ int RunEval(int argc, char** argv) {
         "and side faces against the true depth (docs/pose-accuracy.md).\n"
         "--explain: after each scan, every required box without a detection at IoU >= 0.8\n"
         "and every detection without a box at IoU >= 0.8, with position and size.\n"
-        "--scene all: the clean presets; realistic: the real_* presets (simulate --list).\n");
+        "--scene all: the clean presets; realistic: the real_* presets (simulate --list).\n"
+        "--input: the scan as detection gets it: the simulator's grid (default), its valid\n"
+        "points without the grid, or those in a shuffled order. The ground truth is the same.\n"
+        "--effects: exactly these realism effects on, in every scene (comma list of\n"
+        "range_walk, faces, flaps_tape, film, dust, multipath, mixed_pixels, sweep; none).\n");
     return kExitOk;
   }
   auto params = ParamsByName(args.GetOr("params", "default"));
@@ -253,6 +308,12 @@ int RunEval(int argc, char** argv) {
     if (!p) return Fail(cmd, p.status());
     presets.push_back(*p);
   }
+  if (auto list = args.Get("effects"))
+    if (Status s = SelectEffects(*list, presets); !s.ok()) return FailUsage(cmd, s.message());
+  const std::string input = args.GetOr("input", "organised");
+  if (input != "organised" && input != "unorganised" && input != "shuffled")
+    return FailUsage(cmd,
+                     "--input must be organised, unorganised or shuffled, not '" + input + "'");
   std::printf(
       "| scene | seed | required | found | P@0.8 | R@0.8 | F1@0.8 | F1@0.5 | over | under | centre "
       "mm | normal deg | size mm | detect ms |\n");
@@ -267,7 +328,8 @@ int RunEval(int argc, char** argv) {
       if (*profiles > 0) sp.sweep.profiles = static_cast<int>(*profiles);
       auto sim_result = sim::Simulate(sim::BuildScene(preset, seed), sp, seed);
       if (!sim_result) return Fail(cmd, sim_result.status());
-      const Detection det = DetectBoxes(sim_result->scan, *params);
+      const Scan scan = InputScan(sim_result->scan, input, seed);
+      const Detection det = DetectBoxes(scan, *params);
       const auto refs = sim::ReferencesFromTruth(sim_result->truth);
       const Eigen::Isometry3d T =
           det.status.ok() ? det.frame.T_sensor_pile : Eigen::Isometry3d::Identity();
@@ -275,7 +337,7 @@ int RunEval(int argc, char** argv) {
       std::vector<FaceRectangle> faces = replay::Faces(det);
 #if STEVEDORE_WITH_SEGMENTERS
       if (method != "watershed") {
-        const PlaneSegmentation seg = RunSegmenter(method, sim_result->scan);
+        const PlaneSegmentation seg = RunSegmenter(method, scan);
         if (!seg.status.ok()) return Fail(cmd, seg.status);
         faces = SegmentFaces(seg, T);
         ms = seg.StageMs("total");
