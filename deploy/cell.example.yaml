@@ -168,6 +168,32 @@ recording:
   retry_interval_s: 10
 # Detection parameters (stage.field, as `stevedore detect --set`); docs/detection.md
 detect:
+  range_walk:
+    # Estimate the range bias of the echo amplitude from the scan and take it out (labels, print and
+    # tape read nearer or farther than the board). (bool; default true)
+    enabled: true
+    # Knots of the bias curve, at quantiles of the log amplitude (RSSI x range^2). (int, in [2, 32];
+    # default 8)
+    knots: 8
+    # A larger range step at an amplitude edge is not one surface. (double [m], in [0.001, 0.05];
+    # default 0.008)
+    max_pair_step_m: 0.008
+    # A smaller amplitude change between two runs is no edge. (double, in [1.05, 100]; default 1.4)
+    min_amplitude_ratio: 1.4
+    # Cells of the flat run either side of an amplitude edge. (int [cells], in [2, 16]; default 4)
+    plateau_cells: 4
+    # Amplitude spread (max / min) allowed within a run. (double, in [1, 100]; default 1.25)
+    max_side_ratio: 1.25
+    # Range RMS about a run's line: the sensor noise, not a rounded edge. (double [m], in [0.0001,
+    # 0.02]; default 0.0015)
+    max_plateau_rms_m: 0.0015
+    # The two runs' slopes per cell agree within this. (double [m], in [0, 0.02]; default 0.001)
+    max_slope_change_m: 0.001
+    # Fewer informative neighbour pairs: the scan is used as it is. (int, in [10, 1e+07]; default
+    # 300)
+    min_pairs: 300
+    # The bias at a knot is clamped to +- this. (double [m], in [0, 0.05]; default 0.015)
+    max_bias_m: 0.015
   normals:
     # Neighbourhood radius of the plane fit. (double [m], in (0, 0.5]; default 0.02)
     radius_m: 0.02
@@ -315,6 +341,28 @@ detect:
     min_depth_m: 8e-04
     # Cut when at least this share of the strips vote. (double, in [0, 1]; default 0.8)
     min_share: 0.8
+  face_merge:
+    # Put back together the two halves of a face split along its flap seam. (bool; default true)
+    enabled: true
+    # The halves are at most this far apart across the seam. (double [m], in [0, 0.1]; default 0.05)
+    max_separation_m: 0.05
+    # Their ends along the seam agree within this (one carton's sides). (double [m], in [0, 0.05];
+    # default 0.008)
+    side_tolerance_m: 0.008
+    # The seam lies within this share of the face's height from its middle. (double, in [0, 0.5];
+    # default 0.15)
+    max_seam_offset: 0.15
+    # The halves' planes at the seam differ by at most this (a flap's lift). (double [m], in [0,
+    # 0.05]; default 0.005)
+    max_step_m: 0.005
+    # Their slopes along the seam differ by at most this (one rigid face). (double [deg], in [0,
+    # 10]; default 0.2)
+    max_slope_deg: 0.2
+    # Each half's plane is fitted on this band beside the seam. (double [m], in [0.005, 0.5];
+    # default 0.06)
+    band_m: 0.06
+    # Leaving out this much next to the seam (its flanks). (double [m], in [0, 0.1]; default 0.012)
+    skip_m: 0.012
   geometry:
     # Regions with fewer labelled points are rejected. (int, in [3, inf); default 150)
     min_points: 150

@@ -33,6 +33,8 @@ add_library(stevedore_vision STATIC
   detect/postprocess_thesis.cpp
   detect/regions.cpp
   detect/groove_split.cpp
+  detect/face_merge.cpp
+  detect/range_walk.cpp
   detect/box_geometry.cpp
   detect/detect.cpp
   detect/detect_params.cpp

@@ -1,5 +1,6 @@
 // stevedore detect: find the visible cartons of a scan.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -67,6 +68,20 @@ void PrintTable(const Detection& det) {
   std::printf("%zu boxes, %zu rejected candidates; timing [ms]:", det.boxes.size(),
               det.rejected.size());
   for (const auto& [stage, ms] : det.timing_ms) std::printf(" %s %.1f", stage.c_str(), ms);
+  std::printf("\n");
+  PrintRangeWalk(det.range_walk);
+}
+
+void PrintRangeWalk(const RangeWalkResult& walk) {
+  if (!walk.applied) {
+    std::printf("range walk: not taken out (%zu informative neighbour pairs)\n", walk.pairs);
+    return;
+  }
+  std::printf("range walk from %zu neighbour pairs, bias [mm] at amplitude x median:", walk.pairs);
+  const auto& k = walk.knot_log_amplitude;
+  const double mid = k[k.size() / 2];
+  for (size_t j = 0; j < k.size(); ++j)
+    std::printf(" %.2f:%+.2f", std::exp(k[j] - mid), walk.knot_bias_m[j] * 1000);
   std::printf("\n");
 }
 

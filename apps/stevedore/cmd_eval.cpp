@@ -353,7 +353,10 @@ int RunEval(int argc, char** argv) {
           e.strict.precision, e.strict.recall, e.strict.f1, e.loose.f1, e.over_segmented,
           e.under_segmented, e.median_center_error_m * 1000, e.median_normal_error_deg,
           e.median_size_error_m * 1000, ms);
-      if (explain) Explain(faces, refs, T, BoxEvalParams{}.iou_strict);
+      if (explain) {
+        PrintRangeWalk(det.range_walk);
+        Explain(faces, refs, T, BoxEvalParams{}.iou_strict);
+      }
       std::fflush(stdout);
       f1_sum += e.strict.f1;
       f1_min = std::min(f1_min, e.strict.f1);

@@ -17,6 +17,9 @@ namespace stevedore::cli {
 Expected<DetectParams> ParamsByName(const std::string& name);
 /// One line per box, then the counts and the stage timings.
 void PrintTable(const Detection& det);
+/// One line: the range-walk curve taken out of the scan (bias in mm at each knot's amplitude
+/// relative to the median echo), or why none was.
+void PrintRangeWalk(const RangeWalkResult& walk);
 /// `stevedore detect --record`: the cycle as a recording (cmd_detect.cpp).
 Status WriteDetectRecording(const std::string& out,
                             const std::string& input,

@@ -16,9 +16,10 @@ namespace stevedore {
 
 Status DetectParams::Validate() const {
   for (const Status& s :
-       {normals.Validate(), pile.Validate(), projection.Validate(), watershed.Validate(),
-        post.Validate(), groove.Validate(), geometry.Validate(), refine.Validate(),
-        depth.Validate(), picks.Validate(), calibration.Validate(), ValidateCatalogue(catalogue)})
+       {range_walk.Validate(), normals.Validate(), pile.Validate(), projection.Validate(),
+        watershed.Validate(), post.Validate(), groove.Validate(), face_merge.Validate(),
+        geometry.Validate(), refine.Validate(), depth.Validate(), picks.Validate(),
+        calibration.Validate(), ValidateCatalogue(catalogue)})
     if (!s.ok()) return s;
   return {};
 }
@@ -304,15 +305,22 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   det.point_labels.assign(scan.size(), 0);
   if (Status s = CheckPointsInFront(scan); !s.ok()) return failed(s, false);
 
-  if (Status s = Take(EstimateNormals(scan, params.normals), det.normals); !s.ok())
-    return failed(s);
+  // Every later stage sees the scan with the range walk taken out (a copy, when there is one).
+  det.range_walk = EstimateRangeWalk(scan, params.range_walk);
+  if (!det.range_walk.status.ok()) return failed(det.range_walk.status);
+  Scan compensated;
+  if (det.range_walk.applied) compensated = CompensateRangeWalk(scan, det.range_walk);
+  const Scan& in = det.range_walk.applied ? compensated : scan;
+  det.timing_ms["range_walk"] = det.range_walk.elapsed_ms;
+
+  if (Status s = Take(EstimateNormals(in, params.normals), det.normals); !s.ok()) return failed(s);
   det.timing_ms["normals"] = det.normals.elapsed_ms;
 
-  if (Status s = Take(FindPileFrame(scan, det.normals, params.pile), det.frame); !s.ok())
+  if (Status s = Take(FindPileFrame(in, det.normals, params.pile), det.frame); !s.ok())
     return failed(s);
   det.timing_ms["pile_frame"] = det.frame.elapsed_ms;
 
-  if (Status s = Take(ProjectZNormals(scan, det.normals, det.frame, params.projection), det.image);
+  if (Status s = Take(ProjectZNormals(in, det.normals, det.frame, params.projection), det.image);
       !s.ok())
     return failed(s);
   det.timing_ms["projection"] = det.image.elapsed_ms;
@@ -324,11 +332,15 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   det.post = PostProcess(det.watershed, det.image, params.post);
   if (!det.post.status.ok()) return failed(det.post.status);
   // In 3D, the grooves between touching faces that the image lost.
-  det.groove = SplitAlongGrooves(scan, det.image, params.groove, params.post, det.post);
+  det.groove = SplitAlongGrooves(in, det.image, params.groove, params.post, det.post);
   if (!det.groove.status.ok()) return failed(det.groove.status);
-  det.timing_ms["postprocess"] = det.post.elapsed_ms + det.groove.elapsed_ms;
+  // Then the faces a flap seam split, put back together.
+  det.face_merge = MergeSplitFaces(in, det.image, params.face_merge, det.post);
+  if (!det.face_merge.status.ok()) return failed(det.face_merge.status);
+  det.timing_ms["postprocess"] =
+      det.post.elapsed_ms + det.groove.elapsed_ms + det.face_merge.elapsed_ms;
 
-  BoxGeometryResult geometry = MeasureBoxGeometry(scan, det.image, det.frame, det.post,
+  BoxGeometryResult geometry = MeasureBoxGeometry(in, det.image, det.frame, det.post,
                                                   params.geometry, params.refine.threads);
   if (!geometry.status.ok()) return failed(geometry.status);
   det.regions = std::move(geometry.regions);
@@ -343,7 +355,7 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
 
   const auto t_depth = Clock::now();
   const std::vector<DepthResult> depths =
-      MeasureBoxDepths(scan, det.normals, det.image, refined, order, params);
+      MeasureBoxDepths(in, det.normals, det.image, refined, order, params);
   det.timing_ms["depth"] = MsSince(t_depth);
 
   det.boxes =

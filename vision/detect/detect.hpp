@@ -11,10 +11,12 @@
 
 #include "core/status.hpp"
 #include "vision/detect/box_geometry.hpp"
+#include "vision/detect/face_merge.hpp"
 #include "vision/detect/groove_split.hpp"
 #include "vision/detect/pile_frame.hpp"
 #include "vision/detect/postprocess.hpp"
 #include "vision/detect/projection.hpp"
+#include "vision/detect/range_walk.hpp"
 #include "vision/detect/watershed.hpp"
 #include "vision/normals/normals.hpp"
 #include "vision/picks.hpp"
@@ -25,12 +27,14 @@
 namespace stevedore {
 
 struct DetectParams {
+  RangeWalkParams range_walk;  ///< range bias of the echo amplitude, taken out first
   NormalParams normals;
   PileFrameParams pile;
   ProjectionParams projection;
   WatershedParams watershed;
   PostProcessParams post;
   GrooveSplitParams groove;       ///< after post-processing (vision/detect/groove_split.hpp)
+  FaceMergeParams face_merge;     ///< after the groove split: faces split at a flap seam
   BoxGeometryParams geometry;     ///< back to 3D (vision/detect/box_geometry.hpp)
   PoseRefineParams refine;        ///< robust plane, rectangle, confidence, gates
   DepthParams depth;              ///< depth from a visible top or side face (needs
@@ -52,17 +56,19 @@ struct Detection {
   std::vector<DetectedBox> boxes;
   std::vector<RejectedCandidate> rejected;
   std::vector<uint32_t> point_labels;  ///< per scan point: box id, 0 = none
-  /// Per stage [ms]: normals, pile_frame, projection, watershed, postprocess (with the groove
-  /// split), geometry, refine, depth, picks; and "total". A failed stage ends the list (with
+  /// Per stage [ms]: range_walk, normals, pile_frame, projection, watershed, postprocess (with the
+  /// groove split), geometry, refine, depth, picks; and "total". A failed stage ends the list (with
   /// "total"); refused input (bad params or scan, no point in front) has no timing.
   std::map<std::string, double> timing_ms;
+  RangeWalkResult range_walk;  ///< the bias curve taken out of the scan (applied = it was)
   Normals normals;
   PileFrame frame;
   ZNormalImage image;
   WatershedResult watershed;
-  PostProcessResult post;    ///< the regions after post-processing and the groove split
-  GrooveSplitResult groove;  ///< the groove split's cuts and time
-  cv::Mat1i regions;         ///< post.labels grown by geometry.grow_m (BoxGeometryResult)
+  PostProcessResult post;      ///< the regions after post-processing and the groove split
+  GrooveSplitResult groove;    ///< the groove split's cuts and time
+  FaceMergeResult face_merge;  ///< split faces put back together
+  cv::Mat1i regions;           ///< post.labels grown by geometry.grow_m (BoxGeometryResult)
   // Picks (PlanPicks on the boxes); poses in the base frame when has_base.
   std::vector<PickTarget> picks;  ///< ordered, pickable boxes only
   std::vector<int> pick_order;    ///< box ids of picks, in order

@@ -136,6 +136,57 @@ const ParamTable<PostProcessParams>& PostProcessParamTable() {
   return table;
 }
 
+const ParamTable<RangeWalkParams>& RangeWalkParamTable() {
+  using P = RangeWalkParams;
+  static const ParamTable<P> table = {
+      BoolRow("enabled", &P::enabled, "ours",
+              "Estimate the range bias of the echo amplitude from the scan and take it out "
+              "(labels, print and tape read nearer or farther than the board)."),
+      Row("knots", &P::knots, "", Closed(2, 32), "ours",
+          "Knots of the bias curve, at quantiles of the log amplitude (RSSI x range^2)."),
+      Row("max_pair_step_m", &P::max_pair_step_m, "m", Closed(0.001, 0.05), "ours",
+          "A larger range step at an amplitude edge is not one surface."),
+      Row("min_amplitude_ratio", &P::min_amplitude_ratio, "", Closed(1.05, 100), "ours",
+          "A smaller amplitude change between two runs is no edge."),
+      Row("plateau_cells", &P::plateau_cells, "cells", Closed(2, 16), "ours",
+          "Cells of the flat run either side of an amplitude edge."),
+      Row("max_side_ratio", &P::max_side_ratio, "", Closed(1, 100), "ours",
+          "Amplitude spread (max / min) allowed within a run."),
+      Row("max_plateau_rms_m", &P::max_plateau_rms_m, "m", Closed(0.0001, 0.02), "ours",
+          "Range RMS about a run's line: the sensor noise, not a rounded edge."),
+      Row("max_slope_change_m", &P::max_slope_change_m, "m", Closed(0, 0.02), "ours",
+          "The two runs' slopes per cell agree within this."),
+      Row("min_pairs", &P::min_pairs, "", Closed(10, 10000000), "ours",
+          "Fewer informative neighbour pairs: the scan is used as it is."),
+      Row("max_bias_m", &P::max_bias_m, "m", Closed(0, 0.05), "ours",
+          "The bias at a knot is clamped to +- this."),
+  };
+  return table;
+}
+
+const ParamTable<FaceMergeParams>& FaceMergeParamTable() {
+  using P = FaceMergeParams;
+  static const ParamTable<P> table = {
+      BoolRow("enabled", &P::enabled, "ours",
+              "Put back together the two halves of a face split along its flap seam."),
+      Row("max_separation_m", &P::max_separation_m, "m", Closed(0, 0.1), "ours",
+          "The halves are at most this far apart across the seam."),
+      Row("side_tolerance_m", &P::side_tolerance_m, "m", Closed(0, 0.05), "ours",
+          "Their ends along the seam agree within this (one carton's sides)."),
+      Row("max_seam_offset", &P::max_seam_offset, "", Closed(0, 0.5), "ours",
+          "The seam lies within this share of the face's height from its middle."),
+      Row("max_step_m", &P::max_step_m, "m", Closed(0, 0.05), "ours",
+          "The halves' planes at the seam differ by at most this (a flap's lift)."),
+      Row("max_slope_deg", &P::max_slope_deg, "deg", Closed(0, 10), "ours",
+          "Their slopes along the seam differ by at most this (one rigid face)."),
+      Row("band_m", &P::band_m, "m", Closed(0.005, 0.5), "ours",
+          "Each half's plane is fitted on this band beside the seam."),
+      Row("skip_m", &P::skip_m, "m", Closed(0, 0.1), "ours",
+          "Leaving out this much next to the seam (its flanks)."),
+  };
+  return table;
+}
+
 const ParamTable<GrooveSplitParams>& GrooveSplitParamTable() {
   using P = GrooveSplitParams;
   static const ParamTable<P> table = {
@@ -254,6 +305,7 @@ namespace {
 ParamTable<DetectParams> BuildDetectTable() {
   using P = DetectParams;
   ParamTable<P> t;
+  Append(t, Nest("range_walk.", &P::range_walk, RangeWalkParamTable()));
   Append(t, Nest("normals.", &P::normals, NormalParamTable()));
   Append(t, Nest("pile.", &P::pile, PileFrameParamTable()));
   Append(t, Nest("projection.", &P::projection, ProjectionParamTable()));
@@ -262,6 +314,7 @@ ParamTable<DetectParams> BuildDetectTable() {
   // mapping per stage, and a second `post:` would be a duplicate key.
   Append(t, Nest("post.", &P::post, PostProcessParamTable()));
   Append(t, Nest("groove.", &P::groove, GrooveSplitParamTable()));
+  Append(t, Nest("face_merge.", &P::face_merge, FaceMergeParamTable()));
   Append(t, Nest("geometry.", &P::geometry, BoxGeometryParamTable()));
   Append(t, Nest("refine.", &P::refine, PoseRefineParamTable()));
   Append(t, Nest("depth.", &P::depth, DepthParamTable()));

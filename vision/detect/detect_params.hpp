@@ -12,11 +12,13 @@
 
 namespace stevedore {
 
+const ParamTable<RangeWalkParams>& RangeWalkParamTable();
 const ParamTable<PileFrameParams>& PileFrameParamTable();
 const ParamTable<ProjectionParams>& ProjectionParamTable();
 const ParamTable<WatershedParams>& WatershedParamTable();
 const ParamTable<PostProcessParams>& PostProcessParamTable();
 const ParamTable<GrooveSplitParams>& GrooveSplitParamTable();
+const ParamTable<FaceMergeParams>& FaceMergeParamTable();
 const ParamTable<BoxGeometryParams>& BoxGeometryParamTable();
 const ParamTable<PickParams>& PickParamTable();
 const ParamTable<CalibrationParams>& CalibrationParamTable();
