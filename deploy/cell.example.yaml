@@ -187,13 +187,16 @@ detect:
     # Range RMS about a run's line: the sensor noise, not a rounded edge. (double [m], in [0.0001,
     # 0.02]; default 0.0015)
     max_plateau_rms_m: 0.0015
-    # The two runs' slopes per cell agree within this. (double [m], in [0, 0.02]; default 0.001)
-    max_slope_change_m: 0.001
+    # The two runs' slopes per cell agree within this. (double [m], in [0, 0.02]; default 5e-04)
+    max_slope_change_m: 5e-04
     # Fewer informative neighbour pairs: the scan is used as it is. (int, in [10, 1e+07]; default
     # 300)
     min_pairs: 300
     # The bias at a knot is clamped to +- this. (double [m], in [0, 0.05]; default 0.015)
     max_bias_m: 0.015
+    # A curve whose largest bias is below this is not applied (within the noise). (double [m], in
+    # [0, 0.05]; default 0.001)
+    min_bias_m: 0.001
   normals:
     # Neighbourhood radius of the plane fit. (double [m], in (0, 0.5]; default 0.02)
     radius_m: 0.02

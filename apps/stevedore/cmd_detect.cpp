@@ -73,11 +73,12 @@ void PrintTable(const Detection& det) {
 }
 
 void PrintRangeWalk(const RangeWalkResult& walk) {
-  if (!walk.applied) {
-    std::printf("range walk: not taken out (%zu informative neighbour pairs)\n", walk.pairs);
+  if (walk.knot_bias_m.empty()) {
+    std::printf("range walk: not estimated (%zu informative neighbour pairs)\n", walk.pairs);
     return;
   }
-  std::printf("range walk from %zu neighbour pairs, bias [mm] at amplitude x median:", walk.pairs);
+  std::printf("range walk %s, from %zu neighbour pairs; bias [mm] at amplitude x median:",
+              walk.applied ? "taken out" : "within the noise, left in", walk.pairs);
   const auto& k = walk.knot_log_amplitude;
   const double mid = k[k.size() / 2];
   for (size_t j = 0; j < k.size(); ++j)

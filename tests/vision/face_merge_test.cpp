@@ -28,7 +28,9 @@ struct Scene {
 /// Points on a grid over [0, width] x [0, height] at height z(u, v) plus 0.7 mm noise (pile
 /// frame = sensor frame), and the regions `parts` labelled 1, 2, ... as post-processing leaves
 /// them: each part's rectangle, the edge bands between them unlabelled.
-Scene Make(double width, double height, const std::function<double(double, double)>& z,
+Scene Make(double width,
+           double height,
+           const std::function<double(double, double)>& z,
            const std::vector<Rect>& parts) {
   Scene s;
   const int cols = static_cast<int>(std::lround(width / kPixel)) + 1;
@@ -99,14 +101,15 @@ double Board(double u, double v) {
 TEST(FaceMerge, TheTwoFlapsOfOneFaceBecomeOne) {
   // The upper flap stands open: a 6 mm groove, lifted 3 mm at the seam, falling to 0 at the top.
   const double seam = kM + kH / 2;
-  Scene s = Make(kW + 2 * kM, kH + 2 * kM,
-                 [&](double u, double v) {
-                   double h = Board(u, v);
-                   if (std::abs(v - seam) < 0.003) h -= 0.005;
-                   if (v > seam) h += 0.003 * (kM + kH - v) / (kH / 2);
-                   return h;
-                 },
-                 kHalves);
+  Scene s = Make(
+      kW + 2 * kM, kH + 2 * kM,
+      [&](double u, double v) {
+        double h = Board(u, v);
+        if (std::abs(v - seam) < 0.003) h -= 0.005;
+        if (v > seam) h += 0.003 * (kM + kH - v) / (kH / 2);
+        return h;
+      },
+      kHalves);
   ASSERT_EQ(Regions(s), 2u);
   EXPECT_EQ(Merge(s), 1u);
   // The seam between them joined the face.
@@ -121,17 +124,18 @@ TEST(FaceMerge, TwoFlatCartonsAtTheirOwnDepthOrYawStayTwo) {
   const double w = 0.6, h = 0.2;
   const std::vector<Rect> parts = {{kM, kM + w, kM + h + 0.02, kM + 2 * h},
                                    {kM, kM + w, kM, kM + h - 0.02}};
-  Scene depth = Make(w + 2 * kM, 2 * h + 2 * kM,
-                     [&](double u, double v) { return (v > kM + h ? 0.008 : 0.0) + 0.002 * u; },
-                     parts);
+  Scene depth = Make(
+      w + 2 * kM, 2 * h + 2 * kM,
+      [&](double u, double v) { return (v > kM + h ? 0.008 : 0.0) + 0.002 * u; }, parts);
   EXPECT_EQ(Merge(depth), 2u);
   const double yaw = std::tan(1.0 * M_PI / 180);
-  Scene turned = Make(w + 2 * kM, 2 * h + 2 * kM,
-                      [&](double u, double v) { return v > kM + h ? yaw * (u - 0.3) : 0.0; }, parts);
+  Scene turned = Make(
+      w + 2 * kM, 2 * h + 2 * kM,
+      [&](double u, double v) { return v > kM + h ? yaw * (u - 0.3) : 0.0; }, parts);
   EXPECT_EQ(Merge(turned), 2u);
   // The same two, exactly coplanar, do merge: the test is the carton, not the size.
-  Scene coplanar = Make(w + 2 * kM, 2 * h + 2 * kM, [](double u, double) { return 0.002 * u; },
-                        parts);
+  Scene coplanar = Make(
+      w + 2 * kM, 2 * h + 2 * kM, [](double u, double) { return 0.002 * u; }, parts);
   EXPECT_EQ(Merge(coplanar), 1u);
 }
 
@@ -139,11 +143,13 @@ TEST(FaceMerge, StackedOrSideBySideCartonsOfOnePlaneStayTwo) {
   // Two 0.455 x 0.285 faces on one plane: stacked, their seam runs along the union's short
   // side (0.455 < 0.57); side by side likewise (0.285 < 0.91).
   const auto flat = [](double u, double v) { return 0.01 * u - 0.004 * v; };
-  Scene stacked = Make(kW + 2 * kM, 2 * kH + 2 * kM, flat,
-                       {{kM, kM + kW, kM + kH + 0.02, kM + 2 * kH}, {kM, kM + kW, kM, kM + kH - 0.02}});
+  Scene stacked =
+      Make(kW + 2 * kM, 2 * kH + 2 * kM, flat,
+           {{kM, kM + kW, kM + kH + 0.02, kM + 2 * kH}, {kM, kM + kW, kM, kM + kH - 0.02}});
   EXPECT_EQ(Merge(stacked), 2u);
-  Scene side = Make(2 * kW + 2 * kM, kH + 2 * kM, flat,
-                    {{kM, kM + kW - 0.02, kM, kM + kH}, {kM + kW + 0.02, kM + 2 * kW, kM, kM + kH}});
+  Scene side =
+      Make(2 * kW + 2 * kM, kH + 2 * kM, flat,
+           {{kM, kM + kW - 0.02, kM, kM + kH}, {kM + kW + 0.02, kM + 2 * kW, kM, kM + kH}});
   EXPECT_EQ(Merge(side), 2u);
 }
 
@@ -154,8 +160,8 @@ TEST(FaceMerge, TheHalvesOfTwoStackedFlapFacesMakeTwoFacesNotOne) {
   std::vector<Rect> parts;
   for (double base : {kM, kM + kH})
     for (const Rect& r : kHalves) parts.push_back({r.u0, r.u1, r.v0 - kM + base, r.v1 - kM + base});
-  Scene s = Make(kW + 2 * kM, H + 2 * kM, [](double u, double v) { return 0.01 * u + 0 * v; },
-                 parts);
+  Scene s = Make(
+      kW + 2 * kM, H + 2 * kM, [](double u, double v) { return 0.01 * u + 0 * v; }, parts);
   ASSERT_EQ(Regions(s), 4u);
   EXPECT_EQ(Merge(s), 2u);
 }

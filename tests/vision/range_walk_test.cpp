@@ -8,14 +8,16 @@
 namespace stevedore {
 namespace {
 
-constexpr double kWalk = 0.007;       // bias per unit of reflectivity below the board's [m]
-constexpr double kBoard = 0.55;       // reflectivity of kraft board
+constexpr double kWalk = 0.007;  // bias per unit of reflectivity below the board's [m]
+constexpr double kBoard = 0.55;  // reflectivity of kraft board
 constexpr double kLabel = 0.92, kPrint = 0.12;
 
-/// Reflectivity at (y, z) on the wall: board, a white label and a dark print block.
+/// Reflectivity at (y, z) on the wall: board, two white labels and two dark print blocks.
 double Reflectivity(double y, double z) {
-  if (std::abs(y - 0.15) < 0.05 && std::abs(z - 0.05) < 0.075) return kLabel;
-  if (std::abs(y + 0.20) < 0.10 && std::abs(z + 0.10) < 0.04) return kPrint;
+  for (double y0 : {0.15, -0.25})
+    if (std::abs(y - y0) < 0.05 && std::abs(z - 0.12) < 0.075) return kLabel;
+  for (double y0 : {-0.20, 0.05})
+    if (std::abs(y - y0) < 0.10 && std::abs(z + 0.15) < 0.04) return kPrint;
   return kBoard;
 }
 
@@ -79,7 +81,7 @@ TEST(RangeWalk, EstimatesTheBiasOfLabelAndPrintAndTakesItOut) {
   EXPECT_NEAR(bias(kLabel) - bias(kBoard), kWalk * (kBoard - kLabel), 0.0006);
   EXPECT_NEAR(bias(kPrint) - bias(kBoard), kWalk * (kBoard - kPrint), 0.0008);
   EXPECT_NEAR(bias(kBoard), 0.0, 0.0003);
-  EXPECT_GT(LabelRms(scan), 0.0025);  // the label reads 2.6 mm nearer
+  EXPECT_GT(LabelRms(scan), 0.0025);                             // the label reads 2.6 mm nearer
   EXPECT_LT(LabelRms(CompensateRangeWalk(scan, walk)), 0.0012);  // back to the noise
 }
 
@@ -89,10 +91,11 @@ TEST(RangeWalk, EstimatesTheBiasOfLabelAndPrintAndTakesItOut) {
 TEST(RangeWalk, NoBiasGivesAFlatCurve) {
   const RangeWalkResult walk = EstimateRangeWalk(Wall(0.0, /*bend=*/true));
   ASSERT_TRUE(walk.status.ok());
-  ASSERT_TRUE(walk.applied);
+  ASSERT_EQ(walk.knot_bias_m.size(), static_cast<size_t>(RangeWalkParams{}.knots));
+  EXPECT_FALSE(walk.applied);  // within the noise: the scan is used as it is
   for (size_t k = 0; k < walk.knot_bias_m.size(); ++k)
-    EXPECT_LT(std::abs(walk.knot_bias_m[k]), 0.0007) << "knot " << k << " of "
-                                                     << walk.knot_bias_m.size();
+    EXPECT_LT(std::abs(walk.knot_bias_m[k]), 0.0007)
+        << "knot " << k << " of " << walk.knot_bias_m.size();
 }
 
 TEST(RangeWalk, WithoutIntensityOrGridNothingIsEstimated) {

@@ -160,6 +160,8 @@ const ParamTable<RangeWalkParams>& RangeWalkParamTable() {
           "Fewer informative neighbour pairs: the scan is used as it is."),
       Row("max_bias_m", &P::max_bias_m, "m", Closed(0, 0.05), "ours",
           "The bias at a knot is clamped to +- this."),
+      Row("min_bias_m", &P::min_bias_m, "m", Closed(0, 0.05), "ours",
+          "A curve whose largest bias is below this is not applied (within the noise)."),
   };
   return table;
 }

@@ -179,8 +179,8 @@ FaceMergeResult MergeSplitFaces(const Scan& scan,
         if (gap < -tol || gap > sep) continue;
         if (std::abs(A.lo[along] - B.lo[along]) > tol || std::abs(A.hi[along] - B.hi[along]) > tol)
           continue;
-        const double length = std::max(A.hi[along], B.hi[along]) -
-                              std::min(A.lo[along], B.lo[along]);
+        const double length =
+            std::max(A.hi[along], B.hi[along]) - std::min(A.lo[along], B.lo[along]);
         const double height = B.hi[across] - A.lo[across];
         if (length + tol < height) continue;  // the seam runs along the union's short side
         const double seam = 0.5 * (A.hi[across] + B.lo[across]);
@@ -191,8 +191,8 @@ FaceMergeResult MergeSplitFaces(const Scan& scan,
         if (a1 <= a0) continue;
         // The seam's middle in the pile frame, and each part's plane beside it.
         const double mid_along = 0.5 * (a0 + a1);
-        const Eigen::Vector2d mid = along == 0 ? image.PixelCentre(seam, mid_along)
-                                               : image.PixelCentre(mid_along, seam);
+        const Eigen::Vector2d mid =
+            along == 0 ? image.PixelCentre(seam, mid_along) : image.PixelCentre(mid_along, seam);
         auto rect = [&](double s0, double s1, int label) {
           const int lo_a = static_cast<int>(std::ceil(a0)), hi_a = static_cast<int>(a1);
           const int lo_s = static_cast<int>(std::ceil(s0)), hi_s = static_cast<int>(s1);
@@ -205,9 +205,8 @@ FaceMergeResult MergeSplitFaces(const Scan& scan,
         // Pixel rows grow downwards: the slope along a row (u) is the same in both frames.
         if (std::abs(pa.a - pb.a) > params.max_step_m || std::abs(pa.b - pb.b) > max_slope)
           continue;
-        const double score =
-            std::abs(pa.a - pb.a) / std::max(1e-6, params.max_step_m) +
-            std::abs(pa.b - pb.b) / std::max(1e-9, max_slope);
+        const double score = std::abs(pa.a - pb.a) / std::max(1e-6, params.max_step_m) +
+                             std::abs(pa.b - pb.b) / std::max(1e-9, max_slope);
         seams.push_back(
             {A.label, B.label, along, score, A.hi[across] + 1, B.lo[across] - 1, a0, a1});
       }
@@ -217,7 +216,8 @@ FaceMergeResult MergeSplitFaces(const Scan& scan,
   // fewest other candidates go first, so that a row of four halves pairs as two faces rather
   // than leaving its ends alone; among those, the most alike first.
   std::vector<int> candidates(static_cast<size_t>(max_label) + 1, 0);
-  for (const Seam& s : seams) ++candidates[static_cast<size_t>(s.a)], ++candidates[static_cast<size_t>(s.b)];
+  for (const Seam& s : seams)
+    ++candidates[static_cast<size_t>(s.a)], ++candidates[static_cast<size_t>(s.b)];
   auto degree = [&](const Seam& x) {
     return candidates[static_cast<size_t>(x.a)] + candidates[static_cast<size_t>(x.b)];
   };

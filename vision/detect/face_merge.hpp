@@ -25,9 +25,9 @@ namespace stevedore {
 
 struct FaceMergeParams {
   bool enabled = true;
-  double max_separation_m = 0.05;  ///< the parts are at most this far apart across the seam [m]:
-                                   ///< the edge band of a seam spans the 2 cm normal radius
-                                   ///< either side
+  double max_separation_m = 0.05;   ///< the parts are at most this far apart across the seam [m]:
+                                    ///< the edge band of a seam spans the 2 cm normal radius
+                                    ///< either side
   double side_tolerance_m = 0.008;  ///< their ends along the seam agree within this [m]
   double max_seam_offset = 0.15;    ///< seam within this share of the union's height from its
                                     ///< middle (flaps are cut to half the face)

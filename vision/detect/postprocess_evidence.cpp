@@ -158,6 +158,26 @@ bool SplitRegion(const std::vector<cv::Point>& pts,
   const cv::Rect box = cv::boundingRect(pts);
   cv::Mat1b own(box.size(), uint8_t{0});
   for (const cv::Point& q : pts) own(q.y - box.y, q.x - box.x) = 1;
+  // Compact holes the region encloses count as region: a dent or a label inside a face leaves
+  // a round or square hole, while the groove between two cartons is a long thin one (closed
+  // at its ends where the footprints bridge it) or reaches the region's outline.
+  {
+    cv::Mat1b padded(box.height + 2, box.width + 2, uint8_t{0});
+    own.copyTo(padded(cv::Rect(1, 1, box.width, box.height)));
+    cv::floodFill(padded, cv::Point(0, 0), cv::Scalar(2), nullptr, cv::Scalar(0), cv::Scalar(0), 4);
+    cv::Mat1b holes = padded == 0;
+    cv::Mat1i hole_labels, stats;
+    cv::Mat1d centroids;
+    const int n = cv::connectedComponentsWithStats(holes, hole_labels, stats, centroids, 4);
+    std::vector<uint8_t> compact(static_cast<size_t>(n), 0);
+    for (int k = 1; k < n; ++k) {
+      const int w = stats(k, cv::CC_STAT_WIDTH), h = stats(k, cv::CC_STAT_HEIGHT);
+      compact[static_cast<size_t>(k)] = std::max(w, h) <= 3 * std::min(w, h);
+    }
+    for (int r = 0; r < box.height; ++r)
+      for (int c = 0; c < box.width; ++c)
+        if (compact[static_cast<size_t>(hole_labels(r + 1, c + 1))]) own(r, c) = 1;
+  }
   const cv::RotatedRect rr = PixelsMinRect(pts);
   const double whole_fill = RectFill(pts.size(), rr);
   // A cut position is a gap when the region does not span +-band across it. A kept region

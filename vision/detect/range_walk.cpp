@@ -102,7 +102,8 @@ Plateau FitPlateau(const std::vector<float>& x,
                     out.slope * (static_cast<float>(k) - mk);
     ss += e * e;
   }
-  if (ss / static_cast<float>(count) > static_cast<float>(p.max_plateau_rms_m * p.max_plateau_rms_m))
+  if (ss / static_cast<float>(count) >
+      static_cast<float>(p.max_plateau_rms_m * p.max_plateau_rms_m))
     return out;
   out.first = mr - out.slope * mk;
   out.last = mr + out.slope * (static_cast<float>(count - 1) - mk);
@@ -175,8 +176,8 @@ std::vector<double> FitCurve(const std::vector<Pair>& pairs,
       double model = 0;
       for (int a = 0; a < 4; ++a) model += val[a] * f[idx[a]];
       const double r = pairs[k].delta - model;
-      const double w = iteration == 0 || std::abs(r) <= 1.5 * scale ? 1.0
-                                                                    : 1.5 * scale / std::abs(r);
+      const double w =
+          iteration == 0 || std::abs(r) <= 1.5 * scale ? 1.0 : 1.5 * scale / std::abs(r);
       for (int a = 0; a < 4; ++a) {
         b[idx[a]] += w * pairs[k].delta * val[a];
         for (int c = 0; c < 4; ++c) A(idx[a], idx[c]) += w * val[a] * val[c];
@@ -235,7 +236,7 @@ RangeWalkResult EstimateRangeWalk(const Scan& scan, const RangeWalkParams& param
   const std::vector<Pair> pairs = InformativePairs(scan, x, range, params);
   out.pairs = pairs.size();
   if (pairs.size() < static_cast<size_t>(params.min_pairs)) {
-    out.knot_log_amplitude.clear();
+    out.knot_log_amplitude.clear();  // no estimate
     return done();
   }
   std::vector<float> sample;
@@ -244,8 +245,12 @@ RangeWalkResult EstimateRangeWalk(const Scan& scan, const RangeWalkParams& param
   auto mid = sample.begin() + static_cast<std::ptrdiff_t>(sample.size() / 2);
   std::nth_element(sample.begin(), mid, sample.end());
   out.knot_bias_m = FitCurve(pairs, x, out.knot_log_amplitude, *mid);
-  for (double& b : out.knot_bias_m) b = std::clamp(b, -params.max_bias_m, params.max_bias_m);
-  out.applied = true;
+  double largest = 0;
+  for (double& b : out.knot_bias_m) {
+    b = std::clamp(b, -params.max_bias_m, params.max_bias_m);
+    largest = std::max(largest, std::abs(b));
+  }
+  out.applied = largest >= params.min_bias_m;
   return done();
 }
 

@@ -17,8 +17,8 @@
 //
 // Organised scans only: an unorganised cloud has no runs; it is used as it is.
 //
-// Without intensity, or with too few informative neighbour pairs (a wall of plain cartons),
-// nothing is estimated and the scan is used as it is.
+// Without intensity, with too few informative neighbour pairs (a wall of plain cartons), or
+// with a curve within the fit's own error, the scan is used as it is.
 
 #include <vector>
 
@@ -29,25 +29,30 @@ namespace stevedore {
 
 struct RangeWalkParams {
   bool enabled = true;
-  int knots = 8;                     ///< knots of the bias curve, at quantiles of log amplitude
-  double max_pair_step_m = 0.008;    ///< a larger step at an amplitude edge is not one surface
-  double min_amplitude_ratio = 1.4;  ///< a smaller amplitude change is no edge
-  int plateau_cells = 4;             ///< cells of the flat run either side of an edge
-  double max_side_ratio = 1.25;      ///< amplitude spread within a run (a label is uniform)
-  double max_plateau_rms_m = 0.0015; ///< range RMS about the run's line (the 0.8 mm noise,
-                                     ///< not a rounded edge) [m]
-  double max_slope_change_m = 0.001; ///< the two runs' slopes agree within this per cell [m]
-  int min_pairs = 300;               ///< fewer informative pairs: no correction
-  double max_bias_m = 0.015;         ///< a knot's bias is clamped to +- this [m]
+  int knots = 8;                       ///< knots of the bias curve, at quantiles of log amplitude
+  double max_pair_step_m = 0.008;      ///< a larger step at an amplitude edge is not one surface
+  double min_amplitude_ratio = 1.4;    ///< a smaller amplitude change is no edge
+  int plateau_cells = 4;               ///< cells of the flat run either side of an edge
+  double max_side_ratio = 1.25;        ///< amplitude spread within a run (a label is uniform)
+  double max_plateau_rms_m = 0.0015;   ///< range RMS about the run's line (the 0.8 mm noise,
+                                       ///< not a rounded edge) [m]
+  double max_slope_change_m = 0.0005;  ///< the two runs' slopes agree within this per cell [m]:
+                                       ///< 1.4 sigma of the difference of two 4-cell slopes at
+                                       ///< 0.8 mm noise; a crease between two faces differs more
+  int min_pairs = 300;                 ///< fewer informative pairs: no correction
+  double max_bias_m = 0.015;           ///< a knot's bias is clamped to +- this [m]
+  double min_bias_m = 0.001;           ///< a curve whose largest bias is below this is not
+                                       ///< applied: below the 0.8 mm range noise it splits no
+                                       ///< face, and the fit's own error is a few tenths [m]
   Status Validate() const;
 };
 
 struct RangeWalkResult {
   Status status;
-  bool applied = false;              ///< the scan was corrected (else it is used as it is)
-  size_t pairs = 0;                  ///< informative neighbour pairs in the fit
-  std::vector<double> knot_log_amplitude;  ///< log(RSSI x r^2), ascending
-  std::vector<double> knot_bias_m;   ///< estimated range bias at each knot [m]; > 0 = reads far
+  bool applied = false;                    ///< the scan was corrected (else it is used as it is)
+  size_t pairs = 0;                        ///< informative neighbour pairs in the fit
+  std::vector<double> knot_log_amplitude;  ///< log(RSSI x r^2), ascending; empty: no estimate
+  std::vector<double> knot_bias_m;  ///< estimated range bias at each knot [m]; > 0 = reads far
   double elapsed_ms = 0;
   /// The bias [m] at a log amplitude, linear between the knots, constant beyond them.
   double BiasAt(double log_amplitude) const;
