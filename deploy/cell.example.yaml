@@ -16,6 +16,19 @@ server:
   upload_ttl_s: 300
   # Uploaded scans kept at once, each up to max_points. (int, in [1, 256]; default 8)
   max_uploads: 8
+  # Uploads being received at once; beyond: RESOURCE_EXHAUSTED. Each holds what has arrived, at most
+  # max_points. (int, in [1, 256]; default 8)
+  max_upload_streams: 8
+  # Uploads being received at once from one client host. (int, in [1, 256]; default 4)
+  max_upload_streams_per_peer: 4
+  # An upload that sends no chunk for this long is dropped (DEADLINE_EXCEEDED). (int [s], in [1,
+  # 3600]; default 10)
+  upload_stall_s: 10
+  # WatchResults streams open at once; beyond: RESOURCE_EXHAUSTED. Each holds a server thread. (int,
+  # in [1, 256]; default 32)
+  max_watch_streams: 32
+  # WatchResults streams open at once from one client host. (int, in [1, 256]; default 8)
+  max_watch_streams_per_peer: 8
   # Detections running at once; each already uses every core. (int, in [1, 16]; default 1)
   workers: 1
   # Detections waiting for a worker; beyond: RESOURCE_EXHAUSTED. (int, in [0, 256]; default 4)

@@ -40,14 +40,24 @@ struct ServerConfig {
   int max_points = 4'000'000;          ///< largest scan accepted (inline or uploaded); [1, 2^28]
   int upload_ttl_s = 300;              ///< an uploaded scan is kept this long [s]; [1, 86400]
   int max_uploads = 8;                 ///< uploads kept at once (each up to max_points); [1, 256]
-  int workers = 1;                     ///< detections run at once (each uses both cores); [1, 16]
-  int queue_depth = 4;                 ///< detections waiting beyond that: RESOURCE_EXHAUSTED
-                                       ///< when full; [0, 256]
-  int result_history = 32;             ///< results kept for GetResult; [1, 10000]
-  int watch_buffer = 16;               ///< results buffered per slow WatchResults subscriber
-                                       ///< before the oldest is dropped; [1, 1000]
-  int shutdown_grace_s = 5;            ///< on SIGTERM, running calls get this long to finish
-                                       ///< before they are cancelled [s]; [0, 600]
+  /// Uploads being received at once, and from one client host; beyond: RESOURCE_EXHAUSTED.
+  /// Their memory is what has arrived, at most max_points each; [1, 256]
+  int max_upload_streams = 8;
+  int max_upload_streams_per_peer = 4;
+  int upload_stall_s = 10;  ///< an upload with no chunk for this long is dropped [s];
+                            ///< [1, 3600]
+  /// WatchResults streams open at once, and from one client host; beyond: RESOURCE_EXHAUSTED.
+  /// Each holds a server thread; [1, 256]
+  int max_watch_streams = 32;
+  int max_watch_streams_per_peer = 8;
+  int workers = 1;           ///< detections run at once (each uses both cores); [1, 16]
+  int queue_depth = 4;       ///< detections waiting beyond that: RESOURCE_EXHAUSTED
+                             ///< when full; [0, 256]
+  int result_history = 32;   ///< results kept for GetResult; [1, 10000]
+  int watch_buffer = 16;     ///< results buffered per slow WatchResults subscriber
+                             ///< before the oldest is dropped; [1, 1000]
+  int shutdown_grace_s = 5;  ///< on SIGTERM, running calls get this long to finish
+                             ///< before they are cancelled [s]; [0, 600]
   TlsConfig tls;
   Status Validate() const;
 };

@@ -36,6 +36,18 @@ const ParamTable<ServerConfig>& ServerParamTable() {
             "An uploaded scan is kept this long."),
         Row("max_uploads", &P::max_uploads, "", Closed(1, 256), "ours",
             "Uploaded scans kept at once, each up to max_points."),
+        Row("max_upload_streams", &P::max_upload_streams, "", Closed(1, 256), "ours",
+            "Uploads being received at once; beyond: RESOURCE_EXHAUSTED. Each holds what has "
+            "arrived, at most max_points."),
+        Row("max_upload_streams_per_peer", &P::max_upload_streams_per_peer, "", Closed(1, 256),
+            "ours", "Uploads being received at once from one client host."),
+        Row("upload_stall_s", &P::upload_stall_s, "s", Closed(1, 3600), "ours",
+            "An upload that sends no chunk for this long is dropped (DEADLINE_EXCEEDED)."),
+        Row("max_watch_streams", &P::max_watch_streams, "", Closed(1, 256), "ours",
+            "WatchResults streams open at once; beyond: RESOURCE_EXHAUSTED. Each holds a server "
+            "thread."),
+        Row("max_watch_streams_per_peer", &P::max_watch_streams_per_peer, "", Closed(1, 256),
+            "ours", "WatchResults streams open at once from one client host."),
         Row("workers", &P::workers, "", Closed(1, 16), "ours",
             "Detections running at once; each already uses every core."),
         Row("queue_depth", &P::queue_depth, "", Closed(0, 256), "ours",

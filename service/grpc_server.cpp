@@ -7,8 +7,11 @@
 #include <atomic>
 #include <condition_variable>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <sstream>
+#include <thread>
+#include <vector>
 
 #include "convert.hpp"
 #include "segmentation_convert.hpp"
@@ -90,11 +93,81 @@ void FillParameterInfo(const ParamInfo& p, v1::ParameterInfo* out) {
   out->set_description(p.description);
 }
 
+// The client host of a gRPC peer ("ipv4:10.0.0.7:53412" -> "10.0.0.7", "ipv6:[::1]:5" ->
+// "[::1]"): limits per peer count a host's connections together, since a client opens as
+// many connections (ports) as it likes.
+std::string PeerHost(const std::string& peer) {
+  const size_t scheme = peer.find(':');
+  if (scheme == std::string::npos) return peer;
+  const std::string kind = peer.substr(0, scheme);
+  const std::string rest = peer.substr(scheme + 1);
+  if (kind != "ipv4" && kind != "ipv6") return peer;  // unix sockets and the like: as named
+  const size_t port = rest.rfind(':');
+  return port == std::string::npos ? rest : rest.substr(0, port);
+}
+
+// The open streams of one kind, in total and per client host, against their two limits.
+class StreamCounter {
+ public:
+  StreamCounter(std::string what, std::string total_field, std::string peer_field)
+      : what_(std::move(what)),
+        total_field_(std::move(total_field)),
+        peer_field_(std::move(peer_field)) {}
+
+  /// OK and counted, or RESOURCE_EXHAUSTED naming the limit that is reached.
+  grpc::Status Admit(const std::string& host, int max_total, int max_per_peer) {
+    std::lock_guard lock(mutex_);
+    int& mine = per_peer_[host];
+    if (mine >= max_per_peer) {
+      if (mine == 0) per_peer_.erase(host);
+      return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+              std::to_string(mine) + " " + what_ + " streams are open from " + host + " (" +
+                  peer_field_ + " = " + std::to_string(max_per_peer) +
+                  "); close one or retry later"};
+    }
+    if (total_ >= max_total) {
+      if (mine == 0) per_peer_.erase(host);
+      return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+              std::to_string(total_) + " " + what_ + " streams are open (" + total_field_ + " = " +
+                  std::to_string(max_total) + "); retry later"};
+    }
+    ++mine;
+    ++total_;
+    return grpc::Status::OK;
+  }
+  void Release(const std::string& host) {
+    std::lock_guard lock(mutex_);
+    --total_;
+    if (--per_peer_[host] <= 0) per_peer_.erase(host);
+  }
+
+ private:
+  const std::string what_, total_field_, peer_field_;
+  std::mutex mutex_;
+  int total_ = 0;
+  std::map<std::string, int> per_peer_;
+};
+
+int64_t SteadyNowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
 }  // namespace
 
-class StevedoreServiceImpl final : public v1::Stevedore::Service {
+class UploadReactor;
+
+// UploadScan runs on gRPC's callback API (UploadReactor): an upload waiting for its next chunk
+// holds no thread, so idle or slow uploads cannot take the threads that Trigger, GetStatus and
+// health need. The other calls are synchronous; the ones that hold a thread for long are
+// bounded (queue_depth + workers detections, workers segmentations, max_watch_streams
+// watchers), and the thread pool is sized to those bounds plus room for short calls.
+class StevedoreServiceImpl final
+    : public v1::Stevedore::WithCallbackMethod_UploadScan<v1::Stevedore::Service> {
  public:
   explicit StevedoreServiceImpl(Engine* engine) : engine_(engine) {}
+  ~StevedoreServiceImpl() override;
 
   /// Refuses new calls (UNAVAILABLE) and waits up to `grace` for the running ones to finish;
   /// false if some are still running. Watch streams end when the engine closes them.
@@ -150,44 +223,30 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
     return RunJob(ctx, std::move(job), resp);
   }
 
-  grpc::Status UploadScan(grpc::ServerContext* ctx,
-                          grpc::ServerReader<v1::ScanChunk>* reader,
-                          v1::UploadScanResponse* resp) override {
-    CallGuard guard(this);
-    if (!guard.admitted()) return guard.refused();
-    wire::ScanLimits limits;
-    limits.max_points = static_cast<size_t>(engine_->config()->server.max_points);
-    wire::ScanAssembler assembler(limits);
-    v1::ScanChunk chunk;
-    while (reader->Read(&chunk)) {
-      if (Status s = assembler.Add(chunk); !s.ok()) {
-        Log(LogLevel::kWarning, "upload_rejected",
-            {F("peer", ctx->peer()), F("error", s.ToString())});
-        return ToGrpc(s);
-      }
-    }
-    if (ctx->IsCancelled()) {
-      return {grpc::StatusCode::CANCELLED, "upload cancelled by the client after " +
-                                               std::to_string(assembler.points_received()) +
-                                               " points; nothing stored"};
-    }
-    auto scan = assembler.Finish();
-    if (!scan.ok()) return ToGrpc(scan.status());
-    if (Status s = CheckHasValidPoints(scan.value(), "upload"); !s.ok()) return ToGrpc(s);
-    const size_t n = scan.value().size();
-    int64_t expires = 0;
-    auto id = engine_->StoreUpload(std::move(scan.value()), expires);
-    if (!id.ok()) return ToGrpc(id.status());
-    resp->set_scan_id(id.value());
-    resp->set_num_points(n);
-    resp->set_bytes(n * 16);
-    resp->set_expires_unix_us(expires);
-    return grpc::Status::OK;
-  }
+  grpc::ServerReadReactor<v1::ScanChunk>* UploadScan(grpc::CallbackServerContext* ctx,
+                                                     v1::UploadScanResponse* resp) override;
+
+  /// Ends the uploads that sent nothing for server.upload_stall_s (DEADLINE_EXCEEDED).
+  void DropStalledUploads();
 
   grpc::Status WatchResults(grpc::ServerContext* ctx,
                             const v1::WatchResultsRequest* req,
                             grpc::ServerWriter<v1::DetectResult>* writer) override {
+    // A watcher holds its thread for as long as it stays open: bounded, in total and per host.
+    const std::string host = PeerHost(ctx->peer());
+    const auto config = engine_->config();
+    grpc::Status admitted = watch_streams_.Admit(host, config->server.max_watch_streams,
+                                                 config->server.max_watch_streams_per_peer);
+    if (!admitted.ok()) {
+      Log(LogLevel::kWarning, "watch_refused",
+          {F("peer", ctx->peer()), F("error", admitted.error_message())});
+      return admitted;
+    }
+    struct Slot {
+      StreamCounter& counter;
+      const std::string& host;
+      ~Slot() { counter.Release(host); }
+    } slot{watch_streams_, host};
     auto sub = engine_->Subscribe(req->send_latest());
     Log(LogLevel::kInfo, "watch_start", {F("peer", ctx->peer())});
     while (!ctx->IsCancelled() && !sub->closed()) {
@@ -434,7 +493,28 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
     bool admitted_ = false;
   };
 
+  friend class UploadReactor;
+  // Drain() accounting for calls that are not one handler invocation (the upload reactor).
+  bool Enter() {
+    std::lock_guard lock(calls_mutex_);
+    if (draining_) return false;
+    ++in_flight_;
+    return true;
+  }
+  void Leave() {
+    std::lock_guard lock(calls_mutex_);
+    if (--in_flight_ == 0) calls_cv_.notify_all();
+  }
+
   Engine* engine_;
+  StreamCounter watch_streams_{"WatchResults", "server.max_watch_streams",
+                               "server.max_watch_streams_per_peer"};
+  StreamCounter upload_streams_{"UploadScan", "server.max_upload_streams",
+                                "server.max_upload_streams_per_peer"};
+  // Every upload reactor from its start to its OnDone, owned here so that the stall check can
+  // hold one while it ends it.
+  std::mutex uploads_mutex_;
+  std::map<UploadReactor*, std::shared_ptr<UploadReactor>> uploads_;
   std::atomic<int> segmenting_{0};
   mutable std::mutex calls_mutex_;
   std::condition_variable calls_cv_;
@@ -444,6 +524,179 @@ class StevedoreServiceImpl final : public v1::Stevedore::Service {
                                        std::chrono::system_clock::now().time_since_epoch())
                                        .count();
 };
+
+// One UploadScan call: reads chunks into a ScanAssembler as they arrive (no thread held while
+// the client is silent), stores the scan when the client ends its stream. Ended early by a
+// bad chunk (the chunk's status), a full house of uploads (RESOURCE_EXHAUSTED), shutdown
+// (UNAVAILABLE) or the stall check (DEADLINE_EXCEEDED).
+class UploadReactor final : public grpc::ServerReadReactor<v1::ScanChunk> {
+ public:
+  UploadReactor(StevedoreServiceImpl* service,
+                grpc::CallbackServerContext* ctx,
+                v1::UploadScanResponse* resp)
+      : service_(service),
+        ctx_(ctx),
+        resp_(resp),
+        peer_(ctx->peer()),
+        host_(PeerHost(peer_)),
+        last_chunk_ms_(SteadyNowMs()) {}
+
+  void Begin(std::shared_ptr<UploadReactor> self) {
+    {
+      std::lock_guard lock(service_->uploads_mutex_);
+      service_->uploads_.emplace(this, std::move(self));
+    }
+    if (!service_->Enter()) {
+      End({grpc::StatusCode::UNAVAILABLE, "stevedored is shutting down"});
+      return;
+    }
+    entered_ = true;
+    const auto config = service_->engine_->config();
+    grpc::Status admitted = service_->upload_streams_.Admit(
+        host_, config->server.max_upload_streams, config->server.max_upload_streams_per_peer);
+    if (!admitted.ok()) {
+      Log(LogLevel::kWarning, "upload_refused",
+          {F("peer", peer_), F("error", admitted.error_message())});
+      End(admitted);
+      return;
+    }
+    admitted_ = true;
+    wire::ScanLimits limits;
+    limits.max_points = static_cast<size_t>(config->server.max_points);
+    assembler_ = wire::ScanAssembler(limits);
+    StartRead(&chunk_);
+  }
+
+  /// True when no chunk arrived for `limit_ms` and the call is still open.
+  bool StalledFor(int64_t limit_ms) const {
+    return admitted_ && !ended() && SteadyNowMs() - last_chunk_ms_.load() >= limit_ms;
+  }
+  void Stall(int stall_s) {
+    const std::string received = std::to_string(points_received_.load());
+    const std::string expected = std::to_string(points_expected_.load());
+    Log(LogLevel::kWarning, "upload_stalled",
+        {F("peer", peer_), F("points", received + " of " + expected)});
+    End({grpc::StatusCode::DEADLINE_EXCEEDED,
+         "upload stalled: no chunk for " + std::to_string(stall_s) +
+             " s (server.upload_stall_s = " + std::to_string(stall_s) + ") after " + received +
+             " of " + expected + " points; nothing stored"});
+  }
+
+  void OnReadDone(bool ok) override {
+    if (ended()) return;  // the stall check or a cancellation ended it meanwhile
+    if (!ok) {
+      Complete();
+      return;
+    }
+    last_chunk_ms_ = SteadyNowMs();
+    if (Status s = assembler_.Add(chunk_); !s.ok()) {
+      Log(LogLevel::kWarning, "upload_rejected", {F("peer", peer_), F("error", s.ToString())});
+      End(ToGrpc(s));
+      return;
+    }
+    points_received_ = assembler_.points_received();
+    points_expected_ = assembler_.points_expected();
+    chunk_.Clear();
+    StartRead(&chunk_);
+  }
+
+  void OnCancel() override {
+    End({grpc::StatusCode::CANCELLED, "upload cancelled after " +
+                                          std::to_string(points_received_.load()) +
+                                          " points; nothing stored"});
+  }
+
+  void OnDone() override {
+    if (admitted_) service_->upload_streams_.Release(host_);
+    if (entered_) service_->Leave();
+    std::shared_ptr<UploadReactor> self;  // the last owner: `this` ends with this function
+    {
+      std::lock_guard lock(service_->uploads_mutex_);
+      auto it = service_->uploads_.find(this);
+      self = std::move(it->second);
+      service_->uploads_.erase(it);
+    }
+  }
+
+ private:
+  // The client closed its side: store what arrived if it is complete.
+  void Complete() {
+    if (ctx_->IsCancelled()) {
+      OnCancel();
+      return;
+    }
+    auto scan = assembler_.Finish();
+    if (!scan.ok()) {
+      End(ToGrpc(scan.status()));
+      return;
+    }
+    if (Status s = CheckHasValidPoints(scan.value(), "upload"); !s.ok()) {
+      End(ToGrpc(s));
+      return;
+    }
+    const size_t n = scan.value().size();
+    int64_t expires = 0;
+    auto id = service_->engine_->StoreUpload(std::move(scan.value()), expires);
+    if (!id.ok()) {
+      End(ToGrpc(id.status()));
+      return;
+    }
+    resp_->set_scan_id(id.value());
+    resp_->set_num_points(n);
+    resp_->set_bytes(n * 16);
+    resp_->set_expires_unix_us(expires);
+    End(grpc::Status::OK);
+  }
+
+  bool ended() const {
+    std::lock_guard lock(mutex_);
+    return ended_;
+  }
+  // Finish exactly once, whoever gets there first (a reaction or the stall check).
+  void End(grpc::Status status) {
+    {
+      std::lock_guard lock(mutex_);
+      if (ended_) return;
+      ended_ = true;
+    }
+    Finish(std::move(status));
+  }
+
+  StevedoreServiceImpl* service_;
+  grpc::CallbackServerContext* ctx_;
+  v1::UploadScanResponse* resp_;
+  const std::string peer_, host_;
+  bool entered_ = false;               // set in Begin, before any read is started
+  std::atomic<bool> admitted_{false};  // also read by the stall check
+  wire::ScanAssembler assembler_;
+  v1::ScanChunk chunk_;
+  std::atomic<int64_t> last_chunk_ms_;
+  std::atomic<size_t> points_received_{0}, points_expected_{0};
+  mutable std::mutex mutex_;
+  bool ended_ = false;
+};
+
+grpc::ServerReadReactor<v1::ScanChunk>* StevedoreServiceImpl::UploadScan(
+    grpc::CallbackServerContext* ctx, v1::UploadScanResponse* resp) {
+  auto reactor = std::make_shared<UploadReactor>(this, ctx, resp);
+  UploadReactor* raw = reactor.get();
+  raw->Begin(std::move(reactor));
+  return raw;
+}
+
+void StevedoreServiceImpl::DropStalledUploads() {
+  const int stall_s = engine_->config()->server.upload_stall_s;
+  std::vector<std::shared_ptr<UploadReactor>> stalled;
+  {
+    std::lock_guard lock(uploads_mutex_);
+    for (const auto& [raw, reactor] : uploads_) {
+      if (reactor->StalledFor(int64_t{stall_s} * 1000)) stalled.push_back(reactor);
+    }
+  }
+  for (const auto& reactor : stalled) reactor->Stall(stall_s);
+}
+
+StevedoreServiceImpl::~StevedoreServiceImpl() = default;
 
 Expected<std::unique_ptr<GrpcServer>> GrpcServer::Start(Engine* engine) {
   const auto config = engine->config();
@@ -478,8 +731,13 @@ Expected<std::unique_ptr<GrpcServer>> GrpcServer::Start(Engine* engine) {
   builder.AddListeningPort(sc.listen, creds, &server->port_);
   builder.SetMaxReceiveMessageSize(sc.max_message_mb << 20);
   builder.SetMaxSendMessageSize(sc.max_message_mb << 20);
+  // Synchronous calls that hold their thread for long are bounded by the configuration
+  // (detections queued and running, segmentations, watchers); the pool has room for all of
+  // them plus kShortCallThreads for the pollers and the short calls (GetStatus, GetConfig,
+  // ...), which therefore always find a thread.
+  constexpr int kShortCallThreads = 16;
   grpc::ResourceQuota quota("stevedored");
-  quota.SetMaxThreads(64);
+  quota.SetMaxThreads(kShortCallThreads + 2 * sc.workers + sc.queue_depth + sc.max_watch_streams);
   builder.SetResourceQuota(quota);
   builder.RegisterService(server->service_.get());
   server->server_ = builder.BuildAndStart();
@@ -491,6 +749,7 @@ Expected<std::unique_ptr<GrpcServer>> GrpcServer::Start(Engine* engine) {
   auto* health = server->server_->GetHealthCheckService();
   health->SetServingStatus(true);
   health->SetServingStatus("stevedore.v1.Stevedore", true);
+  server->monitor_ = std::thread([s = server.get()] { s->Monitor(); });
   Log(LogLevel::kInfo, "listening",
       {F("address", sc.listen), F("port", server->port_),
        F("tls", sc.tls.enabled() ? "on" : "off")});
@@ -499,9 +758,29 @@ Expected<std::unique_ptr<GrpcServer>> GrpcServer::Start(Engine* engine) {
 
 GrpcServer::~GrpcServer() { Shutdown(std::chrono::milliseconds(0)); }
 
+void GrpcServer::Monitor() {
+  // 100 ms: a stall is seen within 0.1 s of its limit; each round costs a few lock
+  // acquisitions.
+  constexpr auto kPeriod = std::chrono::milliseconds(100);
+  std::unique_lock lock(monitor_mutex_);
+  while (!monitor_cv_.wait_for(lock, kPeriod, [&] { return stop_monitor_; })) {
+    service_->DropStalledUploads();
+  }
+}
+
+void GrpcServer::StopMonitor() {
+  {
+    std::lock_guard lock(monitor_mutex_);
+    stop_monitor_ = true;
+  }
+  monitor_cv_.notify_all();
+  if (monitor_.joinable()) monitor_.join();
+}
+
 void GrpcServer::Shutdown(std::chrono::milliseconds grace) {
   if (shut_down_ || !server_) return;
   shut_down_ = true;
+  StopMonitor();
   server_->GetHealthCheckService()->SetServingStatus(false);
   // gRPC's Shutdown(deadline) waits for every client connection to go away, not only for the
   // calls in flight, so an idle connected client would hold it for the whole grace period.

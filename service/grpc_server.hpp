@@ -2,9 +2,16 @@
 // The gRPC front end of stevedored: the Stevedore service (proto/stevedore/v1/service.proto),
 // standard health checking (grpc.health.v1) and server reflection, over plaintext on loopback
 // or TLS / mutual TLS from the configured PEM files.
+//
+// Idle clients cannot starve the others: uploads
+// hold no thread and are dropped when they stall (server.upload_stall_s), and uploads and
+// watchers are capped in total and per client host (server.max_*_streams*).
 
 #include <chrono>
+#include <condition_variable>
 #include <memory>
+#include <mutex>
+#include <thread>
 
 #include "core/status.hpp"
 #include "service/engine.hpp"
@@ -31,10 +38,18 @@ class GrpcServer {
 
  private:
   GrpcServer() = default;
+  // Every 100 ms: drops stalled uploads.
+  void Monitor();
+  void StopMonitor();
+
   std::unique_ptr<StevedoreServiceImpl> service_;
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
   bool shut_down_ = false;
+  std::mutex monitor_mutex_;
+  std::condition_variable monitor_cv_;
+  bool stop_monitor_ = false;
+  std::thread monitor_;
 };
 
 }  // namespace stevedore::service

@@ -60,6 +60,8 @@ stevedore_add_test(service_config_test SOURCES service/config_test.cpp LIBS stev
 stevedore_add_test(service_parameters_doc_test SOURCES service/parameters_doc_test.cpp LIBS stevedore_service)
 stevedore_add_test(service_lms4000_source_test SOURCES service/lms4000_source_test.cpp LIBS stevedore_proto stevedore_sensors_emulator stevedore_sim)
 add_dependencies(service_lms4000_source_test stevedored)
+stevedore_add_test(service_idle_clients_test SOURCES service/idle_clients_test.cpp LIBS stevedore_wire stevedore_sim)
+add_dependencies(service_idle_clients_test stevedored)
 stevedore_add_test(plc_codec_test SOURCES plc/codec_test.cpp LIBS stevedore_plc)
 stevedore_add_test(plc_handshake_test SOURCES plc/handshake_test.cpp LIBS stevedore_plc)
 stevedore_add_test(plc_modbus_server_test SOURCES plc/modbus_server_test.cpp LIBS stevedore_plc)

@@ -1,0 +1,213 @@
+// stevedored against clients that hold resources and do nothing with them: upload streams that
+// send a header and stop, WatchResults streams that are never read, uploads that are never
+// detected. The real binary on loopback, real gRPC clients, each hostile stream on its own
+// connection as a hostile client would open them.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "convert.hpp"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "sim/scene.hpp"
+#include "sim/simulator.hpp"
+#include "tests/support/daemon.hpp"
+
+namespace stevedore {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::Daemon;
+using testing::WriteConfig;
+using Clock = std::chrono::steady_clock;
+
+// A channel of its own (its own TCP connection), as separate hostile clients would have.
+std::shared_ptr<grpc::Channel> OwnChannel(const Daemon& d) {
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  args.SetMaxReceiveMessageSize(-1);
+  args.SetMaxSendMessageSize(256 << 20);
+  return grpc::CreateCustomChannel(d.address(), grpc::InsecureChannelCredentials(), args);
+}
+
+std::chrono::system_clock::time_point In(std::chrono::milliseconds ms) {
+  return std::chrono::system_clock::now() + ms;
+}
+
+// The header of a 2000 x 2000 scan with every attribute: 4 M points, the default
+// server.max_points, 28 bytes a point once stored.
+v1::ScanChunk BigHeader() {
+  v1::ScanChunk c;
+  auto* h = c.mutable_header();
+  h->set_rows(2000);
+  h->set_cols(2000);
+  h->set_has_intensity(true);
+  h->set_has_rgb(true);
+  h->set_has_label(true);
+  h->set_has_status(true);
+  c.set_first_point(0);
+  return c;
+}
+
+// An upload stream that has sent its header and nothing else.
+struct OpenUpload {
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<v1::Stevedore::Stub> stub;
+  grpc::ClientContext ctx;
+  v1::UploadScanResponse resp;
+  std::unique_ptr<grpc::ClientWriter<v1::ScanChunk>> writer;
+};
+
+std::unique_ptr<OpenUpload> StartUpload(const Daemon& d,
+                                        const v1::ScanChunk& first,
+                                        std::chrono::seconds deadline = std::chrono::seconds(60)) {
+  auto u = std::make_unique<OpenUpload>();
+  u->channel = OwnChannel(d);
+  u->stub = v1::Stevedore::NewStub(u->channel);
+  u->ctx.set_deadline(In(deadline));
+  u->writer = u->stub->UploadScan(&u->ctx, &u->resp);
+  u->writer->Write(first);
+  return u;
+}
+
+struct OpenWatch {
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<v1::Stevedore::Stub> stub;
+  grpc::ClientContext ctx;
+  std::unique_ptr<grpc::ClientReader<v1::DetectResult>> reader;
+};
+
+std::unique_ptr<OpenWatch> StartWatch(const Daemon& d) {
+  auto w = std::make_unique<OpenWatch>();
+  w->channel = OwnChannel(d);
+  w->stub = v1::Stevedore::NewStub(w->channel);
+  w->ctx.set_deadline(In(std::chrono::seconds(60)));
+  w->reader = w->stub->WatchResults(&w->ctx, v1::WatchResultsRequest());
+  return w;
+}
+
+grpc::Status Health(const Daemon& d, const std::string& service) {
+  auto health = grpc::health::v1::Health::NewStub(d.Channel());
+  grpc::ClientContext ctx;
+  ctx.set_deadline(In(std::chrono::seconds(10)));
+  grpc::health::v1::HealthCheckRequest req;
+  req.set_service(service);
+  grpc::health::v1::HealthCheckResponse resp;
+  grpc::Status s = health->Check(&ctx, req, &resp);
+  if (s.ok() && resp.status() != grpc::health::v1::HealthCheckResponse::SERVING) {
+    return {grpc::StatusCode::UNAVAILABLE, "health: not SERVING"};
+  }
+  return s;
+}
+
+grpc::Status GetStatus(const Daemon& d, v1::ServiceStatus& st) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(In(std::chrono::seconds(10)));
+  return d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st);
+}
+
+const Scan& SmallScan() {
+  static const Scan scan = [] {
+    const sim::ScenePreset preset = sim::FindPreset("standard").value();
+    sim::SimParams params = sim::ParamsForPreset(preset);
+    params.sweep.profiles = 250;
+    return sim::Simulate(sim::BuildScene(preset, 5), params, 5).value().scan;
+  }();
+  return scan;
+}
+
+grpc::Status Upload(v1::Stevedore::Stub& stub, const Scan& scan, std::string& id) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(In(std::chrono::seconds(30)));
+  v1::UploadScanResponse resp;
+  auto writer = stub.UploadScan(&ctx, &resp);
+  for (const auto& chunk : wire::ScanToChunks(scan, 65536)) {
+    if (!writer->Write(chunk)) break;
+  }
+  writer->WritesDone();
+  grpc::Status s = writer->Finish();
+  id = resp.scan_id();
+  return s;
+}
+
+grpc::Status DetectUpload(v1::Stevedore::Stub& stub, const std::string& id) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(In(std::chrono::seconds(60)));
+  v1::DetectRequest req;
+  req.set_scan_id(id);
+  v1::DetectResult r;
+  return stub.Detect(&ctx, req, &r);
+}
+
+TEST(IdleClients, OpenStreamsLeaveTriggerStatusAndHealthReachable) {
+  // 70 header-only uploads and 70 unread watchers, more than the 64 threads the server had:
+  // every other call must still be served, and the streams beyond the limits are refused at
+  // once with the limit's name.
+  Daemon d({"--source", "simulator:default"});
+  ASSERT_TRUE(d.running()) << d.Log();
+  constexpr int kStreams = 70;
+  std::vector<std::unique_ptr<OpenUpload>> uploads;
+  std::vector<std::unique_ptr<OpenWatch>> watches;
+  for (int i = 0; i < kStreams; ++i) {
+    uploads.push_back(StartUpload(d, BigHeader()));
+    watches.push_back(StartWatch(d));
+  }
+  v1::ServiceStatus st;
+  grpc::Status s = GetStatus(d, st);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_TRUE(Health(d, "").ok());
+  EXPECT_TRUE(Health(d, "stevedore.v1.Stevedore").ok());
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(In(std::chrono::seconds(60)));
+    v1::DetectResult r;
+    s = d.Stub()->Trigger(&ctx, v1::TriggerRequest(), &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_GT(r.boxes_size(), 0);
+  }
+  // The first watcher was admitted: it sees the trigger's result.
+  v1::DetectResult seen;
+  EXPECT_TRUE(watches.front()->reader->Read(&seen));
+  // The last stream of each kind was refused, naming the limit.
+  watches.back()->reader->Read(&seen);
+  s = watches.back()->reader->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  EXPECT_THAT(s.error_message(), HasSubstr("server.max_watch_streams"));
+  uploads.back()->writer->WritesDone();
+  s = uploads.back()->writer->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  EXPECT_THAT(s.error_message(), HasSubstr("server.max_upload_streams"));
+  ASSERT_TRUE(GetStatus(d, st).ok());
+  EXPECT_GE(st.subscribers(), 1u);
+  EXPECT_LT(st.subscribers(), static_cast<uint32_t>(kStreams));
+  for (auto& u : uploads) u->ctx.TryCancel();
+  for (auto& w : watches) w->ctx.TryCancel();
+  EXPECT_EQ(d.Stop(), 0) << d.Log();
+}
+
+TEST(IdleClients, AStalledUploadIsDroppedAfterTheStallTimeout) {
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_stall";
+  Daemon d({"--source", "simulator:default", "--config",
+            WriteConfig(dir, "cell.yaml", "server:\n  upload_stall_s: 1\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  // The client's own deadline (10 s) is well beyond the server's stall timeout (1 s).
+  auto u = StartUpload(d, BigHeader(), std::chrono::seconds(10));
+  // Finish waits for the server's verdict; the client sends nothing more.
+  grpc::Status s = u->writer->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << s.error_message();
+  EXPECT_THAT(s.error_message(), HasSubstr("server.upload_stall_s = 1"));
+  // The service carries on: a complete upload afterwards is stored and detected.
+  auto stub = d.Stub();
+  std::string id;
+  s = Upload(*stub, SmallScan(), id);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_TRUE(DetectUpload(*stub, id).ok());
+  EXPECT_EQ(d.Stop(), 0) << d.Log();
+}
+
+}  // namespace
+}  // namespace stevedore
