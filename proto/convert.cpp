@@ -270,13 +270,14 @@ Status ScanAssembler::Add(const v1::ScanChunk& chunk) {
         !s.ok()) {
       return s;
     }
-    scan_ = MakeScan(header_.rows(), header_.cols(), header_.has_intensity(), header_.has_rgb(),
-                     header_.has_label(), header_.has_status(), header_.frame_id());
+    // No points yet: they are allocated as they arrive (GrowTo), so a header alone costs
+    // nothing however many points it announces.
+    scan_ = MakeScan(1, 0, false, false, false, false, header_.frame_id());
     if (Status s = SetProfiles(header_.profiles(), header_.rows(), field + ".header", scan_);
         !s.ok()) {
       return s;
     }
-    expected_ = scan_.size();
+    expected_ = static_cast<size_t>(header_.rows()) * header_.cols();
     have_header_ = true;
   } else if (chunk.has_header()) {
     return InvalidArgument(field + ".header: only the first chunk may carry a header");
@@ -296,6 +297,7 @@ Status ScanAssembler::Add(const v1::ScanChunk& chunk) {
         field + " brings the upload to " + std::to_string(received_ + count) +
         " points, more than the header's rows * cols = " + std::to_string(expected_));
   }
+  GrowTo(received_ + count);
   Status s =
       CopyPoints(chunk.xyz_m().data(), chunk.xyz_m().size(), chunk.intensity().data(),
                  chunk.intensity().size(), chunk.rgb(), chunk.label().data(), chunk.label().size(),
@@ -313,7 +315,26 @@ Expected<Scan> ScanAssembler::Finish() {
                            std::to_string(expected_) + " points (header.rows * header.cols)");
   }
   have_header_ = false;
+  const bool organised = header_.rows() > 1;
+  scan_.points->width = organised ? header_.cols() : static_cast<uint32_t>(expected_);
+  scan_.points->height = organised ? header_.rows() : 1;
+  scan_.points->is_dense = false;
   return std::move(scan_);
+}
+
+void ScanAssembler::GrowTo(size_t n) {
+  // Capacity doubles with the data, never beyond what the header declared: the memory of an
+  // upload is at most twice what arrived and at most the finished scan.
+  auto grow = [&](auto& v, bool wanted) {
+    if (!wanted) return;
+    if (n > v.capacity()) v.reserve(std::min(expected_, std::max(n, 2 * v.capacity())));
+    v.resize(n);
+  };
+  grow(scan_.points->points, true);
+  grow(scan_.intensity, header_.has_intensity());
+  grow(scan_.rgb, header_.has_rgb());
+  grow(scan_.label, header_.has_label());
+  grow(scan_.status, header_.has_status());
 }
 
 void DetectionToProto(const Detection& det,

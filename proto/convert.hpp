@@ -47,6 +47,7 @@ class ScanAssembler {
   size_t points_expected() const { return expected_; }
 
  private:
+  void GrowTo(size_t points);
   ScanLimits limits_;
   bool have_header_ = false;
   size_t chunks_ = 0;

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <fstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -20,8 +21,8 @@
 namespace stevedore {
 namespace {
 
-using ::testing::HasSubstr;
 using testing::Daemon;
+using ::testing::HasSubstr;
 using testing::WriteConfig;
 using Clock = std::chrono::steady_clock;
 
@@ -110,6 +111,16 @@ grpc::Status GetStatus(const Daemon& d, v1::ServiceStatus& st) {
   return d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st);
 }
 
+// Peak resident set of a process [kB] (VmHWM: it does not fall when memory is freed).
+long PeakRssKb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return -1;
+}
+
 const Scan& SmallScan() {
   static const Scan scan = [] {
     const sim::ScenePreset preset = sim::FindPreset("standard").value();
@@ -186,6 +197,44 @@ TEST(IdleClients, OpenStreamsLeaveTriggerStatusAndHealthReachable) {
   EXPECT_LT(st.subscribers(), static_cast<uint32_t>(kStreams));
   for (auto& u : uploads) u->ctx.TryCancel();
   for (auto& w : watches) w->ctx.TryCancel();
+  EXPECT_EQ(d.Stop(), 0) << d.Log();
+}
+
+TEST(IdleClients, AnUploadAllocatesAsItsDataArrives) {
+  // Four uploads declare 4 M points each (112 MB apiece once filled), send one chunk of 1000
+  // points and stop. Their memory is what arrived, not what the headers promise.
+  Daemon d({"--source", "simulator:default"});
+  ASSERT_TRUE(d.running()) << d.Log();
+  v1::ServiceStatus st;
+  ASSERT_TRUE(GetStatus(d, st).ok());
+  const long before_kb = PeakRssKb(d.pid());
+  ASSERT_GT(before_kb, 0);
+  v1::ScanChunk data;
+  data.set_first_point(0);
+  for (int i = 0; i < 1000; ++i) {
+    for (int k = 0; k < 3; ++k) data.add_xyz_m(1.0f + 0.001f * static_cast<float>(i));
+    data.add_intensity(100.0f);
+    data.add_label(1);
+  }
+  data.set_rgb(std::string(3 * 1000, '\x10'));
+  data.set_status(std::string(1000, '\0'));
+  std::vector<std::unique_ptr<OpenUpload>> uploads;
+  for (int i = 0; i < 4; ++i) {
+    uploads.push_back(StartUpload(d, BigHeader()));
+    ASSERT_TRUE(uploads.back()->writer->Write(data));
+  }
+  // A chunk out of order ends each upload: the server has then processed everything before it.
+  v1::ScanChunk bad;
+  bad.set_first_point(5);
+  for (auto& u : uploads) {
+    u->writer->Write(bad);
+    u->writer->WritesDone();
+    grpc::Status s = u->writer->Finish();
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << s.error_message();
+    EXPECT_THAT(s.error_message(), HasSubstr("chunk[2].first_point = 5, expected 1000"));
+  }
+  const long grown_mb = (PeakRssKb(d.pid()) - before_kb) / 1024;
+  EXPECT_LT(grown_mb, 64) << "peak RSS grew by " << grown_mb << " MB";
   EXPECT_EQ(d.Stop(), 0) << d.Log();
 }
 
