@@ -1,5 +1,6 @@
 #include "service/engine.hpp"
 
+#include <algorithm>
 #include <chrono>
 
 #include "convert.hpp"
@@ -323,10 +324,24 @@ Expected<std::shared_ptr<const Scan>> Engine::FindUpload(const std::string& id) 
   auto it = uploads_.find(id);
   if (it == uploads_.end() || it->second.expires <= Clock::now()) {
     if (it != uploads_.end()) uploads_.erase(it);
+    if (std::find(released_uploads_.begin(), released_uploads_.end(), id) !=
+        released_uploads_.end()) {
+      return NotFound("scan_id '" + id +
+                      "' was detected and released; upload the scan again to detect it again");
+    }
     return NotFound("scan_id '" + id +
                     "' is unknown or expired (uploads live server.upload_ttl_s)");
   }
   return it->second.scan;
+}
+
+void Engine::ReleaseUpload(const std::string& id) {
+  // Enough to name the ids a client is likely to retry; bounded, like everything here.
+  constexpr size_t kRememberReleased = 64;
+  std::lock_guard lock(mutex_);
+  if (uploads_.erase(id) == 0) return;
+  released_uploads_.push_back(id);
+  if (released_uploads_.size() > kRememberReleased) released_uploads_.pop_front();
 }
 
 Expected<Result> Engine::GetResult(uint64_t id) const {

@@ -5,8 +5,8 @@
 // waiting for Detect.
 //
 // Memory is bounded by configuration: queue_depth + workers scans in flight, max_uploads
-// uploaded scans, result_history results (without point labels), watch_buffer results per
-// subscriber. Nothing grows with uptime.
+// uploaded scans (released by their Detect), result_history results (without point labels),
+// watch_buffer results per subscriber. Nothing grows with uptime.
 
 #include <atomic>
 #include <condition_variable>
@@ -96,8 +96,12 @@ class Engine {
 
   /// Stores an uploaded scan; RESOURCE_EXHAUSTED when max_uploads live uploads exist.
   Expected<std::string> StoreUpload(Scan scan, int64_t& expires_unix_us);
-  /// NOT_FOUND for an unknown or expired id.
+  /// NOT_FOUND for an unknown, expired or released id.
   Expected<std::shared_ptr<const Scan>> FindUpload(const std::string& id);
+  /// Frees the upload's slot once a Detect of it is accepted (the job keeps the scan): a
+  /// client that uploads and detects never has to wait for upload_ttl_s. A later FindUpload of
+  /// the id says it was released.
+  void ReleaseUpload(const std::string& id);
 
   /// A stored result (0 = latest); NOT_FOUND if none or evicted.
   Expected<Result> GetResult(uint64_t id) const;
@@ -162,6 +166,7 @@ class Engine {
     int64_t expires_unix_us = 0;
   };
   std::map<std::string, Upload> uploads_;
+  std::deque<std::string> released_uploads_;  ///< the last few, for FindUpload's message
   uint64_t next_upload_ = 1;
 
   std::shared_ptr<const Scan> last_capture_;  ///< for "detect the last capture" (PLC command 2)

@@ -208,7 +208,11 @@ class StevedoreServiceImpl final
     job.parameter_set = req->parameter_set();
     job.overrides = wire::Assignments(req->overrides());
     job.include_point_labels = req->include_point_labels();
-    return RunJob(ctx, std::move(job), resp);
+    // An accepted detection releases its upload; a refused one (bad override, full queue)
+    // leaves it for the retry.
+    const std::string release =
+        req->scan_source_case() == v1::DetectRequest::kScanId ? req->scan_id() : "";
+    return RunJob(ctx, std::move(job), resp, release);
   }
 
   grpc::Status Trigger(grpc::ServerContext* ctx,
@@ -414,7 +418,10 @@ class StevedoreServiceImpl final
     return std::make_shared<const Scan>(std::move(scan.value()));
   }
 
-  grpc::Status RunJob(grpc::ServerContext* ctx, JobRequest job, v1::DetectResult* resp) {
+  grpc::Status RunJob(grpc::ServerContext* ctx,
+                      JobRequest job,
+                      v1::DetectResult* resp,
+                      const std::string& release_upload = "") {
     CancelFlag cancel = job.cancel;
     auto future = engine_->Submit(std::move(job));
     if (!future.ok()) {
@@ -423,6 +430,7 @@ class StevedoreServiceImpl final
         return Invalid(future.status().message());
       return ToGrpc(future.status());
     }
+    if (!release_upload.empty()) engine_->ReleaseUpload(release_upload);
     std::future<Outcome>& f = future.value();
     while (f.wait_for(kPoll) != std::future_status::ready) {
       if (ctx->IsCancelled()) {

@@ -258,5 +258,30 @@ TEST(IdleClients, AStalledUploadIsDroppedAfterTheStallTimeout) {
   EXPECT_EQ(d.Stop(), 0) << d.Log();
 }
 
+TEST(IdleClients, DetectReleasesItsUpload) {
+  // With the defaults (8 stored uploads, kept 300 s) more than 8 upload + detect cycles must
+  // work: an upload is released once detected.
+  Daemon d({"--source", "simulator:default"});
+  ASSERT_TRUE(d.running()) << d.Log();
+  auto stub = d.Stub();
+  for (int i = 0; i < 12; ++i) {
+    std::string id;
+    grpc::Status s = Upload(*stub, SmallScan(), id);
+    ASSERT_TRUE(s.ok()) << "upload " << i << ": " << s.error_message();
+    s = DetectUpload(*stub, id);
+    ASSERT_TRUE(s.ok()) << "detect " << i << ": " << s.error_message();
+    // Released: a second Detect of the same id names why it is gone.
+    if (i == 0) {
+      s = DetectUpload(*stub, id);
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
+      EXPECT_THAT(s.error_message(), HasSubstr("released"));
+    }
+  }
+  v1::ServiceStatus st;
+  ASSERT_TRUE(GetStatus(d, st).ok());
+  EXPECT_EQ(st.uploads(), 0u);
+  EXPECT_EQ(d.Stop(), 0) << d.Log();
+}
+
 }  // namespace
 }  // namespace stevedore
