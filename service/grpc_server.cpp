@@ -24,6 +24,8 @@ namespace stevedore::service {
 namespace {
 
 constexpr auto kPoll = std::chrono::milliseconds(20);
+// The health service name of detection: NOT_SERVING while the scan source is down.
+constexpr const char* kServiceName = "stevedore.v1.Stevedore";
 
 // The gRPC edge of the status vocabulary. OUT_OF_RANGE (a parameter outside its documented
 // range) and NOT_FOUND for unknown names are the client's argument errors here: gRPC reserves
@@ -180,6 +182,7 @@ class StevedoreServiceImpl final
     std::lock_guard lock(calls_mutex_);
     return in_flight_;
   }
+  Engine* engine() const { return engine_; }
 
   grpc::Status Detect(grpc::ServerContext* ctx,
                       const v1::DetectRequest* req,
@@ -756,7 +759,8 @@ Expected<std::unique_ptr<GrpcServer>> GrpcServer::Start(Engine* engine) {
   }
   auto* health = server->server_->GetHealthCheckService();
   health->SetServingStatus(true);
-  health->SetServingStatus("stevedore.v1.Stevedore", true);
+  server->source_healthy_ = engine->SourceHealthy();
+  health->SetServingStatus(kServiceName, server->source_healthy_);
   server->monitor_ = std::thread([s = server.get()] { s->Monitor(); });
   Log(LogLevel::kInfo, "listening",
       {F("address", sc.listen), F("port", server->port_),
@@ -767,12 +771,21 @@ Expected<std::unique_ptr<GrpcServer>> GrpcServer::Start(Engine* engine) {
 GrpcServer::~GrpcServer() { Shutdown(std::chrono::milliseconds(0)); }
 
 void GrpcServer::Monitor() {
-  // 100 ms: a stall is seen within 0.1 s of its limit; each round costs a few lock
-  // acquisitions.
+  // 100 ms: a stall is seen within 0.1 s of its limit, health follows the source within 0.1 s;
+  // each round costs a few lock acquisitions.
   constexpr auto kPeriod = std::chrono::milliseconds(100);
   std::unique_lock lock(monitor_mutex_);
   while (!monitor_cv_.wait_for(lock, kPeriod, [&] { return stop_monitor_; })) {
     service_->DropStalledUploads();
+    const bool healthy = service_->engine()->SourceHealthy();
+    if (healthy != source_healthy_) {
+      source_healthy_ = healthy;
+      server_->GetHealthCheckService()->SetServingStatus(kServiceName, healthy);
+      Log(healthy ? LogLevel::kInfo : LogLevel::kWarning, "health",
+          {F("service", kServiceName), F("status", healthy ? "SERVING" : "NOT_SERVING"),
+           F("source", service_->engine()->config()->source.spec),
+           F("source_error", service_->engine()->SourceLastError())});
+    }
   }
 }
 

@@ -3,7 +3,9 @@
 // standard health checking (grpc.health.v1) and server reflection, over plaintext on loopback
 // or TLS / mutual TLS from the configured PEM files.
 //
-// Idle clients cannot starve the others: uploads
+// Health: "" is SERVING while the server runs; "stevedore.v1.Stevedore" follows the scan
+// source (NOT_SERVING while Engine::SourceHealthy() is false: Trigger would fail UNAVAILABLE,
+// while Detect of a sent scan still works). Idle clients cannot starve the others: uploads
 // hold no thread and are dropped when they stall (server.upload_stall_s), and uploads and
 // watchers are capped in total and per client host (server.max_*_streams*).
 
@@ -38,7 +40,7 @@ class GrpcServer {
 
  private:
   GrpcServer() = default;
-  // Every 100 ms: drops stalled uploads.
+  // Every 100 ms: drops stalled uploads, sets detection's health from the source.
   void Monitor();
   void StopMonitor();
 
@@ -46,6 +48,7 @@ class GrpcServer {
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
   bool shut_down_ = false;
+  bool source_healthy_ = false;  // as last told to the health service (monitor thread)
   std::mutex monitor_mutex_;
   std::condition_variable monitor_cv_;
   bool stop_monitor_ = false;

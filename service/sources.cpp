@@ -89,20 +89,30 @@ class Lms4000Source final : public ScanSource {
   Status Start() { return driver_.Start(); }
 
   Expected<Scan> Acquire(int timeout_s) override {
+    // Checked this often for a sensor that went down while waiting: a refused reconnect
+    // calls nothing back, so it is seen by polling the driver's health.
+    constexpr auto kDownCheck = std::chrono::milliseconds(50);
     std::unique_lock lock(mutex_);
     const uint64_t sweeps_started_before = sweeps_started_;
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(timeout_s);
     // Sweeps are numbered as they start; one counts if its number is above the count at the
     // call (the sweep in progress at the call does not).
     auto ready = [&] { return latest_ && latest_started_ > sweeps_started_before; };
-    if (!cv_.wait_until(lock, deadline, ready)) {
+    while (!ready()) {
+      // The driver knows the sensor is down once an attempt to reach it failed or its stream
+      // broke and it is not streaming again: waiting for the deadline would only delay the
+      // answer. Before the first attempt has ended (start-up) the wait goes on.
       const auto h = driver_.health();
-      return Status(StatusCode::kDeadlineExceeded,
-                    "no complete sweep within " + std::to_string(timeout_s) + " s (streaming: " +
-                        (h.streaming ? "yes" : "no") + ", profiles: " + std::to_string(h.profiles) +
-                        ", failed sweeps: " + std::to_string(failed_) +
-                        (last_error_.ok() ? "" : ", last error: " + last_error_.ToString()) +
-                        (h.last_error.ok() ? "" : ", driver: " + h.last_error.ToString()) + ")");
+      if (!h.streaming && h.connect_failures + h.disconnects > 0) {
+        return Status(StatusCode::kUnavailable, "the sensor is down: " + StateOf(h));
+      }
+      const auto now = std::chrono::steady_clock::now();
+      if (now >= deadline) {
+        return Status(
+            StatusCode::kDeadlineExceeded,
+            "no complete sweep within " + std::to_string(timeout_s) + " s (" + StateOf(h) + ")");
+      }
+      cv_.wait_until(lock, std::min(deadline, now + kDownCheck));
     }
     taken_raw_ = latest_raw_;
     return *latest_;
@@ -114,7 +124,13 @@ class Lms4000Source final : public ScanSource {
   }
 
   std::string Name() const override { return spec_; }
-  bool Healthy() const override { return driver_.health().streaming; }
+  /// Streaming, and not every recent sweep failing: a sensor that reconnects after each stall
+  /// streams now and then but delivers no scan.
+  bool Healthy() const override {
+    if (!driver_.health().streaming) return false;
+    std::lock_guard lock(mutex_);
+    return failed_in_a_row_ < kUnhealthyAfterFailedSweeps;
+  }
   std::map<std::string, double> Counters() const override {
     const auto h = driver_.health();
     std::lock_guard lock(mutex_);
@@ -162,6 +178,7 @@ class Lms4000Source final : public ScanSource {
     if (!out) return;
     if (!out->ok()) {
       ++failed_;
+      ++failed_in_a_row_;
       last_error_ = out->status();
       raw_.reset();
       return;
@@ -169,6 +186,7 @@ class Lms4000Source final : public ScanSource {
     latest_ = std::make_shared<Scan>(std::move(out->value()));
     latest_raw_ = std::move(raw_);
     ++completed_;
+    failed_in_a_row_ = 0;
     const auto& prof = latest_->profiles;
     if (prof.size() > 1 && prof.back().host_time_us > prof.front().host_time_us) {
       last_rate_hz_ = 1e6 * static_cast<double>(prof.size() - 1) /
@@ -182,9 +200,25 @@ class Lms4000Source final : public ScanSource {
     raw_.reset();
     if (auto failed = assembler_.Interrupt(why)) {
       ++failed_;
+      ++failed_in_a_row_;
       last_error_ = *failed;
     }
+    cv_.notify_all();  // a waiting Acquire sees the sensor down now
   }
+
+  // The sensor's state for messages (called with mutex_ held).
+  std::string StateOf(const sensors::lms4000::Lms4000DriverHealth& h) const {
+    return std::string("streaming: ") + (h.streaming ? "yes" : "no") +
+           ", connect failures: " + std::to_string(h.connect_failures) +
+           ", disconnects: " + std::to_string(h.disconnects) +
+           ", profiles: " + std::to_string(h.profiles) +
+           ", failed sweeps: " + std::to_string(failed_) +
+           (last_error_.ok() ? "" : ", last error: " + last_error_.ToString()) +
+           (h.last_error.ok() ? "" : ", driver: " + h.last_error.ToString());
+  }
+
+  // Two, not one: a single sweep cut by a reconnect does not flap the health.
+  static constexpr uint64_t kUnhealthyAfterFailedSweeps = 2;
 
   std::string spec_;
   bool keep_raw_ = false;
@@ -195,7 +229,7 @@ class Lms4000Source final : public ScanSource {
   std::shared_ptr<v1::RawTelegrams> raw_, latest_raw_, taken_raw_;
   std::vector<std::string> sweep_params_;
   uint64_t sweeps_started_ = 0, current_started_ = 0, latest_started_ = 0;
-  uint64_t failed_ = 0, completed_ = 0;
+  uint64_t failed_ = 0, completed_ = 0, failed_in_a_row_ = 0;
   double last_rate_hz_ = 0;
   Status last_error_;
   sensors::lms4000::Lms4000Driver driver_;  // last: its thread calls into the members above

@@ -17,10 +17,13 @@ class ScanSource {
  public:
   virtual ~ScanSource() = default;
   /// The next scan. Called from one worker at a time (the engine serialises calls).
+  /// UNAVAILABLE at once when the sensor is known to be down (not after `timeout_s`),
+  /// DEADLINE_EXCEEDED when it streams but no scan completed in time.
   virtual Expected<Scan> Acquire(int timeout_s) = 0;
   /// "simulator:default", "replay:/data/scans", "lms4000:192.168.0.1:2112"
   virtual std::string Name() const = 0;
-  /// False when the sensor is known to be unreachable (reported to the PLC).
+  /// False when the sensor is known to be unreachable or delivers no scans (reported to the
+  /// PLC, and as NOT_SERVING of "stevedore.v1.Stevedore" in gRPC health).
   virtual bool Healthy() const { return true; }
   /// Counters for monitoring (GetStatus): the live sensor's driver health, sweeps completed
   /// and failed, the profile rate of the last sweep. Empty for sources without any.

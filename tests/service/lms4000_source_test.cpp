@@ -4,6 +4,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <thread>
+
+#include "grpc/health/v1/health.grpc.pb.h"
 #include "sensors/lms4000/emulator.hpp"
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
@@ -65,26 +68,138 @@ TEST(Lms4000Source, TriggerAssemblesAFreshSweepAndDetects) {
   EXPECT_EQ(d.Stop(), 0);
 }
 
-TEST(Lms4000Source, UnreachableSensorTimesOutAndTheServiceStaysUp) {
-  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_down";
-  // Port 1 on loopback: nothing listens, connections are refused and retried.
-  Daemon d({"--config", WriteConfig(dir, "cell.yaml",
-                                    "source:\n  spec: \"lms4000:127.0.0.1:1\"\n  timeout_s: 1\n")});
-  ASSERT_TRUE(d.running()) << d.Log();
-  auto stub = d.Stub();
+using HealthStatus = grpc::health::v1::HealthCheckResponse::ServingStatus;
+
+HealthStatus Health(const Daemon& d, const std::string& service) {
+  auto health = grpc::health::v1::Health::NewStub(d.Channel());
   grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  grpc::health::v1::HealthCheckRequest req;
+  req.set_service(service);
+  grpc::health::v1::HealthCheckResponse resp;
+  if (!health->Check(&ctx, req, &resp).ok()) return grpc::health::v1::HealthCheckResponse::UNKNOWN;
+  return resp.status();
+}
+
+// Polls detection's health until it is `want`; false after 20 s.
+bool WaitForHealth(const Daemon& d, HealthStatus want) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (std::chrono::steady_clock::now() < until) {
+    if (Health(d, "stevedore.v1.Stevedore") == want) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+// A Trigger with a client deadline of 10 s, well inside source.timeout_s (30 s): a sensor that
+// is known to be down must be answered before either.
+grpc::Status Trigger(const Daemon& d, v1::DetectResult& r) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  return d.Stub()->Trigger(&ctx, v1::TriggerRequest(), &r);
+}
+
+TEST(Lms4000Source, UnreachableSensorFailsFastWithUnavailableAndHealthSaysSo) {
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_down";
+  // Port 1 on loopback: nothing listens, connections are refused and retried. The default
+  // source.timeout_s (30 s) applies.
+  Daemon d(
+      {"--config", WriteConfig(dir, "cell.yaml", "source:\n  spec: \"lms4000:127.0.0.1:1\"\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  EXPECT_TRUE(WaitForHealth(d, grpc::health::v1::HealthCheckResponse::NOT_SERVING));
+  EXPECT_EQ(Health(d, ""), grpc::health::v1::HealthCheckResponse::SERVING);  // the process
   v1::DetectResult r;
-  grpc::Status s = stub->Trigger(&ctx, v1::TriggerRequest(), &r);
-  EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
-  EXPECT_THAT(s.error_message(), ::testing::HasSubstr("no complete sweep within 1 s"));
-  EXPECT_THAT(s.error_message(), ::testing::HasSubstr("streaming: no"));
+  grpc::Status s = Trigger(d, r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAVAILABLE) << s.error_message();
+  EXPECT_THAT(s.error_message(), ::testing::HasSubstr("the sensor is down: streaming: no"));
+  EXPECT_THAT(s.error_message(), ::testing::HasSubstr("connect failures: "));
   grpc::ClientContext ctx2;
   v1::ServiceStatus st;
-  ASSERT_TRUE(stub->GetStatus(&ctx2, v1::GetStatusRequest(), &st).ok());
+  ASSERT_TRUE(d.Stub()->GetStatus(&ctx2, v1::GetStatusRequest(), &st).ok());
   EXPECT_FALSE(st.source_healthy());
   EXPECT_GE(st.source_counters().at("connect_failures"), 1.0);
   EXPECT_FALSE(st.source_last_error().empty());
   EXPECT_EQ(st.failed(), 1u);
+  EXPECT_EQ(d.Stop(), 0);
+}
+
+TEST(Lms4000Source, HealthFollowsTheSensorDownAndBack) {
+  sensors::lms4000::Lms4000EmulatorParams ep;
+  ep.rate_hz = 600;
+  auto emulator = std::make_unique<sensors::lms4000::Lms4000Emulator>(Sweep(300), ep);
+  ASSERT_TRUE(emulator->Start().ok());
+  const uint16_t port = emulator->port();
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_back";
+  // A short reconnect back-off so that the sensor's return is seen soon.
+  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(port), "--config",
+            WriteConfig(dir, "cell.yaml",
+                        "source:\n  lms4000:\n    reconnect_max_ms: 200\n"
+                        "  sweep:\n    tolerance: 0.15\n    expected_profiles: 300\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  ASSERT_TRUE(WaitForHealth(d, grpc::health::v1::HealthCheckResponse::SERVING)) << d.Log();
+  v1::DetectResult r;
+  grpc::Status s = Trigger(d, r);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+
+  emulator->Stop();  // the sensor goes away (power, cable)
+  EXPECT_TRUE(WaitForHealth(d, grpc::health::v1::HealthCheckResponse::NOT_SERVING)) << d.Log();
+  s = Trigger(d, r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAVAILABLE) << s.error_message();
+  EXPECT_THAT(s.error_message(), ::testing::HasSubstr("the sensor is down"));
+  grpc::ClientContext ctx;
+  v1::ServiceStatus st;
+  ASSERT_TRUE(d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st).ok());
+  EXPECT_FALSE(st.source_healthy());
+
+  ep.port = port;  // it comes back where it was
+  emulator = std::make_unique<sensors::lms4000::Lms4000Emulator>(Sweep(300), ep);
+  ASSERT_TRUE(emulator->Start().ok());
+  EXPECT_TRUE(WaitForHealth(d, grpc::health::v1::HealthCheckResponse::SERVING)) << d.Log();
+  s = Trigger(d, r);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(r.rows(), 300u);
+  EXPECT_EQ(d.Stop(), 0);
+}
+
+TEST(Lms4000Source, ASensorThatStallsEverySweepIsUnhealthyThoughItReconnects) {
+  // Each connection streams 100 telegrams, then nothing for 0.7 s (beyond the driver's 0.5 s
+  // receive timeout): the driver reconnects every time and streams most of the while, but no
+  // 300-profile sweep ever completes.
+  sensors::lms4000::Lms4000EmulatorParams ep;
+  ep.rate_hz = 600;
+  ep.stall_after_telegrams = 100;
+  ep.stall_ms = 700;
+  ep.stall_connections = 1000000;
+  sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
+  ASSERT_TRUE(emulator.Start().ok());
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_stall";
+  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--config",
+            WriteConfig(dir, "cell.yaml",
+                        "source:\n  sweep:\n    tolerance: 0.15\n    expected_profiles: 300\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  auto status = [&] {
+    grpc::ClientContext ctx;
+    v1::ServiceStatus st;
+    EXPECT_TRUE(d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st).ok());
+    return st;
+  };
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (status().source_counters().at("sweeps_failed") < 2.0) {
+    ASSERT_LT(std::chrono::steady_clock::now(), until) << d.Log();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  // Health follows within its 0.1 s polling period; from then on it stays NOT_SERVING, also
+  // while the driver is connected and streaming: sampled over two reconnect cycles (~0.9 s).
+  ASSERT_TRUE(WaitForHealth(d, grpc::health::v1::HealthCheckResponse::NOT_SERVING));
+  for (int i = 0; i < 30; ++i) {
+    const v1::ServiceStatus st = status();
+    EXPECT_FALSE(st.source_healthy()) << "sample " << i;
+    EXPECT_NE(Health(d, "stevedore.v1.Stevedore"), grpc::health::v1::HealthCheckResponse::SERVING)
+        << "sample " << i;
+    EXPECT_EQ(st.source_counters().at("sweeps_completed"), 0.0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_GE(status().source_counters().at("connects"), 2.0);  // it did reconnect meanwhile
   EXPECT_EQ(d.Stop(), 0);
 }
 
