@@ -370,10 +370,10 @@ void Engine::Unsubscribe(const std::shared_ptr<Subscription>& s) {
   subscribers_.remove(s);
 }
 
-bool Engine::SourceHealthy() const {
-  std::lock_guard lock(source_mutex_);
-  return source_ && source_->Healthy();
-}
+// The monitoring reads below do not take source_mutex_: it is held for a whole Acquire (a
+// sweep, seconds), and GetStatus and the health check must answer meanwhile. source_ is set
+// once, in the constructor.
+bool Engine::SourceHealthy() const { return source_ && source_->Healthy(); }
 
 void Engine::DropCancelled() {
   std::vector<std::unique_ptr<Job>> dropped;
@@ -396,7 +396,6 @@ void Engine::DropCancelled() {
 }
 
 std::map<std::string, double> Engine::SourceCounters() const {
-  std::lock_guard lock(source_mutex_);
   return source_ ? source_->Counters() : std::map<std::string, double>{};
 }
 
@@ -424,10 +423,7 @@ void Engine::FlushRecordings() {
   if (recorder_) recorder_->Flush();
 }
 
-std::string Engine::SourceLastError() const {
-  std::lock_guard lock(source_mutex_);
-  return source_ ? source_->LastError() : "";
-}
+std::string Engine::SourceLastError() const { return source_ ? source_->LastError() : ""; }
 
 EngineStats Engine::stats() const {
   std::lock_guard lock(mutex_);

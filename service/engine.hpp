@@ -153,7 +153,7 @@ class Engine {
   std::shared_ptr<const CellConfig> config_;
   uint64_t revision_ = 1;
 
-  mutable std::mutex source_mutex_;
+  std::mutex source_mutex_;  ///< serialises Acquire + TakeRaw, not the monitoring reads
   std::unique_ptr<ScanSource> source_;
 
   uint64_t next_id_ = 1;

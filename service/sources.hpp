@@ -17,6 +17,7 @@ class ScanSource {
  public:
   virtual ~ScanSource() = default;
   /// The next scan. Called from one worker at a time (the engine serialises calls).
+  /// Healthy(), Counters() and LastError() may be called from any thread meanwhile.
   /// UNAVAILABLE at once when the sensor is known to be down (not after `timeout_s`),
   /// DEADLINE_EXCEEDED when it streams but no scan completed in time.
   virtual Expected<Scan> Acquire(int timeout_s) = 0;

@@ -4,6 +4,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <future>
 #include <thread>
 
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -200,6 +201,46 @@ TEST(Lms4000Source, ASensorThatStallsEverySweepIsUnhealthyThoughItReconnects) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   EXPECT_GE(status().source_counters().at("connects"), 2.0);  // it did reconnect meanwhile
+  EXPECT_EQ(d.Stop(), 0);
+}
+
+TEST(Lms4000Source, GetStatusAnswersWhileATriggerWaitsForItsSweep) {
+  // 200 profiles/s: a 300-profile sweep takes 1.5 s, and a Trigger waits for the next sweep
+  // that starts after it (1.5 to 3 s), longer than GetStatus's 1 s deadline here. Monitoring
+  // must not wait with it.
+  sensors::lms4000::Lms4000EmulatorParams ep;
+  ep.rate_hz = 200;
+  sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
+  ASSERT_TRUE(emulator.Start().ok());
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_busy";
+  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--config",
+            WriteConfig(dir, "cell.yaml",
+                        "source:\n  sweep:\n    tolerance: 0.15\n    expected_profiles: 300\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  ASSERT_TRUE(WaitForHealth(d, grpc::health::v1::HealthCheckResponse::SERVING)) << d.Log();
+  auto trigger = std::async(std::launch::async, [&] {
+    v1::DetectResult r;
+    return Trigger(d, r);
+  });
+  auto status = [&](v1::ServiceStatus& st) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(1));
+    return d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st);
+  };
+  int answered_while_acquiring = 0;
+  for (;;) {
+    v1::ServiceStatus st;
+    grpc::Status s = status(st);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    if (st.running() == 1) {
+      EXPECT_TRUE(st.source_healthy());
+      if (++answered_while_acquiring == 5) break;
+    }
+    ASSERT_NE(trigger.wait_for(std::chrono::milliseconds(20)), std::future_status::ready)
+        << "the trigger ended before GetStatus saw it acquire";
+  }
+  grpc::Status s = trigger.get();
+  EXPECT_TRUE(s.ok()) << s.error_message();
   EXPECT_EQ(d.Stop(), 0);
 }
 
