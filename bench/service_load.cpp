@@ -41,6 +41,30 @@ double Percentile(std::vector<double> v, double p) {
   return v[k];
 }
 
+// Uploads the chunks and names the upload in `request`. A Detect releases its upload, so
+// every request needs its own; retried while the server's upload-stream limits are reached.
+bool UploadFor(v1::Stevedore::Stub& stub,
+               const std::vector<v1::ScanChunk>& chunks,
+               v1::DetectRequest& request) {
+  for (int attempt = 0; attempt < 1000; ++attempt) {
+    grpc::ClientContext ctx;
+    v1::UploadScanResponse resp;
+    auto w = stub.UploadScan(&ctx, &resp);
+    for (const auto& c : chunks) {
+      if (!w->Write(c)) break;
+    }
+    w->WritesDone();
+    const grpc::Status s = w->Finish();
+    if (s.ok()) {
+      request.set_scan_id(resp.scan_id());
+      return true;
+    }
+    if (s.error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
 long RssKb(pid_t pid, const char* key) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
   std::string line;
@@ -124,22 +148,13 @@ int main(int argc, char** argv) {
   args.SetMaxSendMessageSize(256 << 20);
 
   v1::DetectRequest request;
+  std::vector<v1::ScanChunk> chunks;
   if (inline_scan) {
     wire::ScanToProto(scan, request.mutable_scan());
+  } else {
+    chunks = wire::ScanToChunks(scan, 65536);
   }
   for (int n : clients) {
-    if (!inline_scan) {
-      // One upload per client count (uploads expire; the request names it).
-      auto stub = v1::Stevedore::NewStub(
-          grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
-      grpc::ClientContext ctx;
-      v1::UploadScanResponse resp;
-      auto w = stub->UploadScan(&ctx, &resp);
-      for (const auto& c : wire::ScanToChunks(scan, 65536)) w->Write(c);
-      w->WritesDone();
-      if (!w->Finish().ok()) return 1;
-      request.set_scan_id(resp.scan_id());
-    }
     std::mutex mu;
     std::vector<double> latencies;
     std::atomic<int> busy{0}, errors{0};
@@ -157,11 +172,17 @@ int main(int argc, char** argv) {
       threads.emplace_back([&] {
         auto stub = v1::Stevedore::NewStub(
             grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
+        v1::DetectRequest mine = request;
         while (Clock::now() < end) {
+          // Upload mode: the upload is not part of the measured latency.
+          if (!inline_scan && !UploadFor(*stub, chunks, mine)) {
+            ++errors;
+            continue;
+          }
           grpc::ClientContext ctx;
           v1::DetectResult r;
           const auto t = Clock::now();
-          grpc::Status s = stub->Detect(&ctx, request, &r);
+          grpc::Status s = stub->Detect(&ctx, mine, &r);
           const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
           if (s.ok()) {
             std::lock_guard lock(mu);
