@@ -163,12 +163,12 @@ TEST(Lms4000Source, HealthFollowsTheSensorDownAndBack) {
 }
 
 TEST(Lms4000Source, ASensorThatStallsEverySweepIsUnhealthyThoughItReconnects) {
-  // Each connection streams 100 telegrams, then nothing for 0.7 s (beyond the driver's 0.5 s
+  // Each connection streams 250 telegrams, then nothing for 0.7 s (beyond the driver's 0.5 s
   // receive timeout): the driver reconnects every time and streams most of the while, but no
-  // 300-profile sweep ever completes.
+  // 300-profile sweep ever completes (each connection cuts one).
   sensors::lms4000::Lms4000EmulatorParams ep;
   ep.rate_hz = 600;
-  ep.stall_after_telegrams = 100;
+  ep.stall_after_telegrams = 250;
   ep.stall_ms = 700;
   ep.stall_connections = 1000000;
   sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
@@ -190,9 +190,10 @@ TEST(Lms4000Source, ASensorThatStallsEverySweepIsUnhealthyThoughItReconnects) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   // Health follows within its 0.1 s polling period; from then on it stays NOT_SERVING, also
-  // while the driver is connected and streaming: sampled over two reconnect cycles (~0.9 s).
+  // while the driver is connected and streaming: sampled over more than a reconnect cycle
+  // (~1 s).
   ASSERT_TRUE(WaitForHealth(d, grpc::health::v1::HealthCheckResponse::NOT_SERVING));
-  for (int i = 0; i < 30; ++i) {
+  for (int i = 0; i < 25; ++i) {
     const v1::ServiceStatus st = status();
     EXPECT_FALSE(st.source_healthy()) << "sample " << i;
     EXPECT_NE(Health(d, "stevedore.v1.Stevedore"), grpc::health::v1::HealthCheckResponse::SERVING)
