@@ -3,6 +3,7 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/support/server_interceptor.h>
 
 #include <atomic>
 #include <condition_variable>
@@ -10,6 +11,7 @@
 #include <map>
 #include <mutex>
 #include <sstream>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -148,6 +150,59 @@ class StreamCounter {
   std::mutex mutex_;
   int total_ = 0;
   std::map<std::string, int> per_peer_;
+};
+
+// gRPC's server reflection is synchronous and holds a thread per open stream; it is a tool for
+// people (grpcurl), so a few streams are enough. Beyond these limits a reflection stream is
+// cancelled as soon as it starts, before it can take a thread for long.
+constexpr int kMaxReflectionStreams = 8;
+constexpr int kMaxReflectionStreamsPerPeer = 4;
+constexpr const char* kReflectionPrefix = "/grpc.reflection.";
+
+// Counts the reflection streams (the one synchronous stream the server does not implement
+// itself, so the count is kept by an interceptor that lives as long as the call).
+class ReflectionSlot final : public grpc::experimental::Interceptor {
+ public:
+  ReflectionSlot(StreamCounter* counter, grpc::experimental::ServerRpcInfo* info)
+      : counter_(counter), info_(info) {}
+  ~ReflectionSlot() override {
+    if (admitted_) counter_->Release(host_);
+  }
+  void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    using Hook = grpc::experimental::InterceptionHookPoints;
+    if (methods->QueryInterceptionHookPoint(Hook::POST_RECV_INITIAL_METADATA) && !decided_) {
+      decided_ = true;
+      grpc::ServerContextBase* ctx = info_->server_context();
+      host_ = PeerHost(ctx->peer());
+      const grpc::Status admitted =
+          counter_->Admit(host_, kMaxReflectionStreams, kMaxReflectionStreamsPerPeer);
+      admitted_ = admitted.ok();
+      if (!admitted_) {
+        Log(LogLevel::kWarning, "reflection_refused",
+            {F("peer", ctx->peer()), F("error", admitted.error_message())});
+        ctx->TryCancel();
+      }
+    }
+    methods->Proceed();
+  }
+
+ private:
+  StreamCounter* counter_;
+  grpc::experimental::ServerRpcInfo* info_;
+  std::string host_;
+  bool decided_ = false, admitted_ = false;
+};
+
+class ReflectionLimit final : public grpc::experimental::ServerInterceptorFactoryInterface {
+ public:
+  grpc::experimental::Interceptor* CreateServerInterceptor(
+      grpc::experimental::ServerRpcInfo* info) override {
+    if (std::string_view(info->method()).rfind(kReflectionPrefix, 0) != 0) return nullptr;
+    return new ReflectionSlot(&counter_, info);
+  }
+
+ private:
+  StreamCounter counter_{"reflection", "the reflection limit", "the per-host reflection limit"};
 };
 
 int64_t SteadyNowMs() {
@@ -743,14 +798,19 @@ Expected<std::unique_ptr<GrpcServer>> GrpcServer::Start(Engine* engine) {
   builder.SetMaxReceiveMessageSize(sc.max_message_mb << 20);
   builder.SetMaxSendMessageSize(sc.max_message_mb << 20);
   // Synchronous calls that hold their thread for long are bounded by the configuration
-  // (detections queued and running, segmentations, watchers); the pool has room for all of
+  // (detections queued and running, segmentations, watchers) or by kMaxReflectionStreams;
+  // the pool has room for all of
   // them plus kShortCallThreads for the pollers and the short calls (GetStatus, GetConfig,
   // ...), which therefore always find a thread.
   constexpr int kShortCallThreads = 16;
   grpc::ResourceQuota quota("stevedored");
-  quota.SetMaxThreads(kShortCallThreads + 2 * sc.workers + sc.queue_depth + sc.max_watch_streams);
+  quota.SetMaxThreads(kShortCallThreads + 2 * sc.workers + sc.queue_depth + sc.max_watch_streams +
+                      kMaxReflectionStreams);
   builder.SetResourceQuota(quota);
   builder.RegisterService(server->service_.get());
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(std::make_unique<ReflectionLimit>());
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   server->server_ = builder.BuildAndStart();
   if (!server->server_ || server->port_ == 0) {
     return Status(StatusCode::kUnavailable, "server.listen = '" + sc.listen +

@@ -4,6 +4,7 @@
 // connection as a hostile client would open them.
 
 #include <gmock/gmock.h>
+#include <grpcpp/generic/generic_stub.h>
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -197,6 +198,66 @@ TEST(IdleClients, OpenStreamsLeaveTriggerStatusAndHealthReachable) {
   EXPECT_LT(st.subscribers(), static_cast<uint32_t>(kStreams));
   for (auto& u : uploads) u->ctx.TryCancel();
   for (auto& w : watches) w->ctx.TryCancel();
+  EXPECT_EQ(d.Stop(), 0) << d.Log();
+}
+
+TEST(IdleClients, OpenReflectionStreamsLeaveGetStatusReachable) {
+  // Server reflection is gRPC's own synchronous service: 70 streams that asked once and stay
+  // open must not take the threads that GetStatus needs.
+  Daemon d({"--source", "simulator:default"});
+  ASSERT_TRUE(d.running()) << d.Log();
+  grpc::CompletionQueue cq;
+  struct Stream {
+    std::shared_ptr<grpc::Channel> channel;
+    std::unique_ptr<grpc::GenericStub> stub;
+    grpc::ClientContext ctx;
+    std::unique_ptr<grpc::GenericClientAsyncReaderWriter> rw;
+    grpc::ByteBuffer reply;
+    grpc::Status status;
+  };
+  // One operation at a time on the queue: each Next() returns the one just started.
+  auto wait = [&cq] {
+    void* tag = nullptr;
+    bool ok = false;
+    EXPECT_TRUE(cq.Next(&tag, &ok));
+    return ok;
+  };
+  // ServerReflectionRequest{list_services: ""}: field 7, length-delimited, empty.
+  const char kListServices[] = {0x3a, 0x00};
+  grpc::Slice slice(kListServices, sizeof kListServices);
+  std::vector<std::unique_ptr<Stream>> streams;
+  int answered = 0;
+  for (int i = 0; i < 70; ++i) {
+    auto st = std::make_unique<Stream>();
+    st->channel = OwnChannel(d);
+    st->stub = std::make_unique<grpc::GenericStub>(st->channel);
+    st->ctx.set_deadline(In(std::chrono::seconds(60)));
+    st->rw = st->stub->PrepareCall(
+        &st->ctx, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+    st->rw->StartCall(st.get());
+    wait();
+    grpc::ByteBuffer request(&slice, 1);
+    st->rw->Write(request, st.get());
+    wait();
+    st->rw->Read(&st->reply, st.get());
+    if (wait()) ++answered;  // a server thread is now in this stream's handler
+    streams.push_back(std::move(st));
+  }
+  EXPECT_GT(answered, 0);
+  v1::ServiceStatus status;
+  grpc::Status s = GetStatus(d, status);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  EXPECT_TRUE(Health(d, "").ok());
+  for (auto& st : streams) {
+    st->ctx.TryCancel();
+    st->rw->Finish(&st->status, st.get());
+    wait();
+  }
+  cq.Shutdown();
+  void* tag = nullptr;
+  bool ok = false;
+  while (cq.Next(&tag, &ok)) {
+  }
   EXPECT_EQ(d.Stop(), 0) << d.Log();
 }
 
