@@ -638,6 +638,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::ScanChunk> {
     return admitted_ && !ended() && SteadyNowMs() - last_chunk_ms_.load() >= limit_ms;
   }
   void Stall(int stall_s) {
+    if (ended()) return;  // a chunk or the end came after the check: nothing to log
     const std::string received = std::to_string(points_received_.load());
     const std::string expected = std::to_string(points_expected_.load());
     Log(LogLevel::kWarning, "upload_stalled",
