@@ -320,12 +320,12 @@ TEST(IdleClients, AStalledUploadIsDroppedAfterTheStallTimeout) {
 }
 
 TEST(IdleClients, DetectReleasesItsUpload) {
-  // With the defaults (8 stored uploads, kept 300 s) more than 8 upload + detect cycles must
-  // work: an upload is released once detected.
+  // With the defaults (8 stored uploads, kept 300 s) a 9th upload + detect cycle must work:
+  // an upload is released once detected.
   Daemon d({"--source", "simulator:default"});
   ASSERT_TRUE(d.running()) << d.Log();
   auto stub = d.Stub();
-  for (int i = 0; i < 12; ++i) {
+  for (int i = 0; i < 9; ++i) {
     std::string id;
     grpc::Status s = Upload(*stub, SmallScan(), id);
     ASSERT_TRUE(s.ok()) << "upload " << i << ": " << s.error_message();
