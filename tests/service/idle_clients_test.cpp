@@ -181,14 +181,21 @@ TEST(IdleClients, OpenStreamsLeaveTriggerStatusAndHealthReachable) {
     ASSERT_TRUE(s.ok()) << s.error_message();
     EXPECT_GT(r.boxes_size(), 0);
   }
-  // The first watcher was admitted: it sees the trigger's result.
-  v1::DetectResult seen;
-  EXPECT_TRUE(watches.front()->reader->Read(&seen));
-  // The last stream of each kind was refused, naming the limit.
-  watches.back()->reader->Read(&seen);
-  s = watches.back()->reader->Finish();
-  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
-  EXPECT_THAT(s.error_message(), HasSubstr("server.max_watch_streams"));
+  // The admitted watchers (all from this host: server.max_watch_streams_per_peer, 8) have the
+  // trigger's result; the others were refused, naming the limit.
+  int admitted = 0;
+  for (auto& w : watches) {
+    v1::DetectResult seen;
+    if (w->reader->Read(&seen)) {
+      ++admitted;
+      continue;
+    }
+    s = w->reader->Finish();
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+    EXPECT_THAT(s.error_message(), HasSubstr("server.max_watch_streams"));
+  }
+  EXPECT_EQ(admitted, 8);
+  // The last upload was refused, naming the limit.
   uploads.back()->writer->WritesDone();
   s = uploads.back()->writer->Finish();
   EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
