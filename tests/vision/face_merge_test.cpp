@@ -118,6 +118,21 @@ TEST(FaceMerge, TheTwoFlapsOfOneFaceBecomeOne) {
   EXPECT_GT(s.post.labels(mid_row, mid_col), 0);
 }
 
+TEST(FaceMerge, AHalfThatADentCutInTwoStillJoinsItsFace) {
+  // The lower flap of the face above is two regions side by side (a dent's ring cut it).
+  const double seam = kM + kH / 2, cut = kM + 0.18;
+  const std::vector<Rect> parts = {
+      kHalves[0], {kM, cut - 0.02, kM, seam - 0.02}, {cut + 0.02, kM + kW, kM, seam - 0.02}};
+  Scene s = Make(
+      kW + 2 * kM, kH + 2 * kM,
+      [&](double u, double v) {
+        return Board(u, v) + (v > seam ? 0.002 * (kM + kH - v) / (kH / 2) : 0.0);
+      },
+      parts);
+  ASSERT_EQ(Regions(s), 3u);
+  EXPECT_EQ(Merge(s), 1u);
+}
+
 TEST(FaceMerge, TwoFlatCartonsAtTheirOwnDepthOrYawStayTwo) {
   // Two 0.6 x 0.2 m cartons stacked: their union (0.6 x 0.4) is longer than high, as a flap
   // face is; what tells them apart is the carton: 8 mm of depth, or 1 deg of yaw.

@@ -12,7 +12,9 @@
 //   - both flaps lie on the carton's face plane: the same slope along the seam and, at the
 //     seam, the same height within the lift of a flap (a few mm), while two cartons stand at
 //     their own depth and yaw.
-// A pair of regions that passes all three, with nothing between them but the seam, becomes one.
+// Two sides that pass all three, with nothing between them but the seam, become one region. A
+// side is one region, or the regions just across from it within its ends (a half that a dent
+// or a label cut in two); each region joins one seam at most (a face has one flap seam).
 // A pair of real cartons fails the first test unless each face is more than twice as long as
 // high, and then must also agree in depth, yaw and extent to be merged.
 
