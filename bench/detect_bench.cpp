@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "apps/common/scan_heap.hpp"
+#include "sim/output.hpp"
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "vision/detect/detect.hpp"
@@ -44,8 +45,40 @@ const stevedore::Scan& DefaultScan() {
   return scan;
 }
 
-void RunDetect(benchmark::State& state, const stevedore::DetectParams& params) {
-  const stevedore::Scan& scan = DefaultScan();
+/// real_uniform seed 1 (uniform_medium with every realism effect but film), 1310 profiles.
+const stevedore::Scan& RealisticScan() {
+  static const stevedore::Scan scan = [] {
+    auto preset = stevedore::sim::FindPreset("real_uniform");
+    if (!preset) return stevedore::Scan{};
+    stevedore::sim::SimParams sp = stevedore::sim::ParamsForPreset(*preset);
+    sp.sweep.profiles = 1310;
+    auto r = stevedore::sim::Simulate(stevedore::sim::BuildScene(*preset, 1), sp, 1);
+    return r.ok() ? r->scan : stevedore::Scan{};
+  }();
+  return scan;
+}
+
+/// The default scan's valid points without the grid (a PLY without row/col, an upload).
+const stevedore::Scan& UnorganisedScan() {
+  static const stevedore::Scan scan = [] {
+    const stevedore::Scan& grid = DefaultScan();
+    return stevedore::sim::Unorganise(grid, stevedore::sim::ValidIndices(grid));
+  }();
+  return scan;
+}
+
+/// The pipeline before the stages for real cartons (range walk, face merge): the reference
+/// the default pipeline's time is compared with in the same run.
+stevedore::DetectParams WithoutRealCartonStages() {
+  stevedore::DetectParams p;
+  p.range_walk.enabled = false;
+  p.face_merge.enabled = false;
+  return p;
+}
+
+void RunDetect(benchmark::State& state,
+               const stevedore::DetectParams& params,
+               const stevedore::Scan& scan = DefaultScan()) {
   // Per stage the median over the iterations: the first one also pays the first touch of
   // every buffer (projection ~110 against ~60 ms warm), which a mean would spread over all.
   std::map<std::string, std::vector<double>> stage_ms;
@@ -65,6 +98,32 @@ void RunDetect(benchmark::State& state, const stevedore::DetectParams& params) {
 
 void BM_DetectBoxes(benchmark::State& state) { RunDetect(state, {}); }
 BENCHMARK(BM_DetectBoxes)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+
+// The reference for the two above: without the range-walk and face-merge stages.
+void BM_DetectBoxesWithoutRealCartonStages(benchmark::State& state) {
+  RunDetect(state, WithoutRealCartonStages());
+}
+BENCHMARK(BM_DetectBoxesWithoutRealCartonStages)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3)
+    ->UseRealTime();
+
+// A realistic wall (labels, print, dents, flaps: the range walk is taken out, faces merged),
+// and its reference without those stages.
+void BM_DetectBoxesRealistic(benchmark::State& state) { RunDetect(state, {}, RealisticScan()); }
+BENCHMARK(BM_DetectBoxesRealistic)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+void BM_DetectBoxesRealisticWithoutRealCartonStages(benchmark::State& state) {
+  RunDetect(state, WithoutRealCartonStages(), RealisticScan());
+}
+BENCHMARK(BM_DetectBoxesRealisticWithoutRealCartonStages)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3)
+    ->UseRealTime();
+
+// The default scan's points without the grid: the unorganised path (radius normals through a
+// voxel grid), beside the organised one above.
+void BM_DetectBoxesUnorganised(benchmark::State& state) { RunDetect(state, {}, UnorganisedScan()); }
+BENCHMARK(BM_DetectBoxesUnorganised)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 
 // The same without the pose refinement (the first geometry only): the cost of the
 // refinement is the difference, measured in the same run.

@@ -41,6 +41,8 @@ stevedore_add_test(vision_range_walk_test SOURCES vision/range_walk_test.cpp LIB
 stevedore_add_test(vision_box_geometry_test SOURCES vision/box_geometry_test.cpp LIBS stevedore_vision)
 stevedore_add_test(vision_box_eval_test SOURCES vision/box_eval_test.cpp LIBS stevedore_vision)
 stevedore_add_test(vision_detect_test SOURCES vision/detect_test.cpp LIBS stevedore_sim stevedore_vision)
+stevedore_add_test(vision_detect_realism_test SOURCES vision/detect_realism_test.cpp LIBS stevedore_sim
+  stevedore_vision stevedore_replay)
 stevedore_add_test(vision_segmenters_cli_test SOURCES vision/segmenters_cli_test.cpp LIBS stevedore_segmenters nlohmann_json::nlohmann_json)
 add_dependencies(vision_segmenters_cli_test stevedore)
 stevedore_add_test(vision_segmenters_pcl_test SOURCES vision/segmenters_pcl_test.cpp LIBS stevedore_segmenters stevedore_pcl_reference stevedore_pcl pcl_features pcl_filters pcl_segmentation pcl_sample_consensus pcl_search pcl_kdtree)
