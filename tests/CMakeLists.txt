@@ -96,3 +96,4 @@ stevedore_add_test(replay_report_test SOURCES replay/report_test.cpp LIBS steved
 stevedore_add_test(replay_test SOURCES replay/replay_test.cpp LIBS stevedore_replay)
 stevedore_add_test(apps_replay_plc_test SOURCES apps/replay_plc_test.cpp LIBS stevedore_plc stevedore_record nlohmann_json::nlohmann_json)
 add_dependencies(apps_replay_plc_test stevedore)
+include(${PROJECT_SOURCE_DIR}/fuzz/replay.cmake)
