@@ -1,0 +1,239 @@
+server:
+  listen: "127.0.0.1:50051"
+  allow_insecure_remote: false
+  max_message_mb: 64
+  max_points: 4000000
+  upload_ttl_s: 300
+  max_uploads: 8
+  max_upload_streams: 8
+  max_upload_streams_per_peer: 4
+  upload_stall_s: 10
+  max_watch_streams: 32
+  max_watch_streams_per_peer: 8
+  workers: 1
+  queue_depth: 4
+  result_history: 32
+  watch_buffer: 16
+  shutdown_grace_s: 5
+  tls:
+    cert_pem: ""
+    key_pem: ""
+    client_ca_pem: ""
+    require_client_cert: false
+source:
+  spec: "simulator:default"
+  seed: 1
+  timeout_s: 30
+  lms4000:
+    connect_timeout_ms: 2000
+    reply_timeout_ms: 2000
+    receive_timeout_ms: 500
+    reconnect_min_ms: 100
+    reconnect_max_ms: 5000
+    login: true
+  sweep:
+    axis: "tilt"
+    ticks_per_unit: 10000
+    start: -24
+    end: 38
+    tolerance: 0.5
+    speed: 0
+    expected_profiles: 0
+    max_profiles: 20000
+    min_range_m: 0
+    max_range_m: 1e+09
+output:
+  euler_convention: "zyx_kuka_abc"
+plc:
+  listen: ""
+  max_connections: 4
+  byte_timeout_ms: 100
+  frame_timeout_ms: 1000
+  evict_idle_ms: 2000
+  allowed_peers: ""
+  idle_timeout_ms: 60000
+  sensor_poll_ms: 500
+  word_order: "abcd"
+  orientation: "zyx_kuka_abc"
+  frame: "robot_base"
+  push: ""
+  push_unit_id: 1
+  push_command_address: 0
+  push_result_address: 100
+  push_cycle_ms: 20
+  push_response_timeout_ms: 500
+  push_reconnect_initial_ms: 100
+  push_reconnect_max_ms: 5000
+  objects_per_page: 4
+  watchdog_ms: 3000
+  heartbeat_period_ms: 500
+recording:
+  dir: ""
+  max_queue: 4
+  max_total_bytes: 21474836480
+  max_age_s: 604800
+  retry_interval_s: 10
+detect:
+  range_walk:
+    enabled: true
+    knots: 8
+    max_pair_step_m: 0.008
+    min_amplitude_ratio: 1.4
+    plateau_cells: 4
+    max_side_ratio: 1.25
+    max_plateau_rms_m: 0.0015
+    max_slope_change_m: 5e-04
+    min_pairs: 300
+    max_bias_m: 0.015
+    min_bias_m: 0.001
+  normals:
+    radius_m: 0.02
+    max_stencil_half: 8
+    samples_per_axis: 5
+    min_neighbours: 5
+    threads: 0
+  pile:
+    method: "auto"
+    ransac_iterations: 200
+    inlier_distance_m: 0.04
+    min_facing: 0.8
+    max_samples: 4000
+    perpendicular_max_cos: 0.25
+    min_axis_votes: 300
+    seed: 1
+  projection:
+    pixel_size_m: 0
+    pixel_per_spacing: 0.75
+    footprint_px: 5
+    adaptive_footprint: false
+    front_m: 0.3
+    behind_m: 1
+    occlusion_m: 0.03
+    depth_edge_m: 0.02
+    edge_curvature: 0.005
+    edge_znormal: 0.9
+    edge_window_px: 5
+    edge_share: 0.3
+    edge_min_length_m: 0.02
+    equalise_spacing_m: 0
+    max_image_side: 6000
+  watershed:
+    gaussian_px: 3
+    threshold: 0
+    min_threshold: 0.9
+    close_iterations: 1
+    open_iterations: 1
+    marker_distance_m: 0.02
+  post:
+    method: "evidence"
+    merge_line_foreground: 0.85
+    merge_min_fill: 0.85
+    min_side_m: 0.08
+    min_fill: 0.7
+    split_min_gap: 0.3
+    split_band_m: 0.005
+    split_any_gap_below_fill: 0.7
+    small_sigma_k: 1
+    merge_distance_fraction: 0.5
+    keep_fraction: 0.5
+    overlap_iou: 0
+  groove:
+    enabled: true
+    bin_m: 0.002
+    strip_m: 0.03
+    inner_m: 0.01
+    window_m: 0.03
+    centre_m: 0.003
+    min_depth_m: 8e-04
+    min_share: 0.8
+  face_merge:
+    enabled: true
+    max_separation_m: 0.05
+    side_tolerance_m: 0.008
+    max_seam_offset: 0.15
+    max_step_m: 0.005
+    max_slope_deg: 0.2
+    band_m: 0.06
+    skip_m: 0.012
+  geometry:
+    min_points: 150
+    max_plane_rmse_m: 0.005
+    min_size_m: 0.08
+    max_size_m: 1.5
+    max_tilt_deg: 45
+    grow_m: 0.02
+    extent_bin_m: 0.002
+    extent_min_share: 0.2
+  refine:
+    enabled: true
+    loss: "cauchy"
+    loss_scale_m: 0.002
+    max_solve_points: 400
+    max_iterations: 10
+    graduated: false
+    inlier_threshold_m: 0.006
+    rect_behind_m: 0.006
+    rect_front_m: 0.005
+    rect_band_sigmas: 3
+    rect_trim_fraction: 0.002
+    rect_fit_points: 1000
+    extent_bin_m: 0.002
+    extent_min_share: 0.2
+    rect_orientation_points: 200
+    coverage_cell_m: 0.01
+    min_coverage: 0.55
+    min_inlier_share: 0.5
+    max_in_plane_deg: 15
+    max_tilt_deg: 30
+    confidence_rmse_m: 0.003
+    threads: 0
+  depth:
+    enabled: true
+    max_depth_m: 1
+    band_m: 0.02
+    span_margin_m: 0.02
+    max_normal_deg: 20
+    ray_tolerance_m: 0.005
+    min_points: 150
+    min_view_deg: 10
+    min_depth_m: 0.08
+    max_start_m: 0.03
+    max_gap_m: 0.015
+    extent_quantile: 0.02
+    min_break_rays: 10
+    far_band_m: 0.015
+    min_open_rays: 5
+    min_open_share: 0.6
+    max_solve_points: 400
+  picks:
+    policy: "top_down"
+    respect_support: true
+    support_gap_m: 0.04
+    min_support_overlap_m: 0.03
+    row_band_m: 0.05
+    column_band_m: 0.05
+    depth_band_m: 0.03
+    workspace_enabled: false
+    workspace_min_x_m: -10
+    workspace_min_y_m: -10
+    workspace_min_z_m: -10
+    workspace_max_x_m: 10
+    workspace_max_y_m: 10
+    workspace_max_z_m: 10
+    gripper_check: true
+    suction_width_m: 0.2
+    suction_height_m: 0.15
+    edge_margin_m: 0.02
+    min_confidence: 0.3
+  calibration:
+    enabled: false
+    x_m: 0
+    y_m: 0
+    z_m: 0
+    qw: 1
+    qx: 0
+    qy: 0
+    qz: 0
+catalogue: []
+parameter_sets: {}
+log_level: "info"
