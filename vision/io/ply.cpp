@@ -866,7 +866,9 @@ Expected<Scan> ParsePly(std::span<const uint8_t> bytes,
         label.resize(n);
         columns.push_back({props.label, ColumnKind::kInt64, label.data(), 1});
       }
-    } else if (&element == profile && organised) {
+    } else if (&element == profile && organised && element.count > 0) {
+      // (count 0: nothing to stage, and no column may point into an empty vector; the row
+      // count check of the assembly names the missing profiles.)
       if (Status s = reader.CheckRoom(element); !s.ok()) return s;
       constexpr size_t kFields = std::size(kProfileNames);
       profile_values.assign(element.count * kFields, 0.0);
