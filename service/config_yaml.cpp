@@ -22,6 +22,13 @@ Status Walk(const YAML::Node& node,
             const std::function<Status(const std::string&, const YAML::Node&)>& leaf) {
   if (node.IsMap()) {
     for (const auto& kv : node) {
+      // A key that is a list or a mapping ("? [a, b]: 1") has no text: as<std::string>() would
+      // throw.
+      if (!kv.first.IsScalar()) {
+        const int line = kv.first.Mark().line;
+        return InvalidArgument(origin + (line >= 0 ? ":" + std::to_string(line + 1) : "") + ": " +
+                               (path.empty() ? "" : path + ": ") + "a key must be a single value");
+      }
       const std::string key = kv.first.as<std::string>();
       const std::string child = path.empty() ? key : path + "." + key;
       if (Status s = Walk(kv.second, child, origin, leaf); !s.ok()) return s;
