@@ -117,6 +117,27 @@ void PutRows(NestedWriter& w,
   }
 }
 
+/// `message` on one line: yaml-cpp quotes the offending character ("unknown escape character:
+/// <newline>") and our messages quote values, which may hold any byte of the file; control
+/// characters are written as \n, \t or \xNN so that the log and the CLI show one line.
+std::string OneLine(const std::string& message) {
+  std::string out;
+  for (const char ch : message) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c < 0x20 || c == 0x7F) {
+      const char hex[] = "0123456789abcdef";
+      out += std::string("\\x") + hex[c >> 4] + hex[c & 15];
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig& config) {
@@ -124,7 +145,7 @@ Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig&
   try {
     root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    return InvalidArgument(origin + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    return InvalidArgument(OneLine(origin + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg));
   }
   if (root.IsNull()) return {};
   if (!root.IsMap()) return InvalidArgument(origin + ": the top level must be a mapping");
@@ -170,7 +191,7 @@ Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig&
         if (!s.ok()) return Status(s.code(), where + s.message());
         return {};
       });
-  if (!result.ok()) return result;
+  if (!result.ok()) return Status(result.code(), OneLine(result.message()));
   config = std::move(next);
   return {};
 }
