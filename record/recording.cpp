@@ -28,6 +28,24 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// A stored parameter is the file's text and may hold any byte; the error that quotes it must
+/// stay one line: control characters become \xNN.
+std::string Printable(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c >= 0x20 && c != 0x7F) {
+      out += ch;
+      continue;
+    }
+    char esc[5];
+    std::snprintf(esc, sizeof esc, "\\x%02x", c);
+    out += esc;
+  }
+  return out;
+}
+
 // docs/recording-format.md: "\x89STVREC\n". The high first byte catches 7-bit transfers, the
 // final LF catches CRLF translation, as PNG's signature does.
 constexpr char kMagic[8] = {'\x89', 'S', 'T', 'V', 'R', 'E', 'C', '\n'};
@@ -223,11 +241,11 @@ std::string SoftwareVersion() {
 Expected<DetectParams> StoredParams(const CycleRecord& cycle) {
   DetectParams p;
   if (Status s = ApplyDetectOverrides(p, cycle.detect_params); !s.ok()) {
-    return Status(s.code(), "stored parameters: " + s.message());
+    return Status(s.code(), "stored parameters: " + Printable(s.message()));
   }
   p.catalogue = cycle.catalogue;
   if (Status s = ValidateCatalogue(p.catalogue); !s.ok()) {
-    return Status(s.code(), "stored catalogue: " + s.message());
+    return Status(s.code(), "stored catalogue: " + Printable(s.message()));
   }
   return p;
 }
