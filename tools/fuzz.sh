@@ -50,10 +50,10 @@ done
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 
-run() {  # target max_len [runs]
+run() {  # target max_len
   local target=$1 max_len=$2 log=$work/$1.log start end
   start=$(date +%s)
-  if ! "$build/fuzz/$target" -runs="${3:-$runs}" -seed=1 -max_len="$max_len" -print_final_stats=1 \
+  if ! "$build/fuzz/$target" -runs="$runs" -seed=1 -max_len="$max_len" -print_final_stats=1 \
       -artifact_prefix="$work/artifacts/$target-" "$work/corpus/${target%_fuzz}" \
       "$work/seeds/${target%_fuzz}" >"$log" 2>&1; then
     tail -n 40 "$log" >&2
@@ -70,8 +70,6 @@ run cola_b_fuzz 16384
 run pcapng_fuzz 65536
 run scan_io_fuzz 16384
 run recording_fuzz 16384
-# One loopback connection an input (about 20x slower than the in-memory targets): a tenth of
-# the runs.
-run modbus_fuzz 1024 $((runs / 10 > 0 ? runs / 10 : 1))
+run modbus_fuzz 1024  # one loopback connection an input, still ~3000 runs/s
 run detect_params_fuzz 4096
 run cell_yaml_fuzz 8192
