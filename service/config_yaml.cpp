@@ -22,6 +22,13 @@ Status Walk(const YAML::Node& node,
             const std::function<Status(const std::string&, const YAML::Node&)>& leaf) {
   if (node.IsMap()) {
     for (const auto& kv : node) {
+      // A key that is a list or a mapping ("? [a, b]: 1") has no text: as<std::string>() would
+      // throw.
+      if (!kv.first.IsScalar()) {
+        const int line = kv.first.Mark().line;
+        return InvalidArgument(origin + (line >= 0 ? ":" + std::to_string(line + 1) : "") + ": " +
+                               (path.empty() ? "" : path + ": ") + "a key must be a single value");
+      }
       const std::string key = kv.first.as<std::string>();
       const std::string child = path.empty() ? key : path + "." + key;
       if (Status s = Walk(kv.second, child, origin, leaf); !s.ok()) return s;
@@ -110,6 +117,27 @@ void PutRows(NestedWriter& w,
   }
 }
 
+/// `message` on one line: yaml-cpp quotes the offending character ("unknown escape character:
+/// <newline>") and our messages quote values, which may hold any byte of the file; control
+/// characters are written as \n, \t or \xNN so that the log and the CLI show one line.
+std::string OneLine(const std::string& message) {
+  std::string out;
+  for (const char ch : message) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c < 0x20 || c == 0x7F) {
+      const char hex[] = "0123456789abcdef";
+      out += std::string("\\x") + hex[c >> 4] + hex[c & 15];
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig& config) {
@@ -117,7 +145,7 @@ Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig&
   try {
     root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    return InvalidArgument(origin + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    return InvalidArgument(OneLine(origin + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg));
   }
   if (root.IsNull()) return {};
   if (!root.IsMap()) return InvalidArgument(origin + ": the top level must be a mapping");
@@ -163,7 +191,7 @@ Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig&
         if (!s.ok()) return Status(s.code(), where + s.message());
         return {};
       });
-  if (!result.ok()) return result;
+  if (!result.ok()) return Status(result.code(), OneLine(result.message()));
   config = std::move(next);
   return {};
 }
