@@ -7,6 +7,7 @@
 #include <random>
 #include <set>
 
+#include "tests/vision/pixel_index.hpp"
 #include "vision/detect/watershed.hpp"
 
 namespace stevedore {
@@ -50,16 +51,7 @@ Scene Make(double width,
       const int c = static_cast<int>(u / kPixel), r = static_cast<int>((height - v) / kPixel);
       pixel.push_back(r * cols + c);
     }
-  img.point_pixel = pixel;
-  img.point_front.assign(pixel.size(), 1);
-  img.pixel_offsets.assign(static_cast<size_t>(rows) * cols + 1, 0);
-  for (int32_t p : pixel) ++img.pixel_offsets[static_cast<size_t>(p) + 1];
-  for (size_t p = 1; p < img.pixel_offsets.size(); ++p)
-    img.pixel_offsets[p] += img.pixel_offsets[p - 1];
-  std::vector<uint32_t> next(img.pixel_offsets.begin(), img.pixel_offsets.end() - 1);
-  img.pixel_points.resize(pixel.size());
-  for (size_t i = 0; i < pixel.size(); ++i)
-    img.pixel_points[next[static_cast<size_t>(pixel[i])]++] = static_cast<uint32_t>(i);
+  IndexPixels(img, pixel, rows, cols);
   s.post.labels = cv::Mat1i(rows, cols, 0);
   for (size_t k = 0; k < parts.size(); ++k) {
     const Rect& p = parts[k];

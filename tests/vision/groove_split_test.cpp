@@ -7,6 +7,8 @@
 #include <functional>
 #include <random>
 
+#include "tests/vision/pixel_index.hpp"
+
 namespace stevedore {
 namespace {
 
@@ -48,17 +50,7 @@ Scene MakeFace(const std::function<double(double u, double v)>& z, double noise_
       pixel.push_back(r * cols + c);
       img.znormal(r, c) = 1.0f;
     }
-  img.point_pixel = pixel;
-  img.point_front.assign(pixel.size(), 1);
-  img.pixel_offsets.assign(static_cast<size_t>(rows) * cols + 1, 0);
-  for (int32_t p : pixel) ++img.pixel_offsets[static_cast<size_t>(p) + 1];
-  for (size_t p = 1; p < img.pixel_offsets.size(); ++p)
-    img.pixel_offsets[p] += img.pixel_offsets[p - 1];
-  std::vector<uint32_t> next(img.pixel_offsets.begin(), img.pixel_offsets.end() - 1);
-  img.pixel_points.resize(pixel.size());
-  for (size_t i = 0; i < pixel.size(); ++i)
-    img.pixel_points[next[static_cast<size_t>(pixel[i])]++] = static_cast<uint32_t>(i);
-  img.projected = pixel.size();
+  IndexPixels(img, pixel, rows, cols);
   // The region: every pixel of the face rectangle, as the watershed and merge leave it.
   s.post.labels = cv::Mat1i(rows, cols, 0);
   const int c0 = static_cast<int>(std::lround(kMargin / kPixel));
