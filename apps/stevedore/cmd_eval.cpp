@@ -283,6 +283,13 @@ int RunEval(int argc, char** argv) {
   const bool pose_table = args.Has("pose-table");
   const bool explain = args.Has("explain");
   std::vector<std::pair<std::string, PoseErrors>> pose_rows;
+  // Per preset: boxes with confidence >= 0.5 / >= 0.8, and how many of them are correct (IoU
+  // >= iou_strict with a box of the truth): the precision a robot acting on the confidence sees.
+  struct ConfidenceRow {
+    std::string scene;
+    int n[2] = {0, 0}, correct[2] = {0, 0};
+  };
+  std::vector<ConfidenceRow> confidence_rows;
   auto seed0 = args.GetInt("seed", 1);
   auto seeds = args.GetInt("seeds", 1);
   auto profiles = args.GetInt("profiles", 0);
@@ -322,6 +329,8 @@ int RunEval(int argc, char** argv) {
   int rows = 0;
   for (const auto& preset : presets) {
     PoseErrors preset_pose;
+    ConfidenceRow conf_row;
+    conf_row.scene = preset.name;
     for (long long k = 0; k < *seeds; ++k) {
       const uint64_t seed = static_cast<uint64_t>(*seed0 + k);
       sim::SimParams sp = sim::ParamsForPreset(preset);
@@ -346,6 +355,15 @@ int RunEval(int argc, char** argv) {
       const BoxEvalResult e = EvaluateBoxes(faces, refs, T);
       if (pose_table && method == "watershed")
         preset_pose.Add(MeasurePose(det, refs, e, BoxEvalParams{}.iou_strict));
+      if (method == "watershed") {
+        std::vector<uint8_t> correct(det.boxes.size(), 0);
+        for (const BoxMatch& m : e.matches)
+          if (m.iou >= BoxEvalParams{}.iou_strict) correct[static_cast<size_t>(m.detection)] = 1;
+        for (size_t d = 0; d < det.boxes.size(); ++d)
+          for (int t = 0; t < 2; ++t)
+            if (det.boxes[d].confidence >= (t == 0 ? 0.5 : 0.8))
+              ++conf_row.n[t], conf_row.correct[t] += correct[d];
+      }
       std::printf(
           "| %s | %llu | %d | %d | %.3f | %.3f | %.3f | %.3f | %d | %d | %.1f | %.2f | %.1f | %.0f "
           "|\n",
@@ -363,8 +381,19 @@ int RunEval(int argc, char** argv) {
       ++rows;
     }
     pose_rows.emplace_back(preset.name, std::move(preset_pose));
+    confidence_rows.push_back(conf_row);
   }
   std::printf("\nmean F1@0.8 %.3f, min %.3f over %d scans\n", f1_sum / rows, f1_min, rows);
+  if (method == "watershed") {
+    std::printf(
+        "\n| scene | boxes conf >= 0.5 | precision@0.8 | boxes conf >= 0.8 | precision@0.8 |\n"
+        "|---|---|---|---|---|\n");
+    for (const ConfidenceRow& c : confidence_rows) {
+      auto share = [](int k, int n) { return n > 0 ? static_cast<double>(k) / n : std::nan(""); };
+      std::printf("| %s | %d | %.3f | %d | %.3f |\n", c.scene.c_str(), c.n[0],
+                  share(c.correct[0], c.n[0]), c.n[1], share(c.correct[1], c.n[1]));
+    }
+  }
   if (pose_table) {
     std::printf(
         "\n| scene | pose | boxes | centre median mm | centre p95 mm | normal median deg | normal "
