@@ -50,17 +50,17 @@ struct Pair {
   float delta;  // range of i minus range of j [m]
 };
 
-/// Knots evenly spaced in log amplitude between its 1 % and 99 % quantiles (every 8th valid
-/// point): the edges that inform the curve lie between few, far apart amplitudes (board,
+/// Knots evenly spaced in log amplitude between the 1 % and 99 % quantiles of `sample` (every
+/// 8th valid point): the edges that inform the curve lie between few, far apart amplitudes (board,
 /// label, print, tape), not where most points are.
-std::vector<double> Knots(const std::vector<float>& x, int count) {
-  std::vector<float> sample;
-  for (size_t i = 0; i < x.size(); i += 8)
-    if (x[i] != kNone) sample.push_back(x[i]);
+std::vector<double> Knots(std::vector<float> sample, int count) {
   std::vector<double> knots;
   if (sample.size() < 16) return knots;
-  std::sort(sample.begin(), sample.end());
-  const double lo = sample[sample.size() / 100], hi = sample[sample.size() * 99 / 100];
+  auto quantile = [&](size_t k) {
+    std::nth_element(sample.begin(), sample.begin() + static_cast<std::ptrdiff_t>(k), sample.end());
+    return static_cast<double>(sample[k]);
+  };
+  const double lo = quantile(sample.size() / 100), hi = quantile(sample.size() * 99 / 100);
   if (!(hi > lo + 1e-3)) return knots;
   for (int k = 0; k < count; ++k) knots.push_back(lo + (hi - lo) * k / (count - 1));
   return knots;
@@ -129,7 +129,8 @@ std::vector<Pair> InformativePairs(const Scan& scan,
   const float min_dx = static_cast<float>(std::log(p.min_amplitude_ratio));
   const float max_step = static_cast<float>(p.max_pair_step_m);
   const float max_slope = static_cast<float>(p.max_slope_change_m);
-  auto try_edge = [&](long a, long b, long step) {  // a: last cell of one side, b: first of other
+  // a: the last cell of one run, b: the first of the other.
+  auto try_edge = [&](long a, long b, long step, std::vector<Pair>& out) {
     if (x[static_cast<size_t>(a)] == kNone || x[static_cast<size_t>(b)] == kNone ||
         std::abs(x[static_cast<size_t>(a)] - x[static_cast<size_t>(b)]) < min_dx)
       return;
@@ -140,12 +141,22 @@ std::vector<Pair> InformativePairs(const Scan& scan,
     const float slope = 0.5f * (left.slope + right.slope);
     const float delta = left.last - (right.first - slope);
     if (std::abs(delta) > max_step || std::abs(left.x - right.x) < min_dx) return;
-    pairs.push_back({static_cast<uint32_t>(a), static_cast<uint32_t>(b), delta});
+    out.push_back({static_cast<uint32_t>(a), static_cast<uint32_t>(b), delta});
   };
-  for (long r = 0; r < rows; ++r)
-    for (long c = m - 1; c + m < cols; ++c) try_edge(r * cols + c, r * cols + c + 1, 1);
-  for (long r = m - 1; r + m < rows; ++r)
-    for (long c = 0; c < cols; ++c) try_edge(r * cols + c, (r + 1) * cols + c, cols);
+  // Rows in blocks on all cores, each block's pairs in its own list, joined in block order:
+  // the same pairs in the same order whatever the thread count.
+  const size_t blocks = static_cast<size_t>(std::min<long>(rows, 64));
+  std::vector<std::vector<Pair>> found(blocks);
+  ParallelTasks(blocks, 0, [&](size_t b) {
+    const long r0 = rows * static_cast<long>(b) / static_cast<long>(blocks);
+    const long r1 = rows * static_cast<long>(b + 1) / static_cast<long>(blocks);
+    for (long r = r0; r < r1; ++r) {
+      for (long c = m - 1; c + m < cols; ++c) try_edge(r * cols + c, r * cols + c + 1, 1, found[b]);
+      if (r >= m - 1 && r + m < rows)
+        for (long c = 0; c < cols; ++c) try_edge(r * cols + c, (r + 1) * cols + c, cols, found[b]);
+    }
+  });
+  for (const auto& f : found) pairs.insert(pairs.end(), f.begin(), f.end());
   return pairs;
 }
 
@@ -218,7 +229,7 @@ RangeWalkResult EstimateRangeWalk(const Scan& scan, const RangeWalkParams& param
     return out;
   };
   if (out.status = params.Validate(); !out.status.ok()) return done();
-  if (!params.enabled || !scan.HasIntensity()) return done();
+  if (!params.enabled || !scan.HasIntensity() || !scan.IsOrganised()) return done();
   // Per point: range from its viewpoint and log(RSSI x r^2).
   const size_t n = scan.size();
   std::vector<float> x(n, kNone), range(n, 0.0f);
@@ -231,7 +242,10 @@ RangeWalkResult EstimateRangeWalk(const Scan& scan, const RangeWalkParams& param
       x[i] = std::log(scan.intensity[i] * r * r);
     }
   });
-  out.knot_log_amplitude = Knots(x, params.knots);
+  std::vector<float> sample;
+  for (size_t i = 0; i < n; i += 8)
+    if (x[i] != kNone) sample.push_back(x[i]);
+  out.knot_log_amplitude = Knots(sample, params.knots);
   if (out.knot_log_amplitude.size() < 2) return done();
   const std::vector<Pair> pairs = InformativePairs(scan, x, range, params);
   out.pairs = pairs.size();
@@ -239,9 +253,6 @@ RangeWalkResult EstimateRangeWalk(const Scan& scan, const RangeWalkParams& param
     out.knot_log_amplitude.clear();  // no estimate
     return done();
   }
-  std::vector<float> sample;
-  for (size_t i = 0; i < n; i += 8)
-    if (x[i] != kNone) sample.push_back(x[i]);
   auto mid = sample.begin() + static_cast<std::ptrdiff_t>(sample.size() / 2);
   std::nth_element(sample.begin(), mid, sample.end());
   out.knot_bias_m = FitCurve(pairs, x, out.knot_log_amplitude, *mid);
