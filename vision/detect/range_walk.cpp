@@ -162,7 +162,7 @@ std::vector<Pair> InformativePairs(const Scan& scan,
 
 /// Robust least squares (Huber, scale from the MAD) of delta = f(x_i) - f(x_j) over the
 /// knots, with a small ridge for the constant f cannot see and a penalty on the curve's second
-/// differences (smooth_weight per pair), so that knots no edge informs follow their
+/// differences (weight 1e-3 per pair), so that knots no edge informs follow their
 /// neighbours instead of swinging; then f(median amplitude) = 0.
 std::vector<double> FitCurve(const std::vector<Pair>& pairs,
                              const std::vector<float>& x,
