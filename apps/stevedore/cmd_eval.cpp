@@ -150,11 +150,9 @@ Status SelectEffects(const std::string& list, std::vector<sim::ScenePreset>& pre
   return Status::Ok();
 }
 
-/// The scan as detection receives it: "organised" (the simulator's grid), "unorganised" (the
-/// valid points in grid order, without the grid: a PLY or an upload) or "shuffled" (the same
-/// in an order drawn from `seed`).
+/// The scan without its grid, as detection receives a PLY or an upload: "unorganised" (the
+/// valid points in grid order) or "shuffled" (the same in an order drawn from `seed`).
 Scan InputScan(const Scan& scan, const std::string& input, uint64_t seed) {
-  if (input == "organised") return scan;
   std::vector<size_t> keep = sim::ValidIndices(scan);
   if (input == "shuffled") {
     std::mt19937_64 rng(seed ^ 0x5eed5eedull);
@@ -337,7 +335,9 @@ int RunEval(int argc, char** argv) {
       if (*profiles > 0) sp.sweep.profiles = static_cast<int>(*profiles);
       auto sim_result = sim::Simulate(sim::BuildScene(preset, seed), sp, seed);
       if (!sim_result) return Fail(cmd, sim_result.status());
-      const Scan scan = InputScan(sim_result->scan, input, seed);
+      Scan reordered;  // the organised scan is used as it is, not copied
+      if (input != "organised") reordered = InputScan(sim_result->scan, input, seed);
+      const Scan& scan = input == "organised" ? sim_result->scan : reordered;
       const Detection det = DetectBoxes(scan, *params);
       const auto refs = sim::ReferencesFromTruth(sim_result->truth);
       const Eigen::Isometry3d T =

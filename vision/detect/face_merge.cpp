@@ -7,7 +7,6 @@
 #include <vector>
 
 #include "vision/detect/detect_params.hpp"
-#include "vision/detect/regions.hpp"
 #include "vision/detect/watershed.hpp"
 
 namespace stevedore {
@@ -119,9 +118,7 @@ FaceMergeResult MergeSplitFaces(const Scan& scan,
   if (!params.enabled || post.segments.size() < 2) return out;
   const auto t0 = std::chrono::steady_clock::now();
   cv::Mat1i& labels = post.labels;
-  const size_t npix = static_cast<size_t>(labels.rows) * labels.cols;
-  if (image.pixel_offsets.size() != npix + 1 || image.point_front.size() != scan.size() ||
-      !(image.pixel_size_m > 0)) {
+  if (!image.IndexesScan(scan.size(), labels.rows, labels.cols)) {
     out.status = InvalidArgument(
         "face merge: the image needs its pixel -> points index, from this scan and of the "
         "labels' size");

@@ -202,9 +202,7 @@ GrooveSplitResult SplitAlongGrooves(const Scan& scan,
     return out;
   const auto t0 = std::chrono::steady_clock::now();
   cv::Mat1i& labels = post.labels;
-  const size_t npix = static_cast<size_t>(labels.rows) * labels.cols;
-  if (image.pixel_offsets.size() != npix + 1 || image.point_front.size() != scan.size() ||
-      image.point_pixel.size() != scan.size() || !(image.pixel_size_m > 0)) {
+  if (!image.IndexesScan(scan.size(), labels.rows, labels.cols)) {
     out.status = InvalidArgument(
         "groove split: the image needs its pixel -> points index, from this scan and of the "
         "labels' size");

@@ -76,6 +76,14 @@ struct ZNormalImage {
   size_t projected = 0;                 ///< points that landed in the image
   double elapsed_ms = 0;
 
+  /// Whether the pixel -> points index and the per-point arrays belong to a scan of
+  /// `scan_points` points and to label images of rows x cols, with a pixel size: what the
+  /// stages that read a region's points (groove split, face merge) need.
+  bool IndexesScan(size_t scan_points, int rows, int cols) const {
+    return pixel_offsets.size() == static_cast<size_t>(rows) * static_cast<size_t>(cols) + 1 &&
+           point_front.size() == scan_points && point_pixel.size() == scan_points &&
+           pixel_size_m > 0;
+  }
   /// Pile-frame (u, v) of a pixel centre, and back.
   Eigen::Vector2d PixelCentre(double row, double col) const {
     return {u_min + (col + 0.5) * pixel_size_m, v_max - (row + 0.5) * pixel_size_m};

@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <utility>
 
 #include "core/parallel.hpp"
 #include "vision/detect/detect_params.hpp"
@@ -123,7 +122,6 @@ std::vector<Pair> InformativePairs(const Scan& scan,
                                    const std::vector<float>& range,
                                    const RangeWalkParams& p) {
   std::vector<Pair> pairs;
-  if (!scan.IsOrganised()) return pairs;
   const long rows = scan.rows(), cols = scan.cols();
   const int m = p.plateau_cells;
   const float min_dx = static_cast<float>(std::log(p.min_amplitude_ratio));
