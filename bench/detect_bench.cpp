@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
+#include <random>
 #include <utility>
 #include <vector>
 
@@ -63,6 +64,18 @@ const stevedore::Scan& UnorganisedScan() {
   static const stevedore::Scan scan = [] {
     const stevedore::Scan& grid = DefaultScan();
     return stevedore::sim::Unorganise(grid, stevedore::sim::ValidIndices(grid));
+  }();
+  return scan;
+}
+
+/// The same points in a seeded random order (an upload that does not keep the sweep's order).
+const stevedore::Scan& ShuffledScan() {
+  static const stevedore::Scan scan = [] {
+    const stevedore::Scan& grid = DefaultScan();
+    std::vector<size_t> keep = stevedore::sim::ValidIndices(grid);
+    std::mt19937_64 rng(1);
+    std::shuffle(keep.begin(), keep.end(), rng);
+    return stevedore::sim::Unorganise(grid, keep);
   }();
   return scan;
 }
@@ -120,10 +133,23 @@ BENCHMARK(BM_DetectBoxesRealisticWithoutRealCartonStages)
     ->Iterations(3)
     ->UseRealTime();
 
-// The default scan's points without the grid: the unorganised path (radius normals through a
-// voxel grid), beside the organised one above.
+// The default scan's points without the grid, in sweep order and shuffled: put back on the
+// grid (regrid_ms), then the organised path; beside the organised scan above.
 void BM_DetectBoxesUnorganised(benchmark::State& state) { RunDetect(state, {}, UnorganisedScan()); }
 BENCHMARK(BM_DetectBoxesUnorganised)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+void BM_DetectBoxesShuffled(benchmark::State& state) { RunDetect(state, {}, ShuffledScan()); }
+BENCHMARK(BM_DetectBoxesShuffled)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+// The unorganised path itself (radius normals through a voxel grid): a cloud that is no single
+// sweep, or regrid.enabled = false.
+void BM_DetectBoxesUnorganisedWithoutRegrid(benchmark::State& state) {
+  stevedore::DetectParams params;
+  params.regrid.enabled = false;
+  RunDetect(state, params, UnorganisedScan());
+}
+BENCHMARK(BM_DetectBoxesUnorganisedWithoutRegrid)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3)
+    ->UseRealTime();
 
 // The same without the pose refinement (the first geometry only): the cost of the
 // refinement is the difference, measured in the same run.

@@ -181,6 +181,41 @@ recording:
   retry_interval_s: 10
 # Detection parameters (stage.field, as `stevedore detect --set`); docs/detection.md
 detect:
+  regrid:
+    # Put an unorganised sweep back on its profile x beam grid from each point's beam and sweep
+    # angle, so that it takes the organised path. (bool; default true)
+    enabled: true
+    # Angular step between the beams of a profile. (double [deg], in [0.001, 10]; default 0.0833)
+    beam_step_deg: 0.0833
+    # A point's scan angle within this of a beam puts it on the lattice. (double [steps], in [0.001,
+    # 0.5]; default 0.15)
+    max_beam_offset: 0.15
+    # Fewer of the valid points on the beam lattice: the cloud is used as it is. (double, in [0, 1];
+    # default 0.99)
+    min_on_lattice: 0.99
+    # Points whose sweep angle (tilt) or position (linear) differ by less are one profile; float
+    # rounding is ~1e-7, the sweep step ~1e-3. (double [rad or m], in [1e-09, 0.01]; default 1e-05)
+    profile_tolerance: 1e-05
+    # A larger share of points finding their cell taken: not one sweep, used as it is. (double, in
+    # [0, 1]; default 0.01)
+    max_collisions: 0.01
+    # A wider lattice is not one line lidar's fan: used as it is. (int, in [1, 65536]; default 4096)
+    max_beams: 4096
+    # More profiles are not one sweep: used as it is. (int, in [1, 100000]; default 20000)
+    max_profiles: 20000
+  front_returns:
+    # Take out the returns of stretch film and dust: peaks towards the sensor in every grid
+    # direction. (bool; default true)
+    enabled: true
+    # A return this much farther than a point lies behind it (3 x the range noise). (double [m], in
+    # [0.0005, 0.1]; default 0.0035)
+    min_step_m: 0.0035
+    # A return farther behind than this is a gap or the wall, not the surface under the film.
+    # (double [m], in [0.001, 0.5]; default 0.03)
+    max_behind_m: 0.03
+    # Cells looked at on each side of a point for a return behind it. (int [cells], in [1, 16];
+    # default 6)
+    reach_cells: 6
   range_walk:
     # Estimate the range bias of the echo amplitude from the scan and take it out (labels, print and
     # tape read nearer or farther than the board). (bool; default true)

@@ -38,6 +38,10 @@ stevedore_add_test(vision_regions_test SOURCES vision/regions_test.cpp LIBS stev
 stevedore_add_test(vision_groove_split_test SOURCES vision/groove_split_test.cpp LIBS stevedore_vision)
 stevedore_add_test(vision_face_merge_test SOURCES vision/face_merge_test.cpp LIBS stevedore_vision)
 stevedore_add_test(vision_range_walk_test SOURCES vision/range_walk_test.cpp LIBS stevedore_vision)
+stevedore_add_test(vision_front_returns_test SOURCES vision/front_returns_test.cpp LIBS
+  stevedore_vision)
+stevedore_add_test(vision_regrid_test SOURCES vision/regrid_test.cpp LIBS stevedore_sim
+  stevedore_vision)
 stevedore_add_test(vision_box_geometry_test SOURCES vision/box_geometry_test.cpp LIBS stevedore_vision)
 stevedore_add_test(vision_box_eval_test SOURCES vision/box_eval_test.cpp LIBS stevedore_vision)
 stevedore_add_test(vision_detect_test SOURCES vision/detect_test.cpp LIBS stevedore_sim stevedore_vision)

@@ -34,7 +34,9 @@ add_library(stevedore_vision STATIC
   detect/regions.cpp
   detect/groove_split.cpp
   detect/face_merge.cpp
+  detect/front_returns.cpp
   detect/range_walk.cpp
+  detect/regrid.cpp
   detect/box_geometry.cpp
   detect/detect.cpp
   detect/detect_params.cpp

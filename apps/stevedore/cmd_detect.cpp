@@ -69,6 +69,14 @@ void PrintTable(const Detection& det) {
               det.rejected.size());
   for (const auto& [stage, ms] : det.timing_ms) std::printf(" %s %.1f", stage.c_str(), ms);
   std::printf("\n");
+  const RegridResult& g = det.regrid;
+  if (g.applied)
+    std::printf("unorganised %s sweep put back on its %d x %d grid (%zu points off it)\n",
+                g.sweep.c_str(), g.rows, g.cols, g.dropped);
+  else if (!g.reason.empty() && g.reason != "the scan is organised")
+    std::printf("unorganised cloud used as it is: %s\n", g.reason.c_str());
+  if (!det.front_returns.cells.empty())
+    std::printf("%zu front returns (film, dust) taken out\n", det.front_returns.cells.size());
   PrintRangeWalk(det.range_walk);
 }
 

@@ -53,5 +53,23 @@ INSTANTIATE_TEST_SUITE_P(Effects,
                                            Case{"flaps_tape", 0.85}),
                          [](const ::testing::TestParamInfo<Case>& p) { return p.param.effect; });
 
+// Stretch film alone (real_film seed 1, film on, every other effect off): 0.42 before the front
+// returns were taken out (docs/detection.md).
+TEST(DetectRealism, FilmWrappedCartons) {
+  auto preset = sim::FindPreset("real_film");
+  ASSERT_TRUE(preset.ok());
+  const sim::FilmParams film = preset->realism.film;
+  preset->realism = sim::RealismParams{};
+  preset->realism.film = film;
+  auto sim = sim::Simulate(sim::BuildScene(*preset, 1), sim::ParamsForPreset(*preset), 1);
+  ASSERT_TRUE(sim.ok()) << sim.status().message();
+  const Detection det = DetectBoxes(sim->scan);
+  ASSERT_TRUE(det.status.ok()) << det.status.message();
+  const BoxEvalResult eval = EvaluateBoxes(replay::Faces(det), sim::ReferencesFromTruth(sim->truth),
+                                           det.frame.T_sensor_pile);
+  EXPECT_GE(eval.strict.f1, 0.75) << eval.detections << " boxes for " << eval.required;
+  EXPECT_GT(det.front_returns.cells.size(), 100000u);
+}
+
 }  // namespace
 }  // namespace stevedore

@@ -16,10 +16,10 @@ namespace stevedore {
 
 Status DetectParams::Validate() const {
   for (const Status& s :
-       {range_walk.Validate(), normals.Validate(), pile.Validate(), projection.Validate(),
-        watershed.Validate(), post.Validate(), groove.Validate(), face_merge.Validate(),
-        geometry.Validate(), refine.Validate(), depth.Validate(), picks.Validate(),
-        calibration.Validate(), ValidateCatalogue(catalogue)})
+       {regrid.Validate(), front_returns.Validate(), range_walk.Validate(), normals.Validate(),
+        pile.Validate(), projection.Validate(), watershed.Validate(), post.Validate(),
+        groove.Validate(), face_merge.Validate(), geometry.Validate(), refine.Validate(),
+        depth.Validate(), picks.Validate(), calibration.Validate(), ValidateCatalogue(catalogue)})
     if (!s.ok()) return s;
   return {};
 }
@@ -305,12 +305,42 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   det.point_labels.assign(scan.size(), 0);
   if (Status s = CheckPointsInFront(scan); !s.ok()) return failed(s, false);
 
-  // Every later stage sees the scan with the range walk taken out (a copy, when there is one).
-  det.range_walk = EstimateRangeWalk(scan, params.range_walk);
+  // An unorganised sweep goes back on its grid; the film and dust returns are taken out, then
+  // the range walk. `work` is the scan the later stages see when it differs from the input.
+  det.regrid = RegridScan(scan, params.regrid);
+  if (!det.regrid.status.ok()) return failed(det.regrid.status);
+  det.timing_ms["regrid"] = det.regrid.elapsed_ms;
+  Scan work;
+  const std::vector<uint32_t> source = std::move(det.regrid.source);
+  if (det.regrid.applied) work = std::move(det.regrid.scan);
+  det.regrid.scan = {}, det.regrid.source = {};
+  auto own = [&]() -> Scan& {  // `work`, a copy of the input unless it is one already
+    if (!det.regrid.applied && work.empty()) {
+      work = scan;
+      work.points = std::make_shared<Scan::Cloud>(*scan.points);
+    }
+    return work;
+  };
+  const Scan* current = det.regrid.applied ? &work : &scan;
+
+  det.front_returns = FindFrontReturns(*current, params.front_returns);
+  if (!det.front_returns.status.ok()) return failed(det.front_returns.status);
+  if (!det.front_returns.cells.empty()) {
+    Scan& w = own();
+    for (uint32_t i : det.front_returns.cells) w.Invalidate(i, ReturnStatus::kInvalid);
+    current = &w;
+  }
+  det.timing_ms["front_returns"] = det.front_returns.elapsed_ms;
+
+  det.range_walk = EstimateRangeWalk(*current, params.range_walk);
   if (!det.range_walk.status.ok()) return failed(det.range_walk.status);
-  Scan compensated;
-  if (det.range_walk.applied) compensated = CompensateRangeWalk(scan, det.range_walk);
-  const Scan& in = det.range_walk.applied ? compensated : scan;
+  if (det.range_walk.applied) {
+    const auto t_walk = Clock::now();
+    CompensateRangeWalkInPlace(own(), det.range_walk);
+    current = &work;
+    det.range_walk.elapsed_ms += MsSince(t_walk);
+  }
+  const Scan& in = *current;
   det.timing_ms["range_walk"] = det.range_walk.elapsed_ms;
 
   if (Status s = Take(EstimateNormals(in, params.normals), det.normals); !s.ok()) return failed(s);
@@ -360,7 +390,14 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
 
   det.boxes =
       GateBoxes(std::move(geometry.boxes), refined, depths, det.frame, params, det.rejected);
-  NumberBoxes(geometry.members, det.frame, det.boxes, det.point_labels);
+  if (det.regrid.applied) {
+    std::vector<uint32_t> grid_labels(in.size(), 0);
+    NumberBoxes(geometry.members, det.frame, det.boxes, grid_labels);
+    for (size_t cell = 0; cell < grid_labels.size(); ++cell)
+      if (grid_labels[cell]) det.point_labels[source[cell]] = grid_labels[cell];
+  } else {
+    NumberBoxes(geometry.members, det.frame, det.boxes, det.point_labels);
+  }
 
   const auto t_picks = Clock::now();
   // The params were validated above: a failure here is an internal error.

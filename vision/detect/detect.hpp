@@ -12,11 +12,13 @@
 #include "core/status.hpp"
 #include "vision/detect/box_geometry.hpp"
 #include "vision/detect/face_merge.hpp"
+#include "vision/detect/front_returns.hpp"
 #include "vision/detect/groove_split.hpp"
 #include "vision/detect/pile_frame.hpp"
 #include "vision/detect/postprocess.hpp"
 #include "vision/detect/projection.hpp"
 #include "vision/detect/range_walk.hpp"
+#include "vision/detect/regrid.hpp"
 #include "vision/detect/watershed.hpp"
 #include "vision/normals/normals.hpp"
 #include "vision/picks.hpp"
@@ -27,7 +29,9 @@
 namespace stevedore {
 
 struct DetectParams {
-  RangeWalkParams range_walk;  ///< range bias of the echo amplitude, taken out first
+  RegridParams regrid;              ///< an unorganised sweep back on its grid, first
+  FrontReturnParams front_returns;  ///< film and dust returns taken out next
+  RangeWalkParams range_walk;       ///< range bias of the echo amplitude, taken out then
   NormalParams normals;
   PileFrameParams pile;
   ProjectionParams projection;
@@ -55,11 +59,18 @@ struct Detection {
   Status status = FailedPrecondition("DetectBoxes was not called");
   std::vector<DetectedBox> boxes;
   std::vector<RejectedCandidate> rejected;
-  std::vector<uint32_t> point_labels;  ///< per scan point: box id, 0 = none
-  /// Per stage [ms]: range_walk, normals, pile_frame, projection, watershed, postprocess (with the
-  /// groove split), geometry, refine, depth, picks; and "total". A failed stage ends the list (with
-  /// "total"); refused input (bad params or scan, no point in front) has no timing.
+  std::vector<uint32_t> point_labels;  ///< per scan point (of the input): box id, 0 = none
+  /// Per stage [ms]: regrid, front_returns, range_walk, normals, pile_frame, projection, watershed,
+  /// postprocess (with the groove split), geometry, refine, depth, picks; and "total". A failed
+  /// stage ends the list (with "total"); refused input (bad params or scan, no point in front) has
+  /// no timing.
   std::map<std::string, double> timing_ms;
+  /// Whether an unorganised scan was put on its grid (without the grid: its scan and source
+  /// are released). When it was, the stage results below (normals, image pixels' points) index
+  /// the grid, not the input; point_labels index the input.
+  RegridResult regrid;
+  /// The film and dust returns taken out (cells of the grid the stages see).
+  FrontReturnResult front_returns;
   RangeWalkResult range_walk;  ///< the bias curve taken out of the scan (applied = it was)
   Normals normals;
   PileFrame frame;

@@ -166,6 +166,48 @@ const ParamTable<RangeWalkParams>& RangeWalkParamTable() {
   return table;
 }
 
+const ParamTable<RegridParams>& RegridParamTable() {
+  using P = RegridParams;
+  static const ParamTable<P> table = {
+      BoolRow("enabled", &P::enabled, "ours",
+              "Put an unorganised sweep back on its profile x beam grid from each point's beam "
+              "and sweep angle, so that it takes the organised path."),
+      Row("beam_step_deg", &P::beam_step_deg, "deg", Closed(0.001, 10), "LMS4000 datasheet",
+          "Angular step between the beams of a profile."),
+      Row("max_beam_offset", &P::max_beam_offset, "steps", Closed(0.001, 0.5), "ours",
+          "A point's scan angle within this of a beam puts it on the lattice."),
+      Row("min_on_lattice", &P::min_on_lattice, "", Closed(0, 1), "ours",
+          "Fewer of the valid points on the beam lattice: the cloud is used as it is."),
+      Row("profile_tolerance", &P::profile_tolerance, "rad or m", Closed(1e-9, 0.01), "ours",
+          "Points whose sweep angle (tilt) or position (linear) differ by less are one "
+          "profile; float rounding is ~1e-7, the sweep step ~1e-3."),
+      Row("max_collisions", &P::max_collisions, "", Closed(0, 1), "ours",
+          "A larger share of points finding their cell taken: not one sweep, used as it is."),
+      Row("max_beams", &P::max_beams, "", Closed(1, 65536), "ours",
+          "A wider lattice is not one line lidar's fan: used as it is."),
+      Row("max_profiles", &P::max_profiles, "", Closed(1, 100000), "ours",
+          "More profiles are not one sweep: used as it is."),
+  };
+  return table;
+}
+
+const ParamTable<FrontReturnParams>& FrontReturnParamTable() {
+  using P = FrontReturnParams;
+  static const ParamTable<P> table = {
+      BoolRow("enabled", &P::enabled, "ours",
+              "Take out the returns of stretch film and dust: peaks towards the sensor in "
+              "every grid direction."),
+      Row("min_step_m", &P::min_step_m, "m", Closed(0.0005, 0.1), "ours",
+          "A return this much farther than a point lies behind it (3 x the range noise)."),
+      Row("max_behind_m", &P::max_behind_m, "m", Closed(0.001, 0.5), "ours",
+          "A return farther behind than this is a gap or the wall, not the surface under the "
+          "film."),
+      Row("reach_cells", &P::reach_cells, "cells", Closed(1, 16), "ours",
+          "Cells looked at on each side of a point for a return behind it."),
+  };
+  return table;
+}
+
 const ParamTable<FaceMergeParams>& FaceMergeParamTable() {
   using P = FaceMergeParams;
   static const ParamTable<P> table = {
@@ -307,6 +349,8 @@ namespace {
 ParamTable<DetectParams> BuildDetectTable() {
   using P = DetectParams;
   ParamTable<P> t;
+  Append(t, Nest("regrid.", &P::regrid, RegridParamTable()));
+  Append(t, Nest("front_returns.", &P::front_returns, FrontReturnParamTable()));
   Append(t, Nest("range_walk.", &P::range_walk, RangeWalkParamTable()));
   Append(t, Nest("normals.", &P::normals, NormalParamTable()));
   Append(t, Nest("pile.", &P::pile, PileFrameParamTable()));

@@ -12,6 +12,8 @@
 
 namespace stevedore {
 
+const ParamTable<RegridParams>& RegridParamTable();
+const ParamTable<FrontReturnParams>& FrontReturnParamTable();
 const ParamTable<RangeWalkParams>& RangeWalkParamTable();
 const ParamTable<PileFrameParams>& PileFrameParamTable();
 const ParamTable<ProjectionParams>& ProjectionParamTable();

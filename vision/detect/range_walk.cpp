@@ -267,11 +267,17 @@ Scan CompensateRangeWalk(const Scan& scan, const RangeWalkResult& walk) {
   Scan out = scan;  // shares the points until they are copied here
   if (!walk.applied) return out;
   out.points = std::make_shared<Scan::Cloud>(*scan.points);
-  ParallelBlocks(out.size(), 0, [&](size_t lo, size_t hi) {
+  CompensateRangeWalkInPlace(out, walk);
+  return out;
+}
+
+void CompensateRangeWalkInPlace(Scan& scan, const RangeWalkResult& walk) {
+  if (!walk.applied) return;
+  ParallelBlocks(scan.size(), 0, [&](size_t lo, size_t hi) {
     for (size_t i = lo; i < hi; ++i) {
       if (!scan.IsValid(i) || !(scan.intensity[i] > 0)) continue;
       const Eigen::Vector3f vp = ViewpointOf(scan, i);
-      auto& q = (*out.points)[i];
+      auto& q = (*scan.points)[i];
       const Eigen::Vector3f d = q.getVector3fMap() - vp;
       const float r = d.norm();
       if (!(r > 0)) continue;
@@ -279,7 +285,6 @@ Scan CompensateRangeWalk(const Scan& scan, const RangeWalkResult& walk) {
       q.getVector3fMap() = vp + d * static_cast<float>(1.0 - bias / r);
     }
   });
-  return out;
 }
 
 }  // namespace stevedore

@@ -15,7 +15,7 @@
 // board, on a wall of cartons) is the reference and is not moved. Each point is then moved
 // along its beam by minus its bias.
 //
-// Organised scans only: an unorganised cloud has no runs; it is used as it is.
+// Organised scans only: an unorganised cloud has no runs (DetectBoxes regrids a sweep first).
 //
 // Without intensity, with too few informative neighbour pairs (a wall of plain cartons), or
 // with a curve within the fit's own error, the scan is used as it is.
@@ -63,5 +63,7 @@ RangeWalkResult EstimateRangeWalk(const Scan& scan, const RangeWalkParams& param
 
 /// `scan` with every valid point moved along its beam by minus the bias of its amplitude.
 Scan CompensateRangeWalk(const Scan& scan, const RangeWalkResult& walk);
+/// The same on `scan` itself (its points must not be shared with another scan).
+void CompensateRangeWalkInPlace(Scan& scan, const RangeWalkResult& walk);
 
 }  // namespace stevedore
