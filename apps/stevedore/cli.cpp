@@ -18,10 +18,10 @@ Args::Args(int argc, char** argv, std::vector<std::string> switches)
         name = name.substr(0, eq);
       } else if (std::find(switches_.begin(), switches_.end(), name) == switches_.end()) {
         if (i + 1 >= argc) {
-          status_ = InvalidArgument("--" + name + " needs a value");
-          return;
+          missing_value_ = name;
+        } else {
+          value = argv[++i];
         }
-        value = argv[++i];
       }
       flags_.emplace_back(name, value);
     } else {
@@ -72,6 +72,7 @@ Status Args::CheckKnown(const std::vector<std::string>& known) const {
   for (const auto& f : flags_)
     if (std::find(known.begin(), known.end(), f.first) == known.end())
       return InvalidArgument("unknown option --" + f.first);
+  if (!missing_value_.empty()) return InvalidArgument("--" + missing_value_ + " needs a value");
   return {};
 }
 

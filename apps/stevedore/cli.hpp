@@ -20,7 +20,6 @@ class Args {
   /// `switches` are flags that take no value; every other --flag takes one.
   Args(int argc, char** argv, std::vector<std::string> switches);
 
-  const Status& status() const { return status_; }
   bool Has(const std::string& flag) const;
   std::optional<std::string> Get(const std::string& flag) const;
   /// Every value of a repeatable flag, in order.
@@ -31,14 +30,16 @@ class Args {
   Expected<long long> GetInt(const std::string& flag, long long fallback) const;
   Expected<double> GetDouble(const std::string& flag, double fallback) const;
   const std::vector<std::string>& positionals() const { return positionals_; }
-  /// Flags given that are not in `known`: an error naming the first one.
+  /// Flags given that are not in `known`: an error naming the first one; then a known flag
+  /// given last without its value. In that order, so that `x --bogus` says what is wrong
+  /// with --bogus, not that it lacks a value.
   Status CheckKnown(const std::vector<std::string>& known) const;
 
  private:
   std::vector<std::pair<std::string, std::string>> flags_;
   std::vector<std::string> positionals_;
   std::vector<std::string> switches_;
-  Status status_;
+  std::string missing_value_;  ///< the last flag, when it needed a value and had none
 };
 
 /// Prints "stevedore <command>: <message>" on stderr and returns kExitUsage (or kExitInternal

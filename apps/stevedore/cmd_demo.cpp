@@ -16,7 +16,6 @@ namespace stevedore::cli {
 int RunDemo(int argc, char** argv) {
   const std::string cmd = "demo";
   Args args(argc, argv, {"help"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help", "out", "scene", "seed"}); !s.ok()) return Fail(cmd, s);
   if (args.Has("help")) {
     std::printf(

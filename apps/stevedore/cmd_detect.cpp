@@ -111,7 +111,6 @@ Status WriteDetectRecording(const std::string& out,
 int RunDetect(int argc, char** argv) {
   const std::string cmd = "detect";
   Args args(argc, argv, {"help"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown(
           {"help", "json", "debug-dir", "params", "threads", "set", "record", "catalogue"});
       !s.ok())

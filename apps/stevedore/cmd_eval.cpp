@@ -241,7 +241,6 @@ void PrintDepthRow(const std::string& name, const PoseErrors& p) {
 int RunEval(int argc, char** argv) {
   const std::string cmd = "eval";
   Args args(argc, argv, {"help", "pose-table", "explain"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s =
           args.CheckKnown({"help", "scene", "seed", "seeds", "params", "profiles", "set", "method",
                            "pose-table", "catalogue", "explain", "input", "effects"});

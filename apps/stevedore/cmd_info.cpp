@@ -12,7 +12,6 @@ namespace stevedore::cli {
 int RunInfo(int argc, char** argv) {
   const std::string cmd = "info";
   Args args(argc, argv, {"help"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help"}); !s.ok()) return Fail(cmd, s);
   if (args.Has("help") || args.positionals().size() != 1) {
     if (args.Has("help")) {

@@ -11,7 +11,6 @@ namespace stevedore::cli {
 int RunLms4000Decode(int argc, char** argv) {
   const std::string cmd = "lms4000-decode";
   Args args(argc, argv, {"help", "json"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help", "json"}); !s.ok()) return Fail(cmd, s);
   if (args.Has("help")) {
     std::printf(

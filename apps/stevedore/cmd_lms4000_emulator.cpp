@@ -25,7 +25,6 @@ constexpr const char* kUsage =
 int RunLms4000Emulator(int argc, char** argv) {
   const std::string cmd = "lms4000-emulator";
   Args args(argc, argv, {"help"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help", "scene", "seed", "port", "rate", "profiles"}); !s.ok())
     return Fail(cmd, s);
   if (args.Has("help")) {

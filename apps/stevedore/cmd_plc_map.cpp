@@ -69,7 +69,6 @@ nlohmann::json Json() {
 int RunPlcMap(int argc, char** argv) {
   const std::string cmd = "plc-map";
   Args args(argc, argv, {"help", "json", "markdown"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help", "json", "markdown"}); !s.ok()) return Fail(cmd, s);
   if (args.Has("help")) {
     std::printf("%s", kUsage);

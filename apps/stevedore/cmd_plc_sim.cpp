@@ -151,7 +151,6 @@ int RunPlcSim(int argc, char** argv) {
   const std::string cmd = "plc-sim";
   const std::vector<std::string> switches = {"help", "pages", "no-ack", "json"};
   Args args(argc, argv, switches);
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help", "pages", "no-ack", "json", "connect", "command",
                                   "parameter-set", "max-objects", "word-order", "timeout-ms"});
       !s.ok())

@@ -10,7 +10,6 @@ namespace stevedore::cli {
 int RunRecordInfo(int argc, char** argv) {
   const std::string cmd = "record-info";
   Args args(argc, argv, {"help"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help"}); !s.ok()) return Fail(cmd, s);
   if (args.Has("help")) {
     std::printf(

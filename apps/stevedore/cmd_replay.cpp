@@ -134,7 +134,6 @@ Expected<replay::PlcPushOptions> ParsePlcPushOptions(const Args& args) {
 int RunReplay(int argc, char** argv) {
   const std::string cmd = "replay";
   Args args(argc, argv, {"help", "compare", "no-pictures"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"help",
                                   "out",
                                   "jobs",

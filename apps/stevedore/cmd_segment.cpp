@@ -198,7 +198,6 @@ void PrintMetrics(const SegmentationMetrics& m) {
 int RunSegment(int argc, char** argv) {
   const std::string cmd = "segment";
   Args args(argc, argv, {"help", "list"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s =
           args.CheckKnown({"help", "list", "method", "param", "gt", "out", "overlap", "min-truth"});
       !s.ok())

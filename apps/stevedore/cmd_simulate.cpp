@@ -25,7 +25,6 @@ constexpr const char* kUsage =
 int RunSimulate(int argc, char** argv) {
   const std::string cmd = "simulate";
   Args args(argc, argv, {"list", "colour", "help"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"list", "colour", "help", "scene", "seed", "out", "profiles",
                                   "threads", "sensor-distance", "sensor-y", "sensor-z"});
       !s.ok())

@@ -114,6 +114,21 @@ TEST(Cli, BadArgumentsGiveOneLineAndExit2) {
   }
 }
 
+TEST(Cli, AnUnknownOptionIsNamedEvenWhenItIsLast) {
+  // A trailing unknown flag is not taken for a known one that lacks its value.
+  for (const char* args : {"detect x --bogus", "detect x --bogus 1", "replay x --bogus",
+                           "simulate --bogus", "record-info --bogus"}) {
+    const CliRun r = Stevedore(args);
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.out;
+    EXPECT_EQ(Lines(r.out), 1) << args << ": " << r.out;
+    EXPECT_NE(r.out.find("unknown option --bogus"), std::string::npos) << args << ": " << r.out;
+  }
+  // A known flag without its value still says so.
+  const CliRun r = Stevedore("detect x --json");
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_EQ(r.out, "stevedore detect: --json needs a value\n");
+}
+
 TEST(Cli, BadScanFilesGiveOneLineAndExit2) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / "stevedore_cli_bad";
