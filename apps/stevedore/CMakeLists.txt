@@ -28,6 +28,8 @@ stevedore_set_warnings(stevedore_cli_core)
 
 add_executable(stevedore main.cpp cmd_eval.cpp)
 target_link_libraries(stevedore PRIVATE stevedore_cli_core)
+# The one version: CMake's project(VERSION), as recordings and GetStatus carry it.
+target_compile_definitions(stevedore PRIVATE STEVEDORE_VERSION="${PROJECT_VERSION}")
 stevedore_set_warnings(stevedore)
 
 add_executable(stevedore-segmenters segmenters_main.cpp cmd_eval.cpp cmd_segment.cpp)

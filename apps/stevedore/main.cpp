@@ -1,7 +1,6 @@
 // stevedore: the command-line tool. A thin dispatcher; each subcommand lives in cmd_*.cpp.
 
 #include <cstdio>
-#include <cstring>
 #include <string>
 
 #include "apps/common/scan_heap.hpp"
@@ -44,16 +43,38 @@ constexpr Command kCommands[] = {
 void PrintUsage(std::FILE* out) {
   std::fprintf(out, "usage: stevedore <command> [options]\n\ncommands:\n");
   for (const auto& c : kCommands) std::fprintf(out, "  %-16s %s\n", c.name, c.summary);
-  std::fprintf(out, "\n'stevedore <command> --help' describes a command.\n");
+  std::fprintf(out, "  %-16s %s\n", "help [COMMAND]", "this list, or what COMMAND does");
+  std::fprintf(out,
+               "\n'stevedore <command> --help' describes a command; 'stevedore --version' prints "
+               "the version.\nExit codes: 0 success, 2 bad usage or input (one line on stderr), "
+               "1 internal failure;\nreplay --compare: 3 when results changed.\n");
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   stevedore::ConfigureScanHeap();  // scan buffers in one huge-page heap (apps/common/scan_heap.hpp)
-  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
-    PrintUsage(argc < 2 ? stderr : stdout);
-    return argc < 2 ? stevedore::cli::kExitUsage : stevedore::cli::kExitOk;
+  if (argc < 2) {
+    PrintUsage(stderr);
+    return stevedore::cli::kExitUsage;
+  }
+  const std::string first = argv[1];
+  if (first == "--version") {
+    std::printf("stevedore %s\n", STEVEDORE_VERSION);
+    return stevedore::cli::kExitOk;
+  }
+  if (first == "--help" || first == "-h" || first == "help") {
+    // 'stevedore help COMMAND' is 'stevedore COMMAND --help'.
+    if (first == "help" && argc == 3) {
+      char help_flag[] = "--help";
+      char* help_argv[] = {help_flag, nullptr};
+      for (const auto& c : kCommands)
+        if (std::string(argv[2]) == c.name) return c.run(1, help_argv);
+      std::fprintf(stderr, "stevedore help: unknown command '%s'\n", argv[2]);
+      return stevedore::cli::kExitUsage;
+    }
+    PrintUsage(stdout);
+    return stevedore::cli::kExitOk;
   }
   for (const auto& c : kCommands)
     if (std::string(argv[1]) == c.name) return c.run(argc - 2, argv + 2);

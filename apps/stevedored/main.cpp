@@ -1,10 +1,5 @@
-// stevedored: the Stevedore vision service for the robot cell (docs/api.md, deploy/).
-//   stevedored [--config cell.yaml] [--listen HOST:PORT] [--modbus-listen HOST:PORT]
-//              [--source simulator:SCENE|replay:DIR|lms4000:HOST:PORT] [--ready-file PATH]
-//   stevedored --print-default-config
-//   stevedored --parameters-markdown      (docs/parameters.md)
-// Exit codes: 0 clean shutdown (SIGTERM/SIGINT), 2 bad configuration or usage (one line on
-// stderr), 1 the server could not start.
+// stevedored: the Stevedore vision service for the robot cell (docs/api.md, deploy/). The flags
+// and exit codes are kUsage below.
 
 #include <signal.h>
 
@@ -28,11 +23,24 @@ using namespace stevedore;
 using namespace stevedore::service;
 
 constexpr const char* kUsage =
-    "usage: stevedored [--config FILE] [--listen HOST:PORT] [--modbus-listen HOST:PORT]\n"
-    "                  [--source simulator:SCENE|replay:DIR|lms4000:HOST:PORT]\n"
-    "                  [--log-level debug|info|warning|error] [--ready-file PATH]\n"
-    "       stevedored --print-default-config\n"
-    "       stevedored --parameters-markdown   every parameter (docs/parameters.md)\n";
+    "usage: stevedored [OPTION...]\n"
+    "Serves box detection over gRPC (docs/api.md) and, with a PLC address, Modbus TCP\n"
+    "(docs/plc-register-map.md). The options override the cell configuration\n"
+    "(docs/configuration.md). Exit 0 on SIGTERM/SIGINT, 2 on bad configuration or usage (one\n"
+    "line on stderr), 1 when the server cannot start.\n"
+    "  --config FILE              the cell configuration (YAML); default: the built-in one\n"
+    "  --listen HOST:PORT         gRPC address (server.listen, default 127.0.0.1:50051; port 0:\n"
+    "                             any free port)\n"
+    "  --modbus-listen HOST:PORT  serve the PLC's registers (plc.listen, default: no PLC bridge)\n"
+    "  --source SPEC              scans from simulator:SCENE, replay:DIR or lms4000:HOST:PORT\n"
+    "                             (source.spec, default simulator:default)\n"
+    "  --log-level LEVEL          debug, info, warning or error (log_level, default info)\n"
+    "  --ready-file PATH          once serving, write the gRPC port (line 1) and the Modbus port\n"
+    "                             (line 2, 0 without a PLC bridge) to PATH\n"
+    "  --print-default-config     print the complete commented configuration and exit\n"
+    "  --parameters-markdown      print every parameter as Markdown (docs/parameters.md), exit\n"
+    "  --version                  print the version and exit\n"
+    "  --help                     print this text and exit\n";
 
 int Fail(const std::string& line) {
   std::fprintf(stderr, "stevedored: %s\n", line.c_str());
@@ -60,6 +68,9 @@ int main(int argc, char** argv) {
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
       return 0;
+    } else if (a == "--version") {
+      std::printf("stevedored %s\n", STEVEDORE_VERSION);
+      return 0;
     } else if (a == "--print-default-config") {
       print_default = true;
     } else if (a == "--parameters-markdown") {
@@ -78,8 +89,10 @@ int main(int argc, char** argv) {
       if (!value(log_level)) return Fail("--log-level needs debug|info|warning|error");
     } else if (a == "--ready-file") {
       if (!value(ready_file)) return Fail("--ready-file needs a path");
+    } else if (a.rfind("--", 0) == 0) {
+      return Fail("unknown option " + a + " (see --help)");
     } else {
-      return Fail("unknown argument '" + a + "' (see --help)");
+      return Fail("unexpected argument '" + a + "' (see --help)");
     }
   }
   if (print_default) {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <string>
 
@@ -31,6 +32,42 @@ TEST(Cli, NoCommandIsUsageError) {
   const CliRun r = Stevedore("frobnicate");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(Lines(r.out), 1) << r.out;
+}
+
+TEST(Cli, HelpAndVersion) {
+  for (const char* args : {"help", "--help", "-h"}) {
+    const CliRun r = Stevedore(args);
+    EXPECT_EQ(r.exit_code, 0) << args << ": " << r.out;
+    EXPECT_EQ(r.out.rfind("usage: stevedore <command>", 0), 0u) << args << ": " << r.out;
+    for (const char* command : {"demo", "detect", "replay", "record-info", "help"})
+      EXPECT_NE(r.out.find("\n  " + std::string(command) + " "), std::string::npos)
+          << command << " missing from " << args << ": " << r.out;
+  }
+  // The version is CMake's project(VERSION), the one recordings and GetStatus carry.
+  EXPECT_TRUE(std::regex_match(STEVEDORE_VERSION, std::regex(R"(\d+\.\d+\.\d+)")));
+  for (const std::string& binary :
+       {stevedore::testing::StevedoreBinary(), stevedore::testing::StevedoredBinary()}) {
+    const CliRun r = stevedore::testing::RunProgram(binary, "--version");
+    const std::string name = std::filesystem::path(binary).filename().string();
+    EXPECT_EQ(r.exit_code, 0) << name << ": " << r.out;
+    EXPECT_EQ(r.out, name + " " + STEVEDORE_VERSION + "\n");
+  }
+}
+
+TEST(Cli, StevedoredHelpDescribesEveryFlag) {
+  const CliRun r = stevedore::testing::RunProgram(stevedore::testing::StevedoredBinary(), "--help");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  // Every flag main() accepts, each on its own line with a description after it.
+  for (const char* flag :
+       {"--config", "--listen", "--modbus-listen", "--source", "--log-level", "--ready-file",
+        "--print-default-config", "--parameters-markdown", "--version", "--help"}) {
+    const std::regex line("(^|\n)  " + std::string(flag) + "( [A-Z:|a-z.]+)?  +[A-Za-z][^\n]+");
+    EXPECT_TRUE(std::regex_search(r.out, line)) << flag << " not described in:\n" << r.out;
+  }
+  const CliRun bad =
+      stevedore::testing::RunProgram(stevedore::testing::StevedoredBinary(), "--bogus");
+  EXPECT_EQ(bad.exit_code, 2) << bad.out;
+  EXPECT_EQ(bad.out, "stevedored: unknown option --bogus (see --help)\n");
 }
 
 TEST(Cli, SegmentersRunInTheSiblingAndAMissingSiblingIsOneLine) {

@@ -16,9 +16,9 @@ struct CliRun {
   std::string out;  ///< stdout and stderr together
 };
 
-/// `stevedore ARGS`, its exit code and everything it printed.
-inline CliRun RunStevedore(const std::string& args) {
-  const std::string cmd = StevedoreBinary() + " " + args + " 2>&1";
+/// `BINARY ARGS`, its exit code and everything it printed.
+inline CliRun RunProgram(const std::string& binary, const std::string& args) {
+  const std::string cmd = binary + " " + args + " 2>&1";
   CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -29,6 +29,9 @@ inline CliRun RunStevedore(const std::string& args) {
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
+
+/// `stevedore ARGS`.
+inline CliRun RunStevedore(const std::string& args) { return RunProgram(StevedoreBinary(), args); }
 
 inline int CountLines(const std::string& s) {
   int n = 0;

@@ -20,5 +20,6 @@ inline std::string RealDataFile(const std::string& name) {
 }
 inline std::string BinaryDir() { return STEVEDORE_BINARY_DIR; }
 inline std::string StevedoreBinary() { return BinaryDir() + "/apps/stevedore/stevedore"; }
+inline std::string StevedoredBinary() { return BinaryDir() + "/apps/stevedored/stevedored"; }
 
 }  // namespace stevedore::testing
