@@ -22,8 +22,10 @@ int RunRecordInfo(int argc, char** argv) {
   for (const std::string& path : args.positionals()) {
     record::RecordingInfo info;
     auto rec = record::ReadRecording(path, &info);
-    // A file that could not be opened has no header or frames to show: only the error.
-    if (!rec && rec.status().code() == StatusCode::kNotFound) return Fail(cmd, rec.status());
+    // A file whose header could not be read (missing, empty, a directory, another format)
+    // has no version or frames to show: only the error. ReadRecording sets the version
+    // (never 0 in a valid file) once the header has passed its checks.
+    if (!rec && info.format_version == 0) return Fail(cmd, rec.status());
     std::printf("%s: format version %u, %llu bytes\n", path.c_str(), info.format_version,
                 static_cast<unsigned long long>(info.file_bytes));
     if (rec) {

@@ -245,12 +245,21 @@ TEST(Replay, BadInputIsOneLineAndExitTwo) {
   r = RunStevedore("record-info " + dir.File("flip.stvrec"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("checksum mismatch in frame"), std::string::npos) << r.out;
-  // A missing file: one line, the error, and no empty header before it.
-  r = RunStevedore("record-info " + dir.File("missing.stvrec"));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(testing::CountLines(r.out), 1) << r.out;
-  EXPECT_NE(r.out.find("no such file"), std::string::npos) << r.out;
-  EXPECT_EQ(r.out.find("format version"), std::string::npos) << r.out;
+  // A file whose header cannot be read (missing, empty, a directory, not a recording): one
+  // line, the error, and no empty header ("format version 0, 0 bytes") before it.
+  std::ofstream(dir.File("empty.stvrec"), std::ios::binary).flush();
+  std::ofstream(dir.File("text.stvrec"), std::ios::binary) << "not a recording at all\n";
+  for (const auto& [name, error] :
+       {std::pair<std::string, std::string>{"missing.stvrec", "no such file"},
+        {"empty.stvrec", "truncated: the file header needs 16 bytes"},
+        {"text.stvrec", "not a Stevedore recording"},
+        {"", "Is a directory"}}) {
+    r = RunStevedore("record-info " + dir.File(name));
+    EXPECT_EQ(r.exit_code, 2) << name;
+    EXPECT_EQ(testing::CountLines(r.out), 1) << name << ": " << r.out;
+    EXPECT_NE(r.out.find(error), std::string::npos) << name << ": " << r.out;
+    EXPECT_EQ(r.out.find("format version"), std::string::npos) << name << ": " << r.out;
+  }
 }
 
 }  // namespace
