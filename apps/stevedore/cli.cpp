@@ -1,7 +1,13 @@
 #include "apps/stevedore/cli.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 
 #include "core/param_table.hpp"
 
@@ -73,6 +79,51 @@ Status Args::CheckKnown(const std::vector<std::string>& known) const {
     if (std::find(known.begin(), known.end(), f.first) == known.end())
       return InvalidArgument("unknown option --" + f.first);
   if (!missing_value_.empty()) return InvalidArgument("--" + missing_value_ + " needs a value");
+  return {};
+}
+
+namespace {
+
+/// `dir` and its parents; an error names --flag and the path it was given (`given`).
+Status MakeDirectories(const std::string& flag,
+                       const std::string& given,
+                       const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (!dir.empty()) std::filesystem::create_directories(dir, ec);
+  if (ec)
+    return InvalidArgument("--" + flag + " " + given + ": cannot create directory " + dir.string() +
+                           ": " + ec.message());
+  return {};
+}
+
+}  // namespace
+
+Status PrepareOutputFile(const std::string& flag, const std::string& path) {
+  if (path == "-") return {};
+  const auto where = [&] { return "--" + flag + " " + path + ": "; };
+  if (path.empty()) return InvalidArgument("--" + flag + " needs a file name");
+  if (Status s = MakeDirectories(flag, path, std::filesystem::path(path).parent_path()); !s.ok())
+    return s;
+  if (std::filesystem::is_directory(path))
+    return InvalidArgument(where() + "is a directory, not a file");
+  // Opening is the only test that holds for root, read-only mounts and ACLs alike.
+  const bool existed = std::filesystem::exists(path);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) return InvalidArgument(where() + "cannot write: " + std::strerror(errno));
+  ::close(fd);
+  if (!existed) ::unlink(path.c_str());
+  return {};
+}
+
+Status PrepareOutputDir(const std::string& flag, const std::string& dir) {
+  if (dir.empty()) return InvalidArgument("--" + flag + " needs a directory");
+  if (Status s = MakeDirectories(flag, dir, dir); !s.ok()) return s;
+  const std::string probe = dir + "/.stevedore-write-test-" + std::to_string(::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0)
+    return InvalidArgument("--" + flag + " " + dir + ": cannot write: " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
   return {};
 }
 

@@ -42,6 +42,15 @@ class Args {
   std::string missing_value_;  ///< the last flag, when it needed a value and had none
 };
 
+/// Output paths are checked before the work starts, so that a typo costs a moment instead of
+/// a detection or a replay: each makes the missing directories (as every --out does) and
+/// proves it can write by writing. Errors name the flag and the path (INVALID_ARGUMENT).
+/// An output file `path` ("-", stdout, passes): not a directory, its file openable for
+/// writing (left untouched when it exists, removed again when it did not).
+Status PrepareOutputFile(const std::string& flag, const std::string& path);
+/// An output directory `dir`: a directory in which a file can be created.
+Status PrepareOutputDir(const std::string& flag, const std::string& dir);
+
 /// Prints "stevedore <command>: <message>" on stderr and returns kExitUsage (or kExitInternal
 /// for kInternal statuses).
 int Fail(const std::string& command, const Status& status);

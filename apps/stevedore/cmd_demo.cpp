@@ -33,6 +33,7 @@ int RunDemo(int argc, char** argv) {
   if (!seed) return Fail(cmd, seed.status());
   if (*seed < 0) return FailUsage(cmd, "--seed must be >= 0");
   const std::string out = args.GetOr("out", "out/demo");
+  if (Status s = PrepareOutputDir("out", out); !s.ok()) return Fail(cmd, s);
 
   auto sim_result = sim::Simulate(sim::BuildScene(*preset, static_cast<uint64_t>(*seed)),
                                   sim::ParamsForPreset(*preset), static_cast<uint64_t>(*seed));

@@ -139,14 +139,11 @@ int RunDetect(int argc, char** argv) {
   if (!threads) return Fail(cmd, threads.status());
   params->normals.threads = static_cast<int>(*threads);
   const std::string path = args.positionals()[0];
-  // The recording's directory is made before the work, as --debug-dir is, so that a path that
-  // cannot be written fails in a moment instead of after the detection.
-  if (auto rec = args.Get("record")) {
-    const std::filesystem::path dir = std::filesystem::path(*rec).parent_path();
-    std::error_code ec;
-    if (!dir.empty()) std::filesystem::create_directories(dir, ec);
-    if (ec) return Fail(cmd, NotFound(dir.string() + ": cannot create directory: " + ec.message()));
-  }
+  for (const char* flag : {"json", "record"})
+    if (auto file = args.Get(flag))
+      if (Status s = PrepareOutputFile(flag, *file); !s.ok()) return Fail(cmd, s);
+  if (auto dir = args.Get("debug-dir"))
+    if (Status s = PrepareOutputDir("debug-dir", *dir); !s.ok()) return Fail(cmd, s);
   const auto t_read = std::chrono::steady_clock::now();
   auto scan = ReadScan(path);
   if (!scan) return Fail(cmd, scan.status());

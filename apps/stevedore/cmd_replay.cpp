@@ -211,10 +211,7 @@ int RunReplay(int argc, char** argv) {
   }
   auto items = replay::CollectInputs(args.positionals(), opt.out);
   if (!items) return Fail(cmd, items.status());
-  std::error_code ec;
-  fs::create_directories(opt.out, ec);
-  if (ec)
-    return Fail(cmd, NotFound(opt.out.string() + ": cannot create directory: " + ec.message()));
+  if (Status s = PrepareOutputDir("out", opt.out.string()); !s.ok()) return Fail(cmd, s);
 
   Progress progress(items->size());
   const auto t0 = std::chrono::steady_clock::now();

@@ -232,6 +232,8 @@ int RunSegment(int argc, char** argv) {
   metric_params.min_truth_points = static_cast<int>(*min_truth);
   if (Status s = metric_params.Validate(); !s.ok()) return Fail(cmd, s);
 
+  if (auto dir = args.Get("out"))
+    if (Status s = PrepareOutputDir("out", *dir); !s.ok()) return Fail(cmd, s);
   const std::string path = args.positionals()[0];
   auto scan = ReadScan(path);
   if (!scan) return Fail(cmd, scan.status());

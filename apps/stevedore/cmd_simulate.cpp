@@ -81,6 +81,8 @@ int RunSimulate(int argc, char** argv) {
   }
   if (!(preset->sensor.distance > 0.3 && preset->sensor.distance < 10))
     return FailUsage(cmd, "--sensor-distance must be in (0.3, 10) m");
+  if (auto out = args.Get("out"))
+    if (Status s = PrepareOutputDir("out", *out); !s.ok()) return Fail(cmd, s);
   const sim::Scene scene = sim::BuildScene(*preset, static_cast<uint64_t>(*seed));
   auto result = sim::Simulate(scene, params, static_cast<uint64_t>(*seed));
   if (!result) return Fail(cmd, result.status());

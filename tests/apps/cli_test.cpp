@@ -279,6 +279,44 @@ TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
   fs::remove_all(base);
 }
 
+TEST(Cli, OutputsThatCannotBeWrittenFailBeforeTheWork) {
+  namespace fs = std::filesystem;
+  const fs::path base = fs::temp_directory_path() / "stevedore_cli_outputs";
+  fs::remove_all(base);
+  ASSERT_EQ(Stevedore("simulate --scene standard --seed 3 --profiles 200 --out " +
+                      (base / "sim").string())
+                .exit_code,
+            0);
+  const std::string scan = (base / "sim" / "scan.ply").string();
+  // Under a regular file no directory can be made, even by root.
+  std::ofstream(base / "a_file") << "x";
+  const std::string blocked = (base / "a_file" / "sub").string();
+  const std::string dir = base.string();  // a directory where a file is expected
+  for (const std::string& args :
+       {"detect " + scan + " --json " + blocked + "/a.json", "detect " + scan + " --json " + dir,
+        "detect " + scan + " --record " + blocked + "/a.stvrec",
+        "detect " + scan + " --record " + dir, "detect " + scan + " --debug-dir " + blocked,
+        "detect " + scan + " --debug-dir " + (base / "a_file").string(),
+        "simulate --profiles 50 --out " + blocked, "demo --out " + blocked,
+        "replay " + scan + " --out " + blocked,
+        "segment --method region_growing " + scan + " --out " + blocked}) {
+    const CliRun r = Stevedore(args);
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.out;
+    // One line and nothing else: no table, summary or progress, so no work was done.
+    EXPECT_EQ(Lines(r.out), 1) << args << ": " << r.out;
+    const std::string named = args.substr(args.rfind(' ') + 1);
+    EXPECT_NE(r.out.find(named), std::string::npos) << "must name " << named << ": " << r.out;
+  }
+  // Missing directories are made, for files as for --out directories.
+  const CliRun made = Stevedore("detect " + scan + " --json " + (base / "new/j/a.json").string() +
+                                " --record " + (base / "new/r/a.stvrec").string());
+  EXPECT_EQ(made.exit_code, 0) << made.out;
+  EXPECT_TRUE(fs::exists(base / "new/j/a.json"));
+  EXPECT_TRUE(fs::exists(base / "new/r/a.stvrec"));
+  EXPECT_EQ(Stevedore("record-info " + (base / "new/r/a.stvrec").string()).exit_code, 0);
+  fs::remove_all(base);
+}
+
 TEST(Cli, DemoRunsTheMainJobOnTheDefaultScene) {
   namespace fs = std::filesystem;
   const fs::path out = fs::temp_directory_path() / "stevedore_cli_demo";
