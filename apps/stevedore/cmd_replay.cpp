@@ -40,7 +40,7 @@ constexpr const char* kUsage =
     "recordings with the parameters stored in them, then --config's detect: mapping, then --set;\n"
     "scans with --params, --config, --set. Writes DIR/scans/NAME/{result.json, pictures},\n"
     "DIR/summary.json, DIR/report.md and DIR/report.html (metrics where ground truth is present:\n"
-    "a recording's, or ground_truth.json beside a PLY). Default DIR: replay_out, jobs: 2.\n"
+    "a recording's, or ground_truth.json beside a PLY). Default DIR: out/replay, jobs: 2.\n"
     "--compare: against the results stored in the recordings; --compare-to: against a previous\n"
     "replay's DIR. Per scan: boxes added/removed (matched by centre within --match-mm, default\n"
     "100), largest centre [mm] and normal [deg] change. Exit 3 when a scan exceeds\n"
@@ -167,7 +167,7 @@ int RunReplay(int argc, char** argv) {
   opt.base = *base;
   opt.config = args.Get("config");
   opt.sets = args.GetAll("set");
-  opt.out = args.GetOr("out", "replay_out");
+  opt.out = args.GetOr("out", "out/replay");
   opt.pictures = !args.Has("no-pictures");
   auto jobs = args.GetInt("jobs", 2);
   if (!jobs) return Fail(cmd, jobs.status());

@@ -105,6 +105,15 @@ TEST(Replay, ARecordedDetectionReplaysBitIdentically) {
                                       dir.File("out2"));
   EXPECT_EQ(changed.exit_code, 3) << changed.out;
   EXPECT_NE(changed.out.find("changed beyond tolerance: cycle"), std::string::npos) << changed.out;
+
+  // Without --out the report goes to out/replay/ (ignored by git, beside out/demo/).
+  fs::create_directories(dir.File("cwd"));
+  const CliRun fallback =
+      testing::RunProgram("cd " + dir.File("cwd") + " && " + testing::StevedoreBinary(),
+                          "replay " + path + " --no-pictures");
+  ASSERT_EQ(fallback.exit_code, 0) << fallback.out;
+  EXPECT_TRUE(fs::exists(dir.File("cwd/out/replay/report.md")));
+  EXPECT_FALSE(fs::exists(dir.File("cwd/replay_out")));
 }
 
 TEST(Replay, ADirectoryOfSimulatorScansGivesAReportAndCompareCatchesAChange) {
