@@ -107,7 +107,7 @@ struct CellConfig {
   record::RecorderParams recording{.dir = ""};
   std::string log_level = "info";  ///< debug|info|warning|error
   /// Every field checked; the first error names the field ("server.workers = 0, must be
-  /// >= 1", "parameter_sets.night: watershed.footprint_px = 0, must be >= 1").
+  /// >= 1", "parameter_sets.night: projection.footprint_px = 0, must be in [1, 31]").
   Status Validate() const;
   /// Detection parameters of a set ("" = the defaults): NOT_FOUND for an unknown set.
   Expected<DetectParams> ParamsFor(const std::string& parameter_set) const;
