@@ -1,8 +1,13 @@
 #!/usr/bin/python3
 """A small command-line client for stevedored (docs/api.md), for commissioning and scripts.
 
-  /usr/bin/python3 tools/stevedore_client.py [--connect HOST:PORT] [--build DIR] COMMAND
+  /usr/bin/python3 tools/stevedore_client.py [--connect HOST:PORT] [--build DIR]
+                                             [--wait SECONDS] COMMAND
   COMMAND: health | status | trigger | detect SCAN.ply | watch [N] | segmenters | config
+
+--wait SECONDS: a daemon that is still starting is waited for: the health check is retried
+until it answers (whatever its status) or SECONDS have passed (then exit 1), and only then
+does COMMAND run. Scripts start stevedored and the client together without a sleep.
 
 Uses Debian's python3-grpcio and the stubs generated in the build (build/proto/python).
 Results are printed as JSON (protobuf's JSON mapping). Exit code 0 on success, 1 on an RPC
@@ -86,6 +91,8 @@ def main():
     ap.add_argument("--build", default=os.path.join(here, "..", "build"))
     ap.add_argument("--set", action="append", default=[], metavar="STAGE.FIELD=VALUE")
     ap.add_argument("--parameter-set", default="")
+    ap.add_argument("--wait", type=float, default=0, metavar="SECONDS",
+                    help="retry the health check until the daemon answers, at most SECONDS")
     ap.add_argument("command", choices=["health", "status", "trigger", "detect", "watch",
                                         "segmenters", "config"])
     ap.add_argument("args", nargs="*")
@@ -93,8 +100,24 @@ def main():
     grpc, health_pb2, health_pb2_grpc, scan_pb2, pb, rpc = load_stubs(os.path.abspath(opt.build))
     from google.protobuf import json_format
 
-    channel = grpc.insecure_channel(opt.connect, options=[("grpc.max_receive_message_length", -1)])
+    options = [("grpc.max_receive_message_length", -1)]
+    if opt.wait > 0:
+        # gRPC's reconnect back-off starts at 1 s and grows 1.6x: a daemon that comes up
+        # after the first attempt would be seen seconds late. Retry every 0.1-0.5 s instead.
+        options += [("grpc.initial_reconnect_backoff_ms", 100),
+                    ("grpc.min_reconnect_backoff_ms", 100),
+                    ("grpc.max_reconnect_backoff_ms", 500)]
+    channel = grpc.insecure_channel(opt.connect, options=options)
     stub = rpc.StevedoreStub(channel)
+    if opt.wait > 0:
+        try:
+            # wait_for_ready: the call waits for the connection instead of failing at once.
+            health_pb2_grpc.HealthStub(channel).Check(health_pb2.HealthCheckRequest(),
+                                                      timeout=opt.wait, wait_for_ready=True)
+        except grpc.RpcError as e:
+            print("stevedore_client: no answer from %s within --wait %g s (%s)"
+                  % (opt.connect, opt.wait, e.code().name), file=sys.stderr)
+            return 1
     overrides = []
     for s in opt.set:
         if "=" not in s:

@@ -4,11 +4,13 @@
 Run by ctest:  /usr/bin/python3 tests/service/python_client_test.py BUILD_DIR
 It starts the real stevedored on a loopback port, simulates a scan with `stevedore simulate`,
 and checks health, reflection, inline and chunked detection (same result), WatchResults with
-triggers from another client, the segmenters and a bad request.
+triggers from another client, the segmenters and a bad request; and that
+tools/stevedore_client.py --wait waits for a daemon started after it.
 """
 import math
 import os
 import signal
+import socket
 import struct
 import subprocess
 import sys
@@ -185,6 +187,46 @@ class StevedoredFromPython(unittest.TestCase):
         health = health_pb2_grpc.HealthStub(self.channel)
         self.assertEqual(health.Check(health_pb2.HealthCheckRequest()).status,
                          health_pb2.HealthCheckResponse.SERVING)
+
+
+class ClientWaitsForTheDaemon(unittest.TestCase):
+    CLIENT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools",
+                          "stevedore_client.py")
+
+    def client(self, address, *args):
+        return subprocess.Popen([sys.executable, self.CLIENT, "--build", BUILD, "--connect",
+                                 address] + list(args),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def test_wait_outlasts_a_late_daemon(self):
+        with socket.socket() as s:  # a free port for the daemon to come up on later
+            s.bind(("127.0.0.1", 0))
+            address = "127.0.0.1:%d" % s.getsockname()[1]
+        client = self.client(address, "--wait", "60", "health")
+        # The delay is the point of the test: the client starts first and must still be
+        # waiting when the daemon is started.
+        time.sleep(0.5)
+        self.assertIsNone(client.poll(), "the client gave up before the daemon started")
+        with tempfile.TemporaryDirectory() as tmp, open(os.path.join(tmp, "log"), "w+") as log:
+            daemon = subprocess.Popen(
+                [os.path.join(BUILD, "apps", "stevedored", "stevedored"), "--listen", address,
+                 "--source", "simulator:standard"], stdout=log, stderr=log)
+            try:
+                out, err = client.communicate(timeout=60)
+            finally:
+                daemon.send_signal(signal.SIGTERM)
+                daemon.wait(timeout=30)
+        self.assertEqual(client.returncode, 0, err)
+        self.assertEqual(out, "SERVING\n")
+
+    def test_wait_gives_up_with_one_line(self):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            address = "127.0.0.1:%d" % s.getsockname()[1]
+        out, err = self.client(address, "--wait", "0.5", "health").communicate(timeout=60)
+        self.assertEqual(out, "")
+        self.assertEqual(err, "stevedore_client: no answer from %s within --wait 0.5 s "
+                              "(DEADLINE_EXCEEDED)\n" % address)
 
 
 if __name__ == "__main__":
