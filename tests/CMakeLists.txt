@@ -59,6 +59,10 @@ add_test(NAME service_python_client
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/python_client_test.py ${PROJECT_BINARY_DIR}
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(service_python_client PROPERTIES TIMEOUT 300)
+# The README's ```sh blocks run verbatim (all but the setup block) against this build.
+add_test(NAME readme_runs_verbatim
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(readme_runs_verbatim PROPERTIES TIMEOUT 300)
 stevedore_add_test(service_tls_test SOURCES service/tls_test.cpp LIBS stevedore_proto)
 add_dependencies(service_tls_test stevedored)
 stevedore_add_test(service_config_test SOURCES service/config_test.cpp LIBS stevedore_service)
