@@ -3,6 +3,7 @@
 
 #include <signal.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -99,6 +100,17 @@ int main(int argc, char** argv) {
     const CellConfig defaults;  // (a named object: GCC 12 warns falsely on the temporary)
     std::fputs(ToYaml(defaults).c_str(), stdout);
     return 0;
+  }
+
+  // Scripts and tests wait for the ready file to learn the port: one that cannot be written
+  // would keep them waiting on a running server, so it is refused before anything starts.
+  if (!ready_file.empty()) {
+    const std::string tmp = ready_file + ".tmp";
+    std::FILE* probe = std::fopen(tmp.c_str(), "w");
+    if (!probe)
+      return Fail("--ready-file " + ready_file + ": cannot write: " + std::strerror(errno));
+    std::fclose(probe);
+    std::remove(tmp.c_str());
   }
 
   CellConfig config;

@@ -64,6 +64,21 @@ TEST(Cli, StevedoredHelpDescribesEveryFlag) {
     const std::regex line("(^|\n)  " + std::string(flag) + "( [A-Z:|a-z.]+)?  +[A-Za-z][^\n]+");
     EXPECT_TRUE(std::regex_search(r.out, line)) << flag << " not described in:\n" << r.out;
   }
+  // A ready file that cannot be written is refused before the server starts: scripts that
+  // wait for it would otherwise wait forever (timeout 20: a daemon that runs fails the test).
+  namespace fs = std::filesystem;
+  const fs::path base = fs::temp_directory_path() / "stevedore_cli_ready";
+  fs::remove_all(base);
+  fs::create_directories(base);
+  std::ofstream(base / "a_file") << "x";
+  const std::string ready = (base / "a_file" / "port").string();
+  const CliRun refused =
+      stevedore::testing::RunProgram("timeout 20 " + stevedore::testing::StevedoredBinary(),
+                                     "--listen 127.0.0.1:0 --ready-file " + ready);
+  EXPECT_EQ(refused.exit_code, 2) << refused.out;
+  EXPECT_EQ(Lines(refused.out), 1) << refused.out;
+  EXPECT_NE(refused.out.find("--ready-file " + ready), std::string::npos) << refused.out;
+  fs::remove_all(base);
   const CliRun bad =
       stevedore::testing::RunProgram(stevedore::testing::StevedoredBinary(), "--bogus");
   EXPECT_EQ(bad.exit_code, 2) << bad.out;
