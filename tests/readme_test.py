@@ -11,10 +11,12 @@ README makes in its comments are checked as well (EXPECT below). The first block
 it installs Debian packages and builds (deploy/setup.sh) and runs the whole suite, this test
 included.
 """
+import fcntl
 import os
 import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -92,6 +94,18 @@ def run_block(text, first_line, cwd, log):
     return code, text_out
 
 
+def service_port_free():
+    """Whether the README's daemon can listen on its default 127.0.0.1:50051 (gRPC sets
+    SO_REUSEADDR too, so a port in TIME_WAIT counts as free)."""
+    with socket.socket() as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(("127.0.0.1", 50051))
+            return True
+        except OSError:
+            return False
+
+
 def main():
     source, build = (os.path.abspath(p) for p in sys.argv[1:3])
     with open(os.path.join(source, "README.md")) as f:
@@ -111,8 +125,24 @@ def main():
         checkout_like(source, build, work)
         print("block 1 (README.md:%d) skipped: %s" % (blocks[0][0], SKIP_FIRST_BECAUSE))
         for k, (line, text) in enumerate(blocks[1:], 2):
+            lock = None
+            if "stevedored" in text and "--listen" not in text:
+                # The daemon takes the fixed default port: another checkout's suite running
+                # this test at the same time waits for it here (the block lasts seconds).
+                lock = open(os.path.join(tempfile.gettempdir(), "stevedore_readme_50051.lock"),
+                            "w")
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                if not service_port_free():
+                    failures.append("block %d (README.md:%d) needs 127.0.0.1:50051, which "
+                                    "another program is listening on" % (k, line))
+                    break
             t0 = time.monotonic()
-            code, out = run_block(text, line - 1, work, os.path.join(logs, "block%d.log" % k))
+            try:
+                code, out = run_block(text, line - 1, work,
+                                      os.path.join(logs, "block%d.log" % k))
+            finally:
+                if lock:
+                    lock.close()
             took = time.monotonic() - t0
             print("block %d (README.md:%d): exit %s, %.1f s" % (k, line, code, took))
             if code != 0:
