@@ -90,9 +90,12 @@ Status MakeDirectories(const std::string& flag,
                        const std::filesystem::path& dir) {
   std::error_code ec;
   if (!dir.empty()) std::filesystem::create_directories(dir, ec);
-  if (ec)
-    return InvalidArgument("--" + flag + " " + given + ": cannot create directory " + dir.string() +
-                           ": " + ec.message());
+  if (ec) {
+    std::string message = "--" + flag + " " + given + ": cannot create directory";
+    // (append, not " " + string: GCC 12 warns falsely on that temporary, -Wrestrict)
+    if (dir.string() != given) message.append(" ").append(dir.string());
+    return InvalidArgument(message.append(": ").append(ec.message()));
+  }
   return {};
 }
 
