@@ -22,7 +22,8 @@ stevedore_add_test(vision_png_test SOURCES vision/png_test.cpp LIBS stevedore_vi
 stevedore_add_test(sim_simulator_test SOURCES sim/simulator_test.cpp LIBS stevedore_sim)
 stevedore_add_test(sim_realism_test SOURCES sim/realism_test.cpp LIBS stevedore_sim)
 stevedore_add_test(apps_cli_test SOURCES apps/cli_test.cpp LIBS stevedore_vision nlohmann_json::nlohmann_json)
-add_dependencies(apps_cli_test stevedore)
+add_dependencies(apps_cli_test stevedore stevedored)
+target_compile_definitions(apps_cli_test PRIVATE STEVEDORE_VERSION="${PROJECT_VERSION}")
 stevedore_add_test(apps_scan_heap_test SOURCES apps/scan_heap_test.cpp LIBS stevedore_scan_heap)
 stevedore_add_test(sensors_cola_b_test SOURCES sensors/cola_b_test.cpp LIBS stevedore_sensors)
 stevedore_add_test(sensors_lmd_scandata_test SOURCES sensors/lmd_scandata_test.cpp LIBS stevedore_sensors)
@@ -62,6 +63,10 @@ add_test(NAME service_python_client
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/python_client_test.py ${PROJECT_BINARY_DIR}
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(service_python_client PROPERTIES TIMEOUT 300)
+# The README's ```sh blocks run verbatim (all but the setup block) against this build.
+add_test(NAME readme_runs_verbatim
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(readme_runs_verbatim PROPERTIES TIMEOUT 300)
 stevedore_add_test(service_tls_test SOURCES service/tls_test.cpp LIBS stevedore_proto)
 add_dependencies(service_tls_test stevedored)
 stevedore_add_test(service_config_test SOURCES service/config_test.cpp LIBS stevedore_service)

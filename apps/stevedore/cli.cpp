@@ -1,7 +1,13 @@
 #include "apps/stevedore/cli.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 
 #include "core/param_table.hpp"
 
@@ -18,10 +24,10 @@ Args::Args(int argc, char** argv, std::vector<std::string> switches)
         name = name.substr(0, eq);
       } else if (std::find(switches_.begin(), switches_.end(), name) == switches_.end()) {
         if (i + 1 >= argc) {
-          status_ = InvalidArgument("--" + name + " needs a value");
-          return;
+          missing_value_ = name;
+        } else {
+          value = argv[++i];
         }
-        value = argv[++i];
       }
       flags_.emplace_back(name, value);
     } else {
@@ -72,6 +78,55 @@ Status Args::CheckKnown(const std::vector<std::string>& known) const {
   for (const auto& f : flags_)
     if (std::find(known.begin(), known.end(), f.first) == known.end())
       return InvalidArgument("unknown option --" + f.first);
+  if (!missing_value_.empty()) return InvalidArgument("--" + missing_value_ + " needs a value");
+  return {};
+}
+
+namespace {
+
+/// `dir` and its parents; an error names --flag and the path it was given (`given`).
+Status MakeDirectories(const std::string& flag,
+                       const std::string& given,
+                       const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (!dir.empty()) std::filesystem::create_directories(dir, ec);
+  if (ec) {
+    std::string message = "--" + flag + " " + given + ": cannot create directory";
+    // (append, not " " + string: GCC 12 warns falsely on that temporary, -Wrestrict)
+    if (dir.string() != given) message.append(" ").append(dir.string());
+    return InvalidArgument(message.append(": ").append(ec.message()));
+  }
+  return {};
+}
+
+}  // namespace
+
+Status PrepareOutputFile(const std::string& flag, const std::string& path) {
+  if (path == "-") return {};
+  const auto where = [&] { return "--" + flag + " " + path + ": "; };
+  if (path.empty()) return InvalidArgument("--" + flag + " needs a file name");
+  if (Status s = MakeDirectories(flag, path, std::filesystem::path(path).parent_path()); !s.ok())
+    return s;
+  if (std::filesystem::is_directory(path))
+    return InvalidArgument(where() + "is a directory, not a file");
+  // Opening is the only test that holds for root, read-only mounts and ACLs alike.
+  const bool existed = std::filesystem::exists(path);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) return InvalidArgument(where() + "cannot write: " + std::strerror(errno));
+  ::close(fd);
+  if (!existed) ::unlink(path.c_str());
+  return {};
+}
+
+Status PrepareOutputDir(const std::string& flag, const std::string& dir) {
+  if (dir.empty()) return InvalidArgument("--" + flag + " needs a directory");
+  if (Status s = MakeDirectories(flag, dir, dir); !s.ok()) return s;
+  const std::string probe = dir + "/.stevedore-write-test-" + std::to_string(::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0)
+    return InvalidArgument("--" + flag + " " + dir + ": cannot write: " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
   return {};
 }
 

@@ -198,7 +198,6 @@ void PrintMetrics(const SegmentationMetrics& m) {
 int RunSegment(int argc, char** argv) {
   const std::string cmd = "segment";
   Args args(argc, argv, {"help", "list"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s =
           args.CheckKnown({"help", "list", "method", "param", "gt", "out", "overlap", "min-truth"});
       !s.ok())
@@ -233,6 +232,8 @@ int RunSegment(int argc, char** argv) {
   metric_params.min_truth_points = static_cast<int>(*min_truth);
   if (Status s = metric_params.Validate(); !s.ok()) return Fail(cmd, s);
 
+  if (auto dir = args.Get("out"))
+    if (Status s = PrepareOutputDir("out", *dir); !s.ok()) return Fail(cmd, s);
   const std::string path = args.positionals()[0];
   auto scan = ReadScan(path);
   if (!scan) return Fail(cmd, scan.status());

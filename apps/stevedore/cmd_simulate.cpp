@@ -25,7 +25,6 @@ constexpr const char* kUsage =
 int RunSimulate(int argc, char** argv) {
   const std::string cmd = "simulate";
   Args args(argc, argv, {"list", "colour", "help"});
-  if (!args.status().ok()) return Fail(cmd, args.status());
   if (Status s = args.CheckKnown({"list", "colour", "help", "scene", "seed", "out", "profiles",
                                   "threads", "sensor-distance", "sensor-y", "sensor-z"});
       !s.ok())
@@ -82,6 +81,8 @@ int RunSimulate(int argc, char** argv) {
   }
   if (!(preset->sensor.distance > 0.3 && preset->sensor.distance < 10))
     return FailUsage(cmd, "--sensor-distance must be in (0.3, 10) m");
+  if (auto out = args.Get("out"))
+    if (Status s = PrepareOutputDir("out", *out); !s.ok()) return Fail(cmd, s);
   const sim::Scene scene = sim::BuildScene(*preset, static_cast<uint64_t>(*seed));
   auto result = sim::Simulate(scene, params, static_cast<uint64_t>(*seed));
   if (!result) return Fail(cmd, result.status());

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <string>
 
@@ -31,6 +32,57 @@ TEST(Cli, NoCommandIsUsageError) {
   const CliRun r = Stevedore("frobnicate");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(Lines(r.out), 1) << r.out;
+}
+
+TEST(Cli, HelpAndVersion) {
+  for (const char* args : {"help", "--help", "-h"}) {
+    const CliRun r = Stevedore(args);
+    EXPECT_EQ(r.exit_code, 0) << args << ": " << r.out;
+    EXPECT_EQ(r.out.rfind("usage: stevedore <command>", 0), 0u) << args << ": " << r.out;
+    for (const char* command : {"demo", "detect", "replay", "record-info", "help"})
+      EXPECT_NE(r.out.find("\n  " + std::string(command) + " "), std::string::npos)
+          << command << " missing from " << args << ": " << r.out;
+  }
+  // The version is CMake's project(VERSION), the one recordings and GetStatus carry.
+  EXPECT_TRUE(std::regex_match(STEVEDORE_VERSION, std::regex(R"(\d+\.\d+\.\d+)")));
+  for (const std::string& binary :
+       {stevedore::testing::StevedoreBinary(), stevedore::testing::StevedoredBinary()}) {
+    const CliRun r = stevedore::testing::RunProgram(binary, "--version");
+    const std::string name = std::filesystem::path(binary).filename().string();
+    EXPECT_EQ(r.exit_code, 0) << name << ": " << r.out;
+    EXPECT_EQ(r.out, name + " " + STEVEDORE_VERSION + "\n");
+  }
+}
+
+TEST(Cli, StevedoredHelpDescribesEveryFlag) {
+  const CliRun r = stevedore::testing::RunProgram(stevedore::testing::StevedoredBinary(), "--help");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  // Every flag main() accepts, each on its own line with a description after it.
+  for (const char* flag :
+       {"--config", "--listen", "--modbus-listen", "--source", "--log-level", "--ready-file",
+        "--print-default-config", "--parameters-markdown", "--version", "--help"}) {
+    const std::regex line("(^|\n)  " + std::string(flag) + "( [A-Z:|a-z.]+)?  +[A-Za-z][^\n]+");
+    EXPECT_TRUE(std::regex_search(r.out, line)) << flag << " not described in:\n" << r.out;
+  }
+  // A ready file that cannot be written is refused before the server starts: scripts that
+  // wait for it would otherwise wait forever (timeout 20: a daemon that runs fails the test).
+  namespace fs = std::filesystem;
+  const fs::path base = fs::temp_directory_path() / "stevedore_cli_ready";
+  fs::remove_all(base);
+  fs::create_directories(base);
+  std::ofstream(base / "a_file") << "x";
+  const std::string ready = (base / "a_file" / "port").string();
+  const CliRun refused =
+      stevedore::testing::RunProgram("timeout 20 " + stevedore::testing::StevedoredBinary(),
+                                     "--listen 127.0.0.1:0 --ready-file " + ready);
+  EXPECT_EQ(refused.exit_code, 2) << refused.out;
+  EXPECT_EQ(Lines(refused.out), 1) << refused.out;
+  EXPECT_NE(refused.out.find("--ready-file " + ready), std::string::npos) << refused.out;
+  fs::remove_all(base);
+  const CliRun bad =
+      stevedore::testing::RunProgram(stevedore::testing::StevedoredBinary(), "--bogus");
+  EXPECT_EQ(bad.exit_code, 2) << bad.out;
+  EXPECT_EQ(bad.out, "stevedored: unknown option --bogus (see --help)\n");
 }
 
 TEST(Cli, SegmentersRunInTheSiblingAndAMissingSiblingIsOneLine) {
@@ -112,6 +164,21 @@ TEST(Cli, BadArgumentsGiveOneLineAndExit2) {
     EXPECT_EQ(r.exit_code, 2) << args << ": " << r.out;
     EXPECT_EQ(Lines(r.out), 1) << args << ": " << r.out;
   }
+}
+
+TEST(Cli, AnUnknownOptionIsNamedEvenWhenItIsLast) {
+  // A trailing unknown flag is not taken for a known one that lacks its value.
+  for (const char* args : {"detect x --bogus", "detect x --bogus 1", "replay x --bogus",
+                           "simulate --bogus", "record-info --bogus"}) {
+    const CliRun r = Stevedore(args);
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.out;
+    EXPECT_EQ(Lines(r.out), 1) << args << ": " << r.out;
+    EXPECT_NE(r.out.find("unknown option --bogus"), std::string::npos) << args << ": " << r.out;
+  }
+  // A known flag without its value still says so.
+  const CliRun r = Stevedore("detect x --json");
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_EQ(r.out, "stevedore detect: --json needs a value\n");
 }
 
 TEST(Cli, BadScanFilesGiveOneLineAndExit2) {
@@ -224,6 +291,44 @@ TEST(Cli, DetectWritesTheJsonContractAndThePictures) {
         rej.at("reason").get<std::string>().find("catalogue") != std::string::npos;
   EXPECT_TRUE(catalogue_rejected) << "the standard scene also has 0.29 x 0.255 cartons";
   EXPECT_NE(Stevedore("detect " + scan + " --catalogue /nonexistent.json").exit_code, 0);
+  fs::remove_all(base);
+}
+
+TEST(Cli, OutputsThatCannotBeWrittenFailBeforeTheWork) {
+  namespace fs = std::filesystem;
+  const fs::path base = fs::temp_directory_path() / "stevedore_cli_outputs";
+  fs::remove_all(base);
+  ASSERT_EQ(Stevedore("simulate --scene standard --seed 3 --profiles 200 --out " +
+                      (base / "sim").string())
+                .exit_code,
+            0);
+  const std::string scan = (base / "sim" / "scan.ply").string();
+  // Under a regular file no directory can be made, even by root.
+  std::ofstream(base / "a_file") << "x";
+  const std::string blocked = (base / "a_file" / "sub").string();
+  const std::string dir = base.string();  // a directory where a file is expected
+  for (const std::string& args :
+       {"detect " + scan + " --json " + blocked + "/a.json", "detect " + scan + " --json " + dir,
+        "detect " + scan + " --record " + blocked + "/a.stvrec",
+        "detect " + scan + " --record " + dir, "detect " + scan + " --debug-dir " + blocked,
+        "detect " + scan + " --debug-dir " + (base / "a_file").string(),
+        "simulate --profiles 50 --out " + blocked, "demo --out " + blocked,
+        "replay " + scan + " --out " + blocked,
+        "segment --method region_growing " + scan + " --out " + blocked}) {
+    const CliRun r = Stevedore(args);
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.out;
+    // One line and nothing else: no table, summary or progress, so no work was done.
+    EXPECT_EQ(Lines(r.out), 1) << args << ": " << r.out;
+    const std::string named = args.substr(args.rfind(' ') + 1);
+    EXPECT_NE(r.out.find(named), std::string::npos) << "must name " << named << ": " << r.out;
+  }
+  // Missing directories are made, for files as for --out directories.
+  const CliRun made = Stevedore("detect " + scan + " --json " + (base / "new/j/a.json").string() +
+                                " --record " + (base / "new/r/a.stvrec").string());
+  EXPECT_EQ(made.exit_code, 0) << made.out;
+  EXPECT_TRUE(fs::exists(base / "new/j/a.json"));
+  EXPECT_TRUE(fs::exists(base / "new/r/a.stvrec"));
+  EXPECT_EQ(Stevedore("record-info " + (base / "new/r/a.stvrec").string()).exit_code, 0);
   fs::remove_all(base);
 }
 

@@ -105,6 +105,15 @@ TEST(Replay, ARecordedDetectionReplaysBitIdentically) {
                                       dir.File("out2"));
   EXPECT_EQ(changed.exit_code, 3) << changed.out;
   EXPECT_NE(changed.out.find("changed beyond tolerance: cycle"), std::string::npos) << changed.out;
+
+  // Without --out the report goes to out/replay/ (ignored by git, beside out/demo/).
+  fs::create_directories(dir.File("cwd"));
+  const CliRun fallback =
+      testing::RunProgram("cd " + dir.File("cwd") + " && " + testing::StevedoreBinary(),
+                          "replay " + path + " --no-pictures");
+  ASSERT_EQ(fallback.exit_code, 0) << fallback.out;
+  EXPECT_TRUE(fs::exists(dir.File("cwd/out/replay/report.md")));
+  EXPECT_FALSE(fs::exists(dir.File("cwd/replay_out")));
 }
 
 TEST(Replay, ADirectoryOfSimulatorScansGivesAReportAndCompareCatchesAChange) {
@@ -245,12 +254,21 @@ TEST(Replay, BadInputIsOneLineAndExitTwo) {
   r = RunStevedore("record-info " + dir.File("flip.stvrec"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("checksum mismatch in frame"), std::string::npos) << r.out;
-  // A missing file: one line, the error, and no empty header before it.
-  r = RunStevedore("record-info " + dir.File("missing.stvrec"));
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(testing::CountLines(r.out), 1) << r.out;
-  EXPECT_NE(r.out.find("no such file"), std::string::npos) << r.out;
-  EXPECT_EQ(r.out.find("format version"), std::string::npos) << r.out;
+  // A file whose header cannot be read (missing, empty, a directory, not a recording): one
+  // line, the error, and no empty header ("format version 0, 0 bytes") before it.
+  std::ofstream(dir.File("empty.stvrec"), std::ios::binary).flush();
+  std::ofstream(dir.File("text.stvrec"), std::ios::binary) << "not a recording at all\n";
+  for (const auto& [name, error] :
+       {std::pair<std::string, std::string>{"missing.stvrec", "no such file"},
+        {"empty.stvrec", "truncated: the file header needs 16 bytes"},
+        {"text.stvrec", "not a Stevedore recording"},
+        {"", "Is a directory"}}) {
+    r = RunStevedore("record-info " + dir.File(name));
+    EXPECT_EQ(r.exit_code, 2) << name;
+    EXPECT_EQ(testing::CountLines(r.out), 1) << name << ": " << r.out;
+    EXPECT_NE(r.out.find(error), std::string::npos) << name << ": " << r.out;
+    EXPECT_EQ(r.out.find("format version"), std::string::npos) << name << ": " << r.out;
+  }
 }
 
 }  // namespace
