@@ -80,10 +80,11 @@ const stevedore::Scan& ShuffledScan() {
   return scan;
 }
 
-/// The pipeline before the stages for real cartons (range walk, face merge): the reference
-/// the default pipeline's time is compared with in the same run.
+/// The pipeline before the stages for real cartons (front returns, range walk, face merge): the
+/// reference the default pipeline's time is compared with in the same run.
 stevedore::DetectParams WithoutRealCartonStages() {
   stevedore::DetectParams p;
+  p.front_returns.enabled = false;
   p.range_walk.enabled = false;
   p.face_merge.enabled = false;
   return p;

@@ -74,8 +74,8 @@ Counts Count(const Scan& scan, const std::vector<uint8_t>& film, const FrontRetu
 // A face 2 m away turned 35 deg (the range changes by ~1.5 mm per cell), wrapped in film 5 mm
 // in front of it that returns 45 % of the beams.
 TEST(FrontReturns, FilmOnAnObliqueFaceIsTakenOut) {
-  const Eigen::Vector3d n = Eigen::AngleAxisd(35 * M_PI / 180, Eigen::Vector3d::UnitZ()) *
-                            Eigen::Vector3d(-1, 0, 0);
+  const Eigen::Vector3d n =
+      Eigen::AngleAxisd(35 * M_PI / 180, Eigen::Vector3d::UnitZ()) * Eigen::Vector3d(-1, 0, 0);
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<uint8_t> film;
@@ -121,10 +121,10 @@ TEST(FrontReturns, FilmOverAGapIsTakenOut) {
 // proud across a face. None of them is a peak in every direction.
 TEST(FrontReturns, SurfacesAreKept) {
   std::vector<uint8_t> none;
-  const Eigen::Vector3d front = Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()) *
-                                Eigen::Vector3d(-1, 0, 0);
-  const Eigen::Vector3d side = Eigen::AngleAxisd(-60 * M_PI / 180, Eigen::Vector3d::UnitZ()) *
-                               Eigen::Vector3d(-1, 0, 0);
+  const Eigen::Vector3d front =
+      Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()) * Eigen::Vector3d(-1, 0, 0);
+  const Eigen::Vector3d side =
+      Eigen::AngleAxisd(-60 * M_PI / 180, Eigen::Vector3d::UnitZ()) * Eigen::Vector3d(-1, 0, 0);
   const Scan scan = Sweep(
       [&](int row, int col, const Eigen::Vector3d& d) {
         if (row < kRows / 3) {  // convex edge: the nearer of the two planes (a box's outside)

@@ -66,7 +66,8 @@ void ExpectSameGrid(const Scan& grid, const RegridResult& r) {
       if (!grid.IsValid(a)) continue;
       const auto& p = (*grid.points)[a];
       const auto& q = (*r.scan.points)[b];
-      mismatches += p.x != q.x || p.y != q.y || p.z != q.z || grid.intensity[a] != r.scan.intensity[b];
+      mismatches +=
+          p.x != q.x || p.y != q.y || p.z != q.z || grid.intensity[a] != r.scan.intensity[b];
     }
   EXPECT_EQ(mismatches, 0u);
 }

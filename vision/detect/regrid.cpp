@@ -35,7 +35,10 @@ struct Lattice {
   double on = 0;
 };
 
-Lattice FitLattice(const Scan& scan, const std::vector<size_t>& sample, Sweep sweep, double step,
+Lattice FitLattice(const Scan& scan,
+                   const std::vector<size_t>& sample,
+                   Sweep sweep,
+                   double step,
                    double max_offset) {
   double s = 0, c = 0;
   std::vector<double> u(sample.size());
@@ -195,8 +198,8 @@ RegridResult RegridScan(const Scan& scan, const RegridParams& params) {
     }
   }
   if (rows > params.max_profiles) {
-    std::snprintf(buf, sizeof buf, "%d profiles or more: more than regrid.max_profiles = %d",
-                  rows, params.max_profiles);
+    std::snprintf(buf, sizeof buf, "%d profiles or more: more than regrid.max_profiles = %d", rows,
+                  params.max_profiles);
     return done(buf);
   }
 

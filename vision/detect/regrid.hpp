@@ -29,26 +29,26 @@ namespace stevedore {
 
 struct RegridParams {
   bool enabled = true;
-  double beam_step_deg = 0.0833;     ///< angular step of the beams (LMS4000: 0.0833 deg)
-  double max_beam_offset = 0.15;     ///< a point on the lattice lies within this many steps of
-                                     ///< a beam: float rounding is < 0.001 step at 3 m
-  double min_on_lattice = 0.99;      ///< fewer of the valid points on the lattice: left as is
-  double profile_tolerance = 1e-5;   ///< sweep coordinates closer than this are one profile
-                                     ///< [rad for a tilt sweep, m for a linear one]
-  double max_collisions = 0.01;      ///< share of points that find their cell taken (one
-                                     ///< return per cell: more means no single sweep)
-  int max_beams = 4096;              ///< a wider lattice is not one line lidar's fan
-  int max_profiles = 20000;          ///< more profiles are not one sweep (LMS4000: 600/s)
+  double beam_step_deg = 0.0833;    ///< angular step of the beams (LMS4000: 0.0833 deg)
+  double max_beam_offset = 0.15;    ///< a point on the lattice lies within this many steps of
+                                    ///< a beam: float rounding is < 0.001 step at 3 m
+  double min_on_lattice = 0.99;     ///< fewer of the valid points on the lattice: left as is
+  double profile_tolerance = 1e-5;  ///< sweep coordinates closer than this are one profile
+                                    ///< [rad for a tilt sweep, m for a linear one]
+  double max_collisions = 0.01;     ///< share of points that find their cell taken (one
+                                    ///< return per cell: more means no single sweep)
+  int max_beams = 4096;             ///< a wider lattice is not one line lidar's fan
+  int max_profiles = 20000;         ///< more profiles are not one sweep (LMS4000: 600/s)
   Status Validate() const;
 };
 
 struct RegridResult {
   Status status;
-  bool applied = false;  ///< `scan` holds the grid
-  std::string sweep;     ///< "tilt" or "linear" when applied
-  std::string reason;    ///< why the cloud was left as it is (not applied)
-  double on_lattice = 0;  ///< share of the valid points whose scan angle lies on the lattice
-  size_t dropped = 0;     ///< valid points off the lattice or in a taken cell (not on the grid)
+  bool applied = false;    ///< `scan` holds the grid
+  std::string sweep;       ///< "tilt" or "linear" when applied
+  std::string reason;      ///< why the cloud was left as it is (not applied)
+  double on_lattice = 0;   ///< share of the valid points whose scan angle lies on the lattice
+  size_t dropped = 0;      ///< valid points off the lattice or in a taken cell (not on the grid)
   int empty_profiles = 0;  ///< rows inserted where the sweep skipped a step (no valid point)
   int rows = 0, cols = 0;  ///< the grid's size (kept when `scan` is released)
   Scan scan;               ///< the grid: rows = profiles, cols = beams; empty if not applied
