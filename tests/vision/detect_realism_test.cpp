@@ -16,6 +16,16 @@
 namespace stevedore {
 namespace {
 
+/// Seed 1 of `preset`: the detection with default parameters and its score.
+void DetectAndScore(const sim::ScenePreset& preset, Detection& det, BoxEvalResult& eval) {
+  auto sim = sim::Simulate(sim::BuildScene(preset, 1), sim::ParamsForPreset(preset), 1);
+  ASSERT_TRUE(sim.ok()) << sim.status().message();
+  det = DetectBoxes(sim->scan);
+  ASSERT_TRUE(det.status.ok()) << det.status.message();
+  eval = EvaluateBoxes(replay::Faces(det), sim::ReferencesFromTruth(sim->truth),
+                       det.frame.T_sensor_pile);
+}
+
 struct Case {
   std::string effect;
   double min_f1;
@@ -32,12 +42,9 @@ TEST_P(DetectRealism, OneBoxPerCarton) {
   r.range_walk.enabled = e == "range_walk";
   r.faces.enabled = e == "faces";
   r.flaps_tape.enabled = e == "flaps_tape";
-  auto sim = sim::Simulate(sim::BuildScene(*preset, 1), sim::ParamsForPreset(*preset), 1);
-  ASSERT_TRUE(sim.ok()) << sim.status().message();
-  const Detection det = DetectBoxes(sim->scan);
-  ASSERT_TRUE(det.status.ok()) << det.status.message();
-  const BoxEvalResult eval = EvaluateBoxes(replay::Faces(det), sim::ReferencesFromTruth(sim->truth),
-                                           det.frame.T_sensor_pile);
+  Detection det;
+  BoxEvalResult eval;
+  ASSERT_NO_FATAL_FAILURE(DetectAndScore(*preset, det, eval));
   EXPECT_GE(eval.strict.f1, GetParam().min_f1)
       << e << ": " << eval.detections << " boxes for " << eval.required << ", "
       << eval.over_segmented << " split";
@@ -61,12 +68,9 @@ TEST(DetectRealism, FilmWrappedCartons) {
   const sim::FilmParams film = preset->realism.film;
   preset->realism = sim::RealismParams{};
   preset->realism.film = film;
-  auto sim = sim::Simulate(sim::BuildScene(*preset, 1), sim::ParamsForPreset(*preset), 1);
-  ASSERT_TRUE(sim.ok()) << sim.status().message();
-  const Detection det = DetectBoxes(sim->scan);
-  ASSERT_TRUE(det.status.ok()) << det.status.message();
-  const BoxEvalResult eval = EvaluateBoxes(replay::Faces(det), sim::ReferencesFromTruth(sim->truth),
-                                           det.frame.T_sensor_pile);
+  Detection det;
+  BoxEvalResult eval;
+  ASSERT_NO_FATAL_FAILURE(DetectAndScore(*preset, det, eval));
   EXPECT_GE(eval.strict.f1, 0.75) << eval.detections << " boxes for " << eval.required;
   EXPECT_GT(det.front_returns.cells.size(), 100000u);
 }

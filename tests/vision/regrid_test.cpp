@@ -130,11 +130,16 @@ TEST(Regrid, CloudsThatAreNoSingleSweepAreLeftAsTheyAre) {
   const RegridResult c = RegridScan(twice);
   EXPECT_FALSE(c.applied);
   EXPECT_NE(c.reason.find("taken"), std::string::npos) << c.reason;
-  // Organised already, or switched off.
-  EXPECT_FALSE(RegridScan(grid).applied);
-  RegridParams off;
-  off.enabled = false;
-  EXPECT_FALSE(RegridScan(cloud, off).applied);
+}
+
+TEST(Regrid, NotForAGridNorWhenSwitchedOff) {
+  EXPECT_EQ(RegridScan(Scan::Organised(4, 4)).reason, "the scan is organised");
+  RegridParams p;
+  p.enabled = false;
+  const RegridResult r = RegridScan(Scan::Unorganised(10), p);
+  EXPECT_TRUE(r.status.ok());
+  EXPECT_FALSE(r.applied);
+  EXPECT_EQ(r.reason, "disabled");
 }
 
 TEST(Regrid, BadParametersAreRefused) {
