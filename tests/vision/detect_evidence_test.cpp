@@ -3,8 +3,8 @@
 // groove, and two touching cartons with the same label layout. Each carton is one box, and the
 // two touching cartons are two. (The wall is uniform_medium seed 1, clean otherwise; the
 // per-effect and per-preset figures are in docs/detection.md.) Stretch film is not here: on
-// this wall a film 6 or 8 mm in front of two neighbours (with the range walk on) leaves one or
-// both without a box, which is not understood yet (docs/detection.md, "Left");
+// this wall a film over two neighbours (with the range walk on) leaves one or both without a
+// box, depending on its standoff and on what stands next to it (docs/detection.md, "Left");
 // FilmWrappedCartons in detect_realism_test.cpp measures the film preset instead.
 #include <gtest/gtest.h>
 
@@ -74,7 +74,8 @@ TEST(DetectEvidence, EachFeatureIsOneBoxAndTouchingTwinsAreTwo) {
     // the same label at the same place.
     sim::SceneObject& a = At(scene, 1, 3);
     sim::SceneObject& b = At(scene, 2, 3);
-    const double side = b.T_container_object.translation().y() > a.T_container_object.translation().y() ? 1 : -1;
+    const double side =
+        b.T_container_object.translation().y() > a.T_container_object.translation().y() ? 1 : -1;
     b.T_container_object = a.T_container_object;
     b.T_container_object.translation().y() += side * a.size.y();
     a.patches = b.patches = {Label()};
@@ -91,7 +92,8 @@ TEST(DetectEvidence, EachFeatureIsOneBoxAndTouchingTwinsAreTwo) {
   const std::vector<FaceRectangle> faces = replay::Faces(det);
   const BoxEvalResult eval = EvaluateBoxes(faces, refs, det.frame.T_sensor_pile);
   for (const auto& [what, id] : feature) {
-    const auto ref = std::find_if(refs.begin(), refs.end(), [&](const ReferenceBox& r) { return r.id == id; });
+    const auto ref =
+        std::find_if(refs.begin(), refs.end(), [&](const ReferenceBox& r) { return r.id == id; });
     ASSERT_NE(ref, refs.end()) << what;
     const int index = static_cast<int>(ref - refs.begin());
     // Matched one-to-one at IoU >= 0.8, and no other detection covers half of it.
