@@ -231,13 +231,17 @@ RangeWalkResult EstimateRangeWalk(const Scan& scan, const RangeWalkParams& param
   // Per point: range from its viewpoint and log(RSSI x r^2).
   const size_t n = scan.size();
   std::vector<float> x(n, kNone), range(n, 0.0f);
-  ParallelBlocks(n, 0, [&](size_t lo, size_t hi) {
-    for (size_t i = lo; i < hi; ++i) {
-      if (!scan.IsValid(i) || !(scan.intensity[i] > 0)) continue;
-      const float r = ((*scan.points)[i].getVector3fMap() - ViewpointOf(scan, i)).norm();
-      if (!(r > 0)) continue;
-      range[i] = r;
-      x[i] = std::log(scan.intensity[i] * r * r);
+  const size_t cols = static_cast<size_t>(scan.cols());
+  ParallelBlocks(static_cast<size_t>(scan.rows()), 0, [&](size_t lo, size_t hi) {
+    for (size_t row = lo; row < hi; ++row) {
+      const Eigen::Vector3f viewpoint = ViewpointOf(scan, row * cols);  // one per profile
+      for (size_t i = row * cols; i < (row + 1) * cols; ++i) {
+        if (!scan.IsValid(i) || !(scan.intensity[i] > 0)) continue;
+        const float r = ((*scan.points)[i].getVector3fMap() - viewpoint).norm();
+        if (!(r > 0)) continue;
+        range[i] = r;
+        x[i] = std::log(scan.intensity[i] * r * r);
+      }
     }
   });
   std::vector<float> sample;
@@ -273,16 +277,19 @@ Scan CompensateRangeWalk(const Scan& scan, const RangeWalkResult& walk) {
 
 void CompensateRangeWalkInPlace(Scan& scan, const RangeWalkResult& walk) {
   if (!walk.applied) return;
-  ParallelBlocks(scan.size(), 0, [&](size_t lo, size_t hi) {
-    for (size_t i = lo; i < hi; ++i) {
-      if (!scan.IsValid(i) || !(scan.intensity[i] > 0)) continue;
-      const Eigen::Vector3f vp = ViewpointOf(scan, i);
-      auto& q = (*scan.points)[i];
-      const Eigen::Vector3f d = q.getVector3fMap() - vp;
-      const float r = d.norm();
-      if (!(r > 0)) continue;
-      const double bias = walk.BiasAt(std::log(scan.intensity[i] * r * r));
-      q.getVector3fMap() = vp + d * static_cast<float>(1.0 - bias / r);
+  const size_t cols = static_cast<size_t>(scan.cols());
+  ParallelBlocks(static_cast<size_t>(scan.rows()), 0, [&](size_t lo, size_t hi) {
+    for (size_t row = lo; row < hi; ++row) {
+      const Eigen::Vector3f vp = ViewpointOf(scan, row * cols);  // one per profile
+      for (size_t i = row * cols; i < (row + 1) * cols; ++i) {
+        if (!scan.IsValid(i) || !(scan.intensity[i] > 0)) continue;
+        auto& q = (*scan.points)[i];
+        const Eigen::Vector3f d = q.getVector3fMap() - vp;
+        const float r = d.norm();
+        if (!(r > 0)) continue;
+        const double bias = walk.BiasAt(std::log(scan.intensity[i] * r * r));
+        q.getVector3fMap() = vp + d * static_cast<float>(1.0 - bias / r);
+      }
     }
   });
 }
