@@ -133,9 +133,9 @@ plc:
   word_order: "abcd"
   # Orientation in the pose slots. (enum: zyx_kuka_abc|xyz_fixed|quaternion; default zyx_kuka_abc)
   orientation: "zyx_kuka_abc"
-  # Frame of the poses; robot_base needs detect.calibration. (enum: robot_base|sensor; default
-  # robot_base)
-  frame: "robot_base"
+  # Frame of the poses; auto = robot_base when detect.calibration.enabled, else sensor; robot_base
+  # without a calibration is refused at start. (enum: auto|robot_base|sensor; default auto)
+  frame: "auto"
   # Push mode: HOST:PORT of the PLC's Modbus server to write results into; empty = off. (string;
   # default "")
   push: ""

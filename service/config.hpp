@@ -80,12 +80,21 @@ struct OutputConfig {
   Status Validate() const;
 };
 
+/// The frame of the poses the PLC gets (`plc.frame`).
+enum class PlcFrame {
+  kAuto,       ///< robot_base with detect.calibration.enabled, else sensor
+  kRobotBase,  ///< T_base_face; refused at start without detect.calibration.enabled
+  kSensor,     ///< T_sensor_face
+};
+
 struct PlcConfig {
   std::string listen;  ///< Modbus TCP server HOST:PORT; "" = no PLC bridge
-  /// Bridge settings (word order, orientation convention, frame, page size, watchdog,
-  /// connection limits); listen_host/listen_port come from `listen`. Poses go to the PLC in
-  /// `server.handshake.frame`: robot_base needs detect.calibration.enabled (else the PLC gets
-  /// result code "not calibrated"), sensor sends sensor-frame poses.
+  /// The default follows the calibration, so that the default configuration (no calibration)
+  /// serves poses instead of "not calibrated" on every cycle. The bridge's own
+  /// `server.handshake.frame` is ignored: PlcPoseFrame() resolves this one into it.
+  PlcFrame frame = PlcFrame::kAuto;
+  /// Bridge settings (word order, orientation convention, page size, watchdog, connection
+  /// limits); listen_host/listen_port come from `listen`, the frame from `frame`.
   plc::ModbusServerConfig server;
   /// Push mode, for PLCs that cannot poll: HOST:PORT of the PLC's own Modbus server; ""
   /// = off. Stevedore then reads the command block from and writes the result block into the
@@ -144,9 +153,17 @@ std::vector<FieldError> CheckConfig(const CellConfig& config);
 /// comment has its description, type, unit, range and default.
 std::string ToYaml(const CellConfig& config, bool with_comments = true);
 
+/// The frame the PLC's poses are in: plc.frame, with auto resolved by
+/// detect.calibration.enabled.
+plc::Frame PlcPoseFrame(const CellConfig& config);
+
+/// The Modbus server's settings from plc.listen (HOST:PORT), plc.* and the resolved frame;
+/// INVALID_ARGUMENT naming the field.
+Expected<plc::ModbusServerConfig> PlcServerConfig(const CellConfig& config);
+
 /// The push client's settings from plc.push (HOST:PORT) and plc.push_*, with the handshake
-/// settings of the server; INVALID_ARGUMENT naming the field.
-Expected<plc::ModbusPushConfig> PushClientConfig(const PlcConfig& plc);
+/// settings of the server and the resolved frame; INVALID_ARGUMENT naming the field.
+Expected<plc::ModbusPushConfig> PushClientConfig(const CellConfig& config);
 
 /// "HOST:PORT" split; INVALID_ARGUMENT naming `field` otherwise.
 Status ParseHostPort(const std::string& text,

@@ -203,11 +203,6 @@ const ParamTable<PlcConfig>& PlcParamTable() {
                                    {"xyz_fixed", EulerConvention::kXyzFixed},
                                    {"quaternion", EulerConvention::kQuaternion}},
                                   "ours", "Orientation in the pose slots."),
-      // The bridge serves sensor or robot-base poses; the container frame has no source here.
-      EnumRow<H, plc::Frame>(
-          "frame", &H::frame,
-          {{"robot_base", plc::Frame::kRobotBase}, {"sensor", plc::Frame::kSensor}}, "ours",
-          "Frame of the poses; robot_base needs detect.calibration."),
       Row("objects_per_page", &H::objects_per_page, "", Closed(1, 4), "ours",
           "Objects per page (1 = one object per request, Pickit style)."),
       Row("watchdog_ms", &H::watchdog_ms, "ms", Closed(0, 600000), "ours",
@@ -245,12 +240,23 @@ const ParamTable<PlcConfig>& PlcParamTable() {
     const ParamRow<P> push_host = TextRow(
         "push", &P::push, "ours",
         "Push mode: HOST:PORT of the PLC's Modbus server to write results into; empty = off.");
-    // File order: listen, server, handshake enums, push, push_*, page, watchdog, heartbeat.
-    Append(t, ParamTable<P>(hs.begin(), hs.begin() + 3));
+    // The bridge serves sensor or robot-base poses; the container frame has no source here.
+    const ParamRow<P> frame = EnumRow<P, PlcFrame>(
+        "frame", &P::frame,
+        {{"auto", PlcFrame::kAuto},
+         {"robot_base", PlcFrame::kRobotBase},
+         {"sensor", PlcFrame::kSensor}},
+        "ours",
+        "Frame of the poses; auto = robot_base when detect.calibration.enabled, else sensor; "
+        "robot_base without a calibration is refused at start.");
+    // File order: listen, server, handshake enums, frame, push, push_*, page, watchdog,
+    // heartbeat.
+    Append(t, ParamTable<P>(hs.begin(), hs.begin() + 2));
+    t.push_back(frame);
     t.push_back(push_host);
     for (const auto& q : push)
       t.push_back(Lift("push_" + q.name, "push_client", &P::push_client, q));
-    Append(t, ParamTable<P>(hs.begin() + 3, hs.end()));
+    Append(t, ParamTable<P>(hs.begin() + 2, hs.end()));
     for (auto& r : t)
       if (r.member.empty() || r.member == "handshake") r.member = "server";
     return t;

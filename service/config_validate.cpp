@@ -44,7 +44,30 @@ bool IsLoopbackHost(const std::string& host) {
   return host == "localhost";
 }
 
-Expected<plc::ModbusPushConfig> PushClientConfig(const PlcConfig& p) {
+plc::Frame PlcPoseFrame(const CellConfig& config) {
+  switch (config.plc.frame) {
+    case PlcFrame::kRobotBase:
+      return plc::Frame::kRobotBase;
+    case PlcFrame::kSensor:
+      return plc::Frame::kSensor;
+    case PlcFrame::kAuto:
+      break;
+  }
+  return config.detect.calibration.enabled ? plc::Frame::kRobotBase : plc::Frame::kSensor;
+}
+
+Expected<plc::ModbusServerConfig> PlcServerConfig(const CellConfig& config) {
+  plc::ModbusServerConfig m = config.plc.server;
+  m.handshake.frame = PlcPoseFrame(config);
+  if (Status s = plc::SetListenAddress(config.plc.listen, &m); !s.ok())
+    return InvalidArgument("plc.listen: " + s.message());
+  // The bridge names its fields "modbus.x" / "handshake.x": ours are plc.x.
+  if (Status s = m.Validate(); !s.ok()) return InvalidArgument("plc: " + s.message());
+  return m;
+}
+
+Expected<plc::ModbusPushConfig> PushClientConfig(const CellConfig& config) {
+  const PlcConfig& p = config.plc;
   plc::ModbusServerConfig parsed;  // reuses its HOST:PORT parser
   if (Status s = plc::SetListenAddress(p.push, &parsed); !s.ok() || parsed.listen_port == 0) {
     return InvalidArgument("plc.push = '" + p.push + "' is not HOST:PORT of the PLC");
@@ -53,6 +76,7 @@ Expected<plc::ModbusPushConfig> PushClientConfig(const PlcConfig& p) {
   c.plc_host = parsed.listen_host;
   c.plc_port = parsed.listen_port;
   c.handshake = p.server.handshake;
+  c.handshake.frame = PlcPoseFrame(config);
   c.sensor_poll_ms = p.server.sensor_poll_ms;
   if (Status s = c.Validate(); !s.ok()) return s;
   return c;
@@ -150,15 +174,20 @@ std::vector<FieldError> CheckConfig(const CellConfig& c) {
         {"log_level", "log_level = '" + c.log_level + "' is not one of debug|info|warning|error"});
   }
   if (section_clean("plc") && !c.plc.push.empty()) {
-    auto push = PushClientConfig(c.plc);
+    auto push = PushClientConfig(c);
     if (!push.ok()) errors.push_back({"plc.push", "plc: " + push.status().message()});
   }
   if (section_clean("plc") && !c.plc.listen.empty()) {
-    plc::ModbusServerConfig m = c.plc.server;
-    Status s = plc::SetListenAddress(c.plc.listen, &m);
-    if (s.ok()) s = m.Validate();
-    // The bridge names its fields "modbus.x" / "handshake.x": ours are plc.x.
-    if (!s.ok()) errors.push_back({"plc", "plc: " + s.message()});
+    auto server = PlcServerConfig(c);
+    if (!server.ok()) errors.push_back({"plc", server.status().message()});
+  }
+  // Every PLC cycle would end "not calibrated, 0 objects": refused instead. Only when a bridge
+  // is configured, so that a file prepared for a cell can be checked before its calibration.
+  if ((!c.plc.listen.empty() || !c.plc.push.empty()) && c.plc.frame == PlcFrame::kRobotBase &&
+      !c.detect.calibration.enabled) {
+    errors.push_back({"plc.frame",
+                      "plc.frame = robot_base needs detect.calibration.enabled = true (or "
+                      "plc.frame: sensor, or auto to follow the calibration)"});
   }
   if (section_clean("recording") && !c.recording.dir.empty()) {
     if (Status s = c.recording.Validate(); !s.ok())

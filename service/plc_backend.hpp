@@ -5,8 +5,9 @@
 //
 // Parameter sets by number (register parameter_set): 0 = the running defaults, k >= 1 = the
 // k-th entry of `parameter_sets` in name order. Objects are the pick targets in pick order;
-// their poses are in the bridge's frame: robot_base (T_base_face, needs a calibration, else
-// result code "not calibrated") or sensor (T_sensor_face). Sizes are width, height, depth
+// their poses are in the bridge's frame (PlcPoseFrame): robot_base (T_base_face; without a
+// calibration, refused at start, and a result without a base frame says "not calibrated") or
+// sensor (T_sensor_face). Sizes are width, height, depth
 // (0 when the depth is unknown).
 
 #include "plc/backend.hpp"

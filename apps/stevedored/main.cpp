@@ -158,9 +158,9 @@ int main(int argc, char** argv) {
   std::unique_ptr<EnginePlcBackend> plc_backend;
   std::unique_ptr<plc::ModbusServer> modbus;
   if (!config.plc.listen.empty()) {
-    plc::ModbusServerConfig mc = config.plc.server;
-    if (Status s = plc::SetListenAddress(config.plc.listen, &mc); !s.ok())
-      return Fail("plc.listen: " + s.message());
+    auto server_config = PlcServerConfig(config);
+    if (!server_config.ok()) return Fail(server_config.status().message());
+    const plc::ModbusServerConfig& mc = server_config.value();
     plc_backend = std::make_unique<EnginePlcBackend>(&engine, mc.handshake.frame);
     auto started = plc::ModbusServer::Start(mc, plc_backend.get());
     if (!started.ok()) {
@@ -176,7 +176,7 @@ int main(int argc, char** argv) {
   }
   std::unique_ptr<plc::ModbusPushClient> push;
   if (!config.plc.push.empty()) {
-    auto pc = PushClientConfig(config.plc);
+    auto pc = PushClientConfig(config);
     if (!pc.ok()) return Fail(pc.status().message());
     if (!plc_backend)
       plc_backend = std::make_unique<EnginePlcBackend>(&engine, pc.value().handshake.frame);

@@ -5,6 +5,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "plc/codec.hpp"
 #include "tests/support/daemon.hpp"
 #include "tests/support/modbus_test_client.hpp"
@@ -145,18 +147,34 @@ TEST_F(PlcBridge, HandshakePagesAndPosesEqualTheGrpcResult) {
   EXPECT_THAT(coarse.source(), ::testing::HasSubstr("(again)"));
 }
 
-TEST(PlcBridgeCalibration, RobotBaseFrameWithoutCalibrationSaysNotCalibrated) {
-  const auto dir = std::filesystem::temp_directory_path() / "stevedored_plc_nocal";
-  Daemon d({"--config", WriteConfig(dir, "cell.yaml", "plc:\n  frame: robot_base\n"),
-            "--modbus-listen", "127.0.0.1:0"});
+// The default configuration has no calibration: its PLC poses follow that (sensor frame), so
+// a PLC cycle on the defaults finds boxes instead of "not calibrated, 0 objects".
+TEST(PlcBridgeCalibration, TheDefaultConfigurationServesSensorPoses) {
+  Daemon d({"--modbus-listen", "127.0.0.1:0"});
   ASSERT_TRUE(d.running()) << d.Log();
   PlcClient plc_client(static_cast<uint16_t>(d.modbus_port()));
   ASSERT_TRUE(plc_client.connected());
   ASSERT_TRUE(plc_client.Command(Command::kCaptureDetect, 1, 0));
   auto v = plc_client.PollUntil([](const auto& b) { return At(b, reg::kDoneSeq) == 1; });
-  EXPECT_EQ(At(v, reg::kState), uint16_t(plc::State::kDoneNotOk));
-  EXPECT_EQ(At(v, reg::kResultCode), uint16_t(plc::ResultCode::kNotCalibrated));
+  EXPECT_EQ(At(v, reg::kResultCode), uint16_t(plc::ResultCode::kOk));
+  EXPECT_EQ(At(v, reg::kState), uint16_t(plc::State::kDoneOk));
+  EXPECT_GT(At(v, reg::kObjectCount), 0);
+  EXPECT_EQ(At(v, reg::kFrame), uint16_t(plc::Frame::kSensor));
   EXPECT_EQ(d.Stop(), 0);
+}
+
+// Asking for robot-base poses without a calibration cannot work: refused at start, one line
+// naming both fields, instead of a bridge whose every cycle fails.
+TEST(PlcBridgeCalibration, RobotBaseFrameWithoutCalibrationIsRefusedAtStart) {
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_plc_nocal";
+  Daemon d({"--config", WriteConfig(dir, "cell.yaml", "plc:\n  frame: robot_base\n"),
+            "--modbus-listen", "127.0.0.1:0"});
+  ASSERT_FALSE(d.running()) << d.Log();  // (a running daemon is stopped, not waited for)
+  EXPECT_EQ(d.Wait(), 2);
+  const std::string log = d.Log();
+  EXPECT_THAT(log, ::testing::HasSubstr("plc.frame"));
+  EXPECT_THAT(log, ::testing::HasSubstr("detect.calibration.enabled"));
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 1) << log;
 }
 
 // Push mode: stevedored is the Modbus client and writes into a PLC that cannot poll (the
