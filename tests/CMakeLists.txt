@@ -71,6 +71,8 @@ stevedore_add_test(service_tls_test SOURCES service/tls_test.cpp LIBS stevedore_
 add_dependencies(service_tls_test stevedored)
 stevedore_add_test(service_config_test SOURCES service/config_test.cpp LIBS stevedore_service)
 stevedore_add_test(service_parameters_doc_test SOURCES service/parameters_doc_test.cpp LIBS stevedore_service)
+stevedore_add_test(service_systemd_unit_test SOURCES service/systemd_unit_test.cpp LIBS stevedore_service)
+add_dependencies(service_systemd_unit_test stevedored)
 stevedore_add_test(service_lms4000_source_test SOURCES service/lms4000_source_test.cpp LIBS stevedore_proto stevedore_sensors_emulator stevedore_sim)
 add_dependencies(service_lms4000_source_test stevedored)
 stevedore_add_test(service_idle_clients_test SOURCES service/idle_clients_test.cpp LIBS stevedore_wire stevedore_sim)
