@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "convert.hpp"
+#include "grpc/health/v1/health.pb.h"
 #include "segmentation_convert.hpp"
 #include "service/log.hpp"
 #include "stevedore/v1/service.grpc.pb.h"
@@ -793,6 +794,12 @@ Expected<std::unique_ptr<GrpcServer>> GrpcServer::Start(Engine* engine) {
   std::unique_ptr<GrpcServer> server(new GrpcServer);
   server->service_ = std::make_unique<StevedoreServiceImpl>(engine);
   grpc::EnableDefaultHealthCheckService(true);
+  // Reflection describes services from the generated descriptor pool, and gRPC's built-in
+  // health service brings no descriptor of its own (it encodes with upb): without one linked
+  // in, reflection listed grpc.health.v1.Health but answered "Symbol not found" for it. Naming
+  // a message of the vendored health.proto keeps its object file, and so its descriptor, in
+  // the binary (a static library's unreferenced objects are dropped).
+  (void)grpc::health::v1::HealthCheckRequest::descriptor();
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(sc.listen, creds, &server->port_);

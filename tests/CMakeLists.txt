@@ -110,3 +110,22 @@ stevedore_add_test(replay_test SOURCES replay/replay_test.cpp LIBS stevedore_rep
 stevedore_add_test(apps_replay_plc_test SOURCES apps/replay_plc_test.cpp LIBS stevedore_plc stevedore_record nlohmann_json::nlohmann_json)
 add_dependencies(apps_replay_plc_test stevedore)
 include(${PROJECT_SOURCE_DIR}/fuzz/replay.cmake)
+
+# A typed reflection client (tests/proto/reflection_client.proto) for the reflection test.
+set(reflection_gen ${CMAKE_CURRENT_BINARY_DIR}/proto)
+file(MAKE_DIRECTORY ${reflection_gen})
+add_custom_command(
+  OUTPUT ${reflection_gen}/reflection_client.pb.cc ${reflection_gen}/reflection_client.pb.h
+         ${reflection_gen}/reflection_client.grpc.pb.cc ${reflection_gen}/reflection_client.grpc.pb.h
+  COMMAND protobuf::protoc --proto_path=${CMAKE_CURRENT_SOURCE_DIR}/proto --cpp_out=${reflection_gen}
+          --grpc_out=${reflection_gen} --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+          reflection_client.proto
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/proto/reflection_client.proto
+  COMMENT "protoc (C++) tests/proto/reflection_client.proto" VERBATIM)
+add_library(stevedore_test_reflection_client STATIC ${reflection_gen}/reflection_client.pb.cc
+  ${reflection_gen}/reflection_client.grpc.pb.cc)
+target_include_directories(stevedore_test_reflection_client SYSTEM PUBLIC ${reflection_gen})
+target_link_libraries(stevedore_test_reflection_client PUBLIC protobuf::libprotobuf gRPC::grpc++)
+stevedore_add_test(service_reflection_test SOURCES service/reflection_test.cpp
+  LIBS stevedore_proto stevedore_test_reflection_client)
+add_dependencies(service_reflection_test stevedored)
