@@ -143,6 +143,16 @@ std::string ParametersMarkdown();
 /// unknown field". Does not Validate().
 Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig& config);
 
+/// ApplyYaml that goes on past an error: every valid key is applied to `config`, and every
+/// error comes back with its field ("plc.frame"; "yaml" for a syntax error, after which nothing
+/// is read) and a message with origin:line ("cell.yaml:4: plc.frame = 'x' is not one of ...").
+/// `key_lines`, when given, receives the 1-based line of every key read ("server.workers"), so
+/// that the checks' errors can point into the text too.
+std::vector<FieldError> ApplyYamlAll(const std::string& yaml,
+                                     const std::string& origin,
+                                     CellConfig& config,
+                                     std::map<std::string, int>* key_lines = nullptr);
+
 /// Reads a file onto the defaults and validates.
 Expected<CellConfig> LoadConfigFile(const std::string& path);
 

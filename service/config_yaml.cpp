@@ -15,27 +15,32 @@ namespace stevedore::service {
 namespace {
 
 // Walks a YAML mapping, calling `leaf(path, node)` for every scalar (and for sequences,
-// which are errors except where a caller accepts them).
-Status Walk(const YAML::Node& node,
-            const std::string& path,
-            const std::string& origin,
-            const std::function<Status(const std::string&, const YAML::Node&)>& leaf) {
+// which are errors except where a caller accepts them). Every error is collected with its
+// field (the path; "yaml" at the top level), so that one pass reports them all.
+void Walk(const YAML::Node& node,
+          const std::string& path,
+          const std::string& origin,
+          const std::function<Status(const std::string&, const YAML::Node&)>& leaf,
+          std::vector<std::pair<FieldError, StatusCode>>& errors) {
   if (node.IsMap()) {
     for (const auto& kv : node) {
       // A key that is a list or a mapping ("? [a, b]: 1") has no text: as<std::string>() would
       // throw.
       if (!kv.first.IsScalar()) {
         const int line = kv.first.Mark().line;
-        return InvalidArgument(origin + (line >= 0 ? ":" + std::to_string(line + 1) : "") + ": " +
-                               (path.empty() ? "" : path + ": ") + "a key must be a single value");
+        errors.push_back({{path.empty() ? "yaml" : path,
+                           origin + (line >= 0 ? ":" + std::to_string(line + 1) : "") + ": " +
+                               (path.empty() ? "" : path + ": ") + "a key must be a single value"},
+                          StatusCode::kInvalidArgument});
+        continue;
       }
       const std::string key = kv.first.as<std::string>();
-      const std::string child = path.empty() ? key : path + "." + key;
-      if (Status s = Walk(kv.second, child, origin, leaf); !s.ok()) return s;
+      Walk(kv.second, path.empty() ? key : path + "." + key, origin, leaf, errors);
     }
-    return {};
+    return;
   }
-  return leaf(path, node);
+  if (Status s = leaf(path, node); !s.ok())
+    errors.push_back({{path.empty() ? "yaml" : path, s.message()}, s.code()});
 }
 
 std::string Where(const std::string& origin, const YAML::Node& node) {
@@ -140,18 +145,33 @@ std::string OneLine(const std::string& message) {
 
 }  // namespace
 
-Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig& config) {
+namespace {
+
+// ApplyYamlAll with each error's status code (ApplyYaml returns the first one's).
+std::vector<std::pair<FieldError, StatusCode>> ApplyYamlCoded(
+    const std::string& yaml,
+    const std::string& origin,
+    CellConfig& config,
+    std::map<std::string, int>* key_lines) {
+  using Coded = std::vector<std::pair<FieldError, StatusCode>>;
   YAML::Node root;
   try {
     root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    return InvalidArgument(OneLine(origin + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg));
+    // The parser stops here: nothing after this line was read, and no field is known.
+    return Coded{{{"yaml", OneLine(origin + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg)},
+                  StatusCode::kInvalidArgument}};
   }
   if (root.IsNull()) return {};
-  if (!root.IsMap()) return InvalidArgument(origin + ": the top level must be a mapping");
-  CellConfig next = config;
-  Status result =
-      Walk(root, "", origin, [&](const std::string& path, const YAML::Node& node) -> Status {
+  if (!root.IsMap())
+    return Coded{
+        {{"yaml", origin + ": the top level must be a mapping"}, StatusCode::kInvalidArgument}};
+  CellConfig& next = config;
+  Coded errors;
+  Walk(
+      root, "", origin,
+      [&](const std::string& path, const YAML::Node& node) -> Status {
+        if (key_lines && node.Mark().line >= 0) (*key_lines)[path] = node.Mark().line + 1;
         const std::string where = Where(origin, node);
         if (path.rfind("parameter_sets.", 0) == 0) {
           // parameter_sets.NAME.stage.field: value
@@ -190,8 +210,28 @@ Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig&
         Status s = row->set(next, node.Scalar());
         if (!s.ok()) return Status(s.code(), where + s.message());
         return {};
-      });
-  if (!result.ok()) return Status(result.code(), OneLine(result.message()));
+      },
+      errors);
+  for (auto& e : errors) e.first.message = OneLine(e.first.message);
+  return errors;
+}
+
+}  // namespace
+
+std::vector<FieldError> ApplyYamlAll(const std::string& yaml,
+                                     const std::string& origin,
+                                     CellConfig& config,
+                                     std::map<std::string, int>* key_lines) {
+  std::vector<FieldError> out;
+  for (auto& [e, code] : ApplyYamlCoded(yaml, origin, config, key_lines))
+    out.push_back(std::move(e));
+  return out;
+}
+
+Status ApplyYaml(const std::string& yaml, const std::string& origin, CellConfig& config) {
+  CellConfig next = config;
+  const auto errors = ApplyYamlCoded(yaml, origin, next, nullptr);
+  if (!errors.empty()) return Status(errors.front().second, errors.front().first.message);
   config = std::move(next);
   return {};
 }

@@ -525,16 +525,23 @@ class StevedoreServiceImpl final
   }
 
   std::vector<FieldError> Change(const v1::ConfigChange& req, CellConfig& next) {
+    // Every error at once: the keys that parse are applied, so the checks of the whole
+    // configuration run too; a key that failed keeps its running value and is not reported
+    // twice.
     next = *engine_->config();
-    if (Status s = ApplyYaml(req.yaml(), "yaml", next); !s.ok()) {
-      return {{"yaml", s.message()}};
-    }
+    std::map<std::string, int> lines;
+    std::vector<FieldError> errors = ApplyYamlAll(req.yaml(), "yaml", next, &lines);
     for (const auto& v : req.set()) {
-      if (Status s = SetDetectParam(next.detect, v.name(), v.value()); !s.ok()) {
-        return {{"set." + v.name(), "set: " + s.message()}};
-      }
+      if (Status s = SetDetectParam(next.detect, v.name(), v.value()); !s.ok())
+        errors.push_back({"set." + v.name(), "set: " + s.message()});
     }
-    return CheckConfig(next);
+    for (FieldError e : CheckConfig(next)) {
+      // A field the change's YAML set points at its line, as the YAML's own errors do.
+      if (auto it = lines.find(e.field); it != lines.end())
+        e.message = "yaml:" + std::to_string(it->second) + ": " + e.message;
+      errors.push_back(std::move(e));
+    }
+    return errors;
   }
 
   // Counts the unary and upload calls running, for Drain().

@@ -19,8 +19,7 @@ namespace refl = grpc::reflection::v1alpha;
 
 // One request per element on one stream, their replies in order.
 std::vector<refl::ServerReflectionResponse> Ask(
-    const testing::Daemon& d,
-    const std::vector<refl::ServerReflectionRequest>& requests) {
+    const testing::Daemon& d, const std::vector<refl::ServerReflectionRequest>& requests) {
   auto stub = refl::ServerReflection::NewStub(d.Channel());
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
@@ -57,8 +56,8 @@ TEST(Reflection, EveryListedServiceIsDescribed) {
   ASSERT_EQ(listed.size(), 1u);
   std::vector<std::string> services;
   for (const auto& s : listed[0].list_services_response().service()) services.push_back(s.name());
-  for (const char* want :
-       {"stevedore.v1.Stevedore", "grpc.health.v1.Health", "grpc.reflection.v1alpha.ServerReflection"})
+  for (const char* want : {"stevedore.v1.Stevedore", "grpc.health.v1.Health",
+                           "grpc.reflection.v1alpha.ServerReflection"})
     EXPECT_NE(std::find(services.begin(), services.end(), want), services.end()) << want;
 
   std::vector<refl::ServerReflectionRequest> describe;

@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <future>
+#include <map>
 #include <thread>
 
 #include "convert.hpp"
@@ -25,6 +26,7 @@ namespace {
 using testing::Comparable;
 using testing::Daemon;
 using ::testing::HasSubstr;
+using ::testing::Not;
 using testing::WriteConfig;
 
 const Scan& SimScan(const std::string& scene, uint64_t seed, int profiles = 0) {
@@ -581,6 +583,37 @@ TEST_F(ServiceTest, ConfigGetValidateSet) {
     ASSERT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
     ASSERT_EQ(v.errors_size(), 1);
     EXPECT_THAT(v.errors(0).message(), HasSubstr("yaml:2: server.workerz: unknown field"));
+  }
+  {  // Every error at once, each with its field and, from YAML, its line: enum, unknown and
+     // range errors of one change, and a `set` named as the caller wrote it.
+    grpc::ClientContext ctx;
+    v1::ConfigChange change;
+    change.set_yaml("plc:\n  frame: x\n  word_order: y\nserver:\n  workerz: 1\n  workers: 0\n");
+    auto* p = change.add_set();
+    p->set_name("refine.loss");
+    p->set_value("bogus");
+    v1::ValidateConfigResponse v;
+    ASSERT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
+    EXPECT_FALSE(v.valid());
+    std::map<std::string, std::string> by_field;
+    for (const auto& e : v.errors()) by_field[e.field()] = e.message();
+    EXPECT_THAT(by_field["plc.frame"], HasSubstr("yaml:2: plc.frame = 'x' is not one of"));
+    EXPECT_THAT(by_field["plc.word_order"], HasSubstr("yaml:3: plc.word_order = 'y'"));
+    EXPECT_THAT(by_field["server.workerz"], HasSubstr("yaml:5: server.workerz: unknown field"));
+    EXPECT_THAT(by_field["server.workers"], HasSubstr("yaml:6: server.workers = 0"));
+    EXPECT_THAT(by_field["set.refine.loss"], HasSubstr("refine.loss = 'bogus'"));
+    EXPECT_THAT(by_field["set.refine.loss"], Not(HasSubstr("plane_fit")));
+    EXPECT_EQ(v.errors_size(), 5) << v.DebugString();
+  }
+  {  // A YAML syntax error has no field: it is the text's, at its line.
+    grpc::ClientContext ctx;
+    v1::ConfigChange change;
+    change.set_yaml("server:\n  workers: [1\n");
+    v1::ValidateConfigResponse v;
+    ASSERT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
+    ASSERT_EQ(v.errors_size(), 1);
+    EXPECT_EQ(v.errors(0).field(), "yaml");
+    EXPECT_THAT(v.errors(0).message(), ::testing::StartsWith("yaml:"));
   }
   {  // A bad SetConfig changes nothing.
     grpc::ClientContext ctx;
