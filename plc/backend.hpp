@@ -29,6 +29,8 @@ struct PlcResult {
   std::vector<PlcObject> objects;  ///< in pick order
   double processing_ms = 0;        ///< capture + detection time [ms]
   int parameter_set = 0;           ///< parameter set the result was made with
+  int unpickable_count = 0;        ///< boxes found but not offered as picks
+  UnpickableReason unpickable_reason = UnpickableReason::kNone;  ///< most of those boxes' reason
 };
 
 class PlcBackend {

@@ -1,8 +1,11 @@
 #include "plc/codec.hpp"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
+
+#include "plc/register_map.hpp"
 
 namespace stevedore::plc {
 
@@ -92,6 +95,20 @@ PoseSlots GetPose(const uint16_t* regs, WordOrder order) {
   PoseSlots s{};
   for (int i = 0; i < 7; ++i) s[i] = GetI32(regs + 2 * i, order);
   return s;
+}
+
+}  // namespace stevedore::plc
+
+namespace stevedore::plc {
+
+std::array<uint16_t, 4> TestPatternRegisters(WordOrder order) {
+  static_assert(kTestPatternSize == 4);
+  uint32_t float_bits = 0;
+  std::memcpy(&float_bits, &kTestPatternFloat, sizeof float_bits);
+  std::array<uint16_t, 4> regs{};
+  PutU32(float_bits, order, &regs[0]);
+  PutU32(static_cast<uint32_t>(kTestPatternInt), order, &regs[2]);
+  return regs;
 }
 
 }  // namespace stevedore::plc

@@ -36,6 +36,8 @@ inline constexpr double kQuaternionScale = 1e6;
 /// Writes `v` into regs[0], regs[1] in the given order.
 void PutU32(uint32_t v, WordOrder order, uint16_t* regs);
 uint32_t GetU32(const uint16_t* regs, WordOrder order);
+/// The four test-pattern registers (register_map.hpp, reg::kTestFloat) in `order`.
+std::array<uint16_t, 4> TestPatternRegisters(WordOrder order);
 void PutI32(int32_t v, WordOrder order, uint16_t* regs);
 int32_t GetI32(const uint16_t* regs, WordOrder order);
 

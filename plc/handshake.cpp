@@ -106,7 +106,7 @@ void Handshake::OnWorkDone(const Work& work, PlcResult result, Clock::time_point
     if (result.code == ResultCode::kOk && result.objects.empty())
       result.code = ResultCode::kNoObjects;
     const ResultCode code = result.code;
-    if (code == ResultCode::kOk || code == ResultCode::kNoObjects)
+    if (IsResultCode(code))
       SetResult(std::move(result), now);
     else
       ClearResult();
@@ -119,7 +119,7 @@ void Handshake::Publish(PlcResult result, Clock::time_point now) {
   if (result.code == ResultCode::kOk && result.objects.empty())
     result.code = ResultCode::kNoObjects;
   result_code_ = result.code;
-  error_ = !(result.code == ResultCode::kOk || result.code == ResultCode::kNoObjects);
+  error_ = !IsResultCode(result.code);
   if (!error_)
     SetResult(std::move(result), now);
   else
@@ -162,7 +162,7 @@ void Handshake::Done(uint16_t seq, ResultCode code) {
   done_seq_ = seq;
   result_code_ = code;
   const bool ok = code == ResultCode::kOk;
-  error_ = !(ok || code == ResultCode::kNoObjects);
+  error_ = !IsResultCode(code);
   done_state_ = ok ? State::kDoneOk : State::kDoneNotOk;
 }
 
@@ -206,7 +206,8 @@ void Handshake::WritePage() {
     bool clamped = false;
     const PoseSlots pose = EncodePose(o.pose, config_.orientation, &clamped);
     uint16_t flags = o.flags;
-    if (o.size_m.isZero()) flags |= object_flag::kSizeUnknown;
+    // Any component: an unmeasured depth is 0 while width and height are known.
+    if ((o.size_m.array() == 0.0).any()) flags |= object_flag::kSizeUnknown;
     std::array<int32_t, 3> size{};
     for (int k = 0; k < 3; ++k) size[k] = ScaleToInt32(o.size_m[k], kMetresToMicrometres, &clamped);
     if (clamped) flags |= object_flag::kPoseClamped;
@@ -267,6 +268,10 @@ void Handshake::WriteHeader() {
   PutU32(static_cast<uint32_t>(std::clamp(std::isfinite(us) ? us : 0.0, 0.0, 4294967295.0)), wo,
          &at(reg::kProcessingTimeUs));
   PutU32(result_seq_ == 0 ? 0u : result_.id, wo, &at(reg::kResultId));
+  at(reg::kUnpickableCount) =
+      static_cast<uint16_t>(result_seq_ == 0 ? 0 : std::clamp(result_.unpickable_count, 0, 65535));
+  at(reg::kUnpickableReason) =
+      static_cast<uint16_t>(result_seq_ == 0 ? UnpickableReason::kNone : result_.unpickable_reason);
 }
 
 }  // namespace stevedore::plc

@@ -275,6 +275,9 @@ Expected<std::unique_ptr<ModbusServer>> ModbusServer::Start(const ModbusServerCo
   impl->mapping = modbus_mapping_new_start_address(0, 0, 0, 0, 0, kRegisterCount, 0, 0);
   if (impl->wake_fd < 0 || !impl->ctx || !impl->mapping)
     return Internal("modbus: cannot allocate the context, mapping or eventfd");
+  // Constant, in the configured word order: writes above the PLC block are refused.
+  const auto pattern = TestPatternRegisters(config.handshake.word_order);
+  std::copy(pattern.begin(), pattern.end(), impl->mapping->tab_registers + kTestPatternStart);
   if (impl->listen_fd >= FD_SETSIZE || impl->wake_fd >= FD_SETSIZE)
     return ResourceExhausted("modbus: descriptors above FD_SETSIZE (" + std::to_string(FD_SETSIZE) +
                              "), select() cannot watch them");

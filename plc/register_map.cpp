@@ -11,6 +11,7 @@ int RegisterCount(RegType type) {
       return 1;
     case RegType::kU32:
     case RegType::kI32:
+    case RegType::kF32:
       return 2;
     case RegType::kPose7:
       return 14;
@@ -30,6 +31,8 @@ const char* RegTypeName(RegType type) {
       return "u32";
     case RegType::kI32:
       return "i32";
+    case RegType::kF32:
+      return "f32";
     case RegType::kPose7:
       return "pose7";
     case RegType::kSize3:
@@ -58,6 +61,8 @@ const char* ResultCodeName(ResultCode code) {
       return "bad_parameter";
     case ResultCode::kNotCalibrated:
       return "not_calibrated";
+    case ResultCode::kNonePickable:
+      return "none_pickable";
     case ResultCode::kInternalError:
       return "internal_error";
   }
@@ -127,7 +132,8 @@ std::vector<RegisterEntry> BuildMap() {
        "command_seq of the last accepted command that finished"},
       {reg::kResultCode, "result_code", RegType::kU16, "", 1, ro,
        "outcome of the last command: 0 none, 1 ok, 2 no objects, 3 capture failed, 4 busy, "
-       "5 unknown command, 6 bad parameter, 7 not calibrated, 8 internal error"},
+       "5 unknown command, 6 bad parameter, 7 not calibrated, 8 internal error, 9 boxes found "
+       "but none pickable (see unpickable_reason)"},
       {reg::kResultSeq, "result_seq", RegType::kU16, "", 1, ro,
        "number of the result in the block, 1..65535 then 1 again; 0 = no result yet"},
       {reg::kObjectCount, "object_count", RegType::kU16, "", 1, ro, "objects in the result"},
@@ -149,6 +155,16 @@ std::vector<RegisterEntry> BuildMap() {
        "capture + detection time of the result"},
       {reg::kResultId, "result_id", RegType::kU32, "", 1, ro,
        "the service's id of the result (gRPC), 0 = none"},
+      {reg::kUnpickableCount, "unpickable_count", RegType::kU16, "", 1, ro,
+       "boxes of the result found but not offered as picks"},
+      {reg::kUnpickableReason, "unpickable_reason", RegType::kU16, "", 1, ro,
+       "why most of them were not: 0 none, 1 confidence below picks.min_confidence, 2 outside "
+       "the workspace, 3 the gripper does not fit the face, 4 blocked by a box resting on it, "
+       "5 other"},
+      {reg::kTestFloat, "test_float", RegType::kF32, "", 1, ro,
+       "constant 123.456 (0x42F6E979): ABCD reads 0x42F6 then 0xE979; checks the word order"},
+      {reg::kTestInt, "test_int", RegType::kI32, "", 1, ro,
+       "constant 16909060 (0x01020304): ABCD reads 0x0102 then 0x0304; checks the word order"},
   };
   for (int k = 0; k < kObjectSlots; ++k) {
     const std::string p = "obj" + std::to_string(k) + "_";
@@ -159,14 +175,13 @@ std::vector<RegisterEntry> BuildMap() {
                  which + ": class label (0 = carton)"});
     m.push_back({ObjectAddress(k, reg::kObjScore), p + "score", RegType::kU16, "1e-4", 1e4, ro,
                  which + ": confidence 0..10000"});
-    m.push_back(
-        {ObjectAddress(k, reg::kObjFlags), p + "flags", RegType::kU16, "", 1, ro,
-         which +
-             ": bit 0 pose clamped, bit 1 size unknown, bit 2 replayed (dry run: do not pick)"});
+    m.push_back({ObjectAddress(k, reg::kObjFlags), p + "flags", RegType::kU16, "", 1, ro,
+                 which + ": bit 0 pose clamped, bit 1 size unknown (a size component is 0, e.g. "
+                         "the depth), bit 2 replayed (dry run: do not pick)"});
     m.push_back({ObjectAddress(k, reg::kObjPose), p + "pose", RegType::kPose7, kPoseUnit, 1e6, ro,
                  which + ": T_frame_object; " + kPoseDescription});
     m.push_back({ObjectAddress(k, reg::kObjSize), p + "size", RegType::kSize3, "um", 1e6, ro,
-                 which + ": width, height, depth, 3 x i32, 0 = unknown"});
+                 which + ": width, height, depth, 3 x i32, 0 = unknown (flags bit 1)"});
   }
   std::sort(m.begin(), m.end(),
             [](const RegisterEntry& a, const RegisterEntry& b) { return a.address < b.address; });

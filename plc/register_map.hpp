@@ -9,8 +9,8 @@
 //   100..219 returns the status and a whole page of the same result (the server swaps the block
 //   under a lock between requests, never during one).
 // 32-bit values take two registers, high word first ("ABCD") unless the word order is CDAB.
-// No floats: positions int32 micrometres, angles int32 millidegrees, quaternion components
-// int32 x 1e6 (see plc/codec.hpp for the rounding rules).
+// No floats (but the test pattern): positions int32 micrometres, angles int32 millidegrees,
+// quaternion components int32 x 1e6 (see plc/codec.hpp for the rounding rules).
 
 #include <cstdint>
 #include <string>
@@ -23,7 +23,10 @@ namespace stevedore::plc {
 
 /// Version of this map, in register `interface_version`. Bump on any change of an address,
 /// type, scale or meaning; docs/plc-register-map.md carries the same number.
-inline constexpr uint16_t kInterfaceVersion = 1;
+/// 2: result code 9 none_pickable with unpickable_count/unpickable_reason (122, 123), the
+/// test pattern (220..223), size_unknown set whenever a size component is unknown. Version 1
+/// PLC programs keep working: no address of version 1 moved.
+inline constexpr uint16_t kInterfaceVersion = 2;
 
 inline constexpr int kPlcBlockStart = 0;
 inline constexpr int kPlcBlockSize = 32;
@@ -32,15 +35,18 @@ inline constexpr int kVisionHeaderSize = 24;
 inline constexpr int kObjectSlotSize = 24;
 inline constexpr int kObjectSlots = 4;  ///< slots per page (the most a 125-register read fits)
 inline constexpr int kVisionBlockSize = kVisionHeaderSize + kObjectSlots * kObjectSlotSize;
-inline constexpr int kRegisterCount = kVisionBlockStart + kVisionBlockSize;  ///< 220
+/// The test pattern after the vision block (outside the 120-register read of a page).
+inline constexpr int kTestPatternStart = kVisionBlockStart + kVisionBlockSize;  ///< 220
+inline constexpr int kTestPatternSize = 4;
+inline constexpr int kRegisterCount = kTestPatternStart + kTestPatternSize;  ///< 224
 static_assert(kVisionBlockSize <= 125, "status + page must fit one Modbus read");
 
-enum class RegType { kU16, kI16, kU32, kI32, kPose7, kSize3 };
+enum class RegType { kU16, kI16, kU32, kI32, kPose7, kSize3, kF32 };
 enum class Access { kReadWrite, kReadOnly };
 
-/// Number of registers a type takes: 1, 1, 2, 2, 14, 6.
+/// Number of registers a type takes: 1, 1, 2, 2, 14, 6, 2.
 int RegisterCount(RegType type);
-/// "u16", "i16", "u32", "i32", "pose7", "size3".
+/// "u16", "i16", "u32", "i32", "pose7", "size3", "f32".
 const char* RegTypeName(RegType type);
 /// "rw", "ro".
 const char* AccessName(Access access);
@@ -86,6 +92,8 @@ inline constexpr int kPageSize = 115;
 inline constexpr int kResultAgeMs = 116;       ///< u32
 inline constexpr int kProcessingTimeUs = 118;  ///< u32
 inline constexpr int kResultId = 120;          ///< u32
+inline constexpr int kUnpickableCount = 122;   ///< boxes found but not offered as picks
+inline constexpr int kUnpickableReason = 123;  ///< UnpickableReason of most of them
 inline constexpr int kFirstObject = 124;
 // Offsets inside an object slot.
 inline constexpr int kObjRank = 0;
@@ -94,7 +102,16 @@ inline constexpr int kObjScore = 2;
 inline constexpr int kObjFlags = 3;
 inline constexpr int kObjPose = 4;   ///< pose7, 14 registers
 inline constexpr int kObjSize = 18;  ///< size3, 6 registers
+// Constants for checking the word order when commissioning (read-only, never change).
+inline constexpr int kTestFloat = 220;  ///< f32 kTestPatternFloat
+inline constexpr int kTestInt = 222;    ///< i32 kTestPatternInt
 }  // namespace reg
+
+/// The test pattern: 123.456f is 0x42F6E979, kTestPatternInt 0x01020304; with ABCD, register
+/// 220 = 0x42F6, 221 = 0xE979, 222 = 0x0102, 223 = 0x0304; CDAB swaps each pair. Four
+/// distinct bytes per value, so a byte swap shows too.
+inline constexpr float kTestPatternFloat = 123.456f;
+inline constexpr int32_t kTestPatternInt = 0x01020304;
 
 /// Command codes (register command_code).
 enum class Command : uint16_t {
@@ -142,8 +159,25 @@ enum class ResultCode : uint16_t {
   kBadParameter = 6,
   kNotCalibrated = 7,
   kInternalError = 8,
+  kNonePickable = 9,  ///< boxes found, none offered: unpickable_count, unpickable_reason say why
+};
+
+/// Register `unpickable_reason`: why most of the boxes found were not offered as picks.
+enum class UnpickableReason : uint16_t {
+  kNone = 0,        ///< every box found is a pick (or none was found)
+  kConfidence = 1,  ///< below picks.min_confidence
+  kWorkspace = 2,   ///< outside the workspace
+  kGripperFit = 3,  ///< the suction area does not fit the face
+  kBlocked = 4,     ///< an unpickable box rests on it
+  kOther = 5,
 };
 const char* ResultCodeName(ResultCode code);
+/// A code that comes with a (possibly empty) result in the block: ok, no_objects and
+/// none_pickable; every other code leaves no result and sets the error bit.
+constexpr bool IsResultCode(ResultCode code) {
+  return code == ResultCode::kOk || code == ResultCode::kNoObjects ||
+         code == ResultCode::kNonePickable;
+}
 
 /// Register `frame`: the frame the object poses are expressed in.
 enum class Frame : uint16_t {
@@ -159,7 +193,8 @@ Expected<Frame> ParseFrame(std::string_view name);
 namespace object_flag {
 inline constexpr uint16_t kPoseClamped = 1u << 0;  ///< a pose value was out of int32 range or
                                                    ///< not finite and was clamped / zeroed
-inline constexpr uint16_t kSizeUnknown = 1u << 1;  ///< obj<N>_size is 0 (not measured)
+inline constexpr uint16_t kSizeUnknown = 1u << 1;  ///< a component of obj<N>_size is 0 (not
+                                                   ///< measured, usually the depth)
 inline constexpr uint16_t kReplay = 1u << 2;       ///< dry run: the object comes from a replayed
                                                    ///< recording, not from the cell (do not pick)
 }  // namespace object_flag

@@ -79,6 +79,7 @@ stevedore_add_test(service_idle_clients_test SOURCES service/idle_clients_test.c
 add_dependencies(service_idle_clients_test stevedored)
 stevedore_add_test(plc_codec_test SOURCES plc/codec_test.cpp LIBS stevedore_plc)
 stevedore_add_test(plc_handshake_test SOURCES plc/handshake_test.cpp LIBS stevedore_plc)
+stevedore_add_test(plc_detection_result_test SOURCES plc/detection_result_test.cpp LIBS stevedore_plc_detection)
 stevedore_add_test(plc_modbus_server_test SOURCES plc/modbus_server_test.cpp LIBS stevedore_plc)
 add_executable(plc_test_server plc/plc_test_server.cpp)
 target_link_libraries(plc_test_server PRIVATE stevedore_plc stevedore_test_support)

@@ -270,8 +270,7 @@ int RunPlcSim(int argc, char** argv) {
         "orientation %s\n",
         seq, code_name(rc).c_str(), result_seq, result_id, At(d, plc::reg::kObjectCount),
         processing_us / 1e3, plc::FrameName(frame), EulerConventionName(conv));
-  const bool ok = rc == static_cast<uint16_t>(plc::ResultCode::kOk) ||
-                  rc == static_cast<uint16_t>(plc::ResultCode::kNoObjects);
+  const bool ok = plc::IsResultCode(static_cast<plc::ResultCode>(rc));
   if (!ok) {
     if (json) std::printf("%s\n", out.dump(2).c_str());
     return kExitInternal;

@@ -50,7 +50,7 @@ TEST(ReplayPlcPush, ThePlcFetchesEveryReplayedResultFlaggedAsReplay) {
   // The vision block lands at 100.. in the PLC's registers.
   auto vision = [&](int address) { return plc_program.Get(address, 1)[0]; };
   ASSERT_TRUE(plc_program.WaitFor([&](StandInPlc&) {
-    return vision(reg::kInterfaceVersionReg) == 1;
+    return vision(reg::kInterfaceVersionReg) == plc::kInterfaceVersion;
   })) << "the replay never connected to the PLC";
   std::vector<int> counts;
   for (uint16_t seq = 1; seq <= 2; ++seq) {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstring>
 
 namespace stevedore::plc {
 namespace {
@@ -335,6 +336,60 @@ TEST_F(HandshakeTest, AdoptedBlockIsNotReplayed) {
   plc_.Command(Command::kCaptureDetect, 42);
   hs_.AdoptPlcBlock(plc_.regs.data());
   EXPECT_FALSE(Write().has_value());
+}
+
+}  // namespace
+}  // namespace stevedore::plc
+
+namespace stevedore::plc {
+namespace {
+
+TEST(HandshakeObjects, AnUnknownDepthSetsTheSizeUnknownBit) {
+  PlcResult r = ResultWith(2);
+  r.objects[0].size_m = Eigen::Vector3d(0.4, 0.3, 0.0);  // depth not measured
+  r.objects[1].size_m = Eigen::Vector3d(0.4, 0.3, 0.25);
+  Handshake hs(HandshakeConfig{}, {});
+  hs.Publish(r, {});
+  EXPECT_TRUE(hs.Register(ObjectAddress(0, reg::kObjFlags)) & object_flag::kSizeUnknown);
+  EXPECT_FALSE(hs.Register(ObjectAddress(1, reg::kObjFlags)) & object_flag::kSizeUnknown);
+}
+
+TEST(HandshakeResult, NonePickableShowsTheCountAndTheReason) {
+  PlcResult r;
+  r.code = ResultCode::kNonePickable;
+  r.unpickable_count = 3;
+  r.unpickable_reason = UnpickableReason::kGripperFit;
+  Handshake hs(HandshakeConfig{}, {});
+  hs.Publish(r, {});
+  EXPECT_EQ(hs.Register(reg::kResultCode), uint16_t(ResultCode::kNonePickable));
+  EXPECT_EQ(hs.Register(reg::kObjectCount), 0);
+  EXPECT_EQ(hs.Register(reg::kUnpickableCount), 3);
+  EXPECT_EQ(hs.Register(reg::kUnpickableReason), uint16_t(UnpickableReason::kGripperFit));
+  EXPECT_STREQ(ResultCodeName(ResultCode::kNonePickable), "none_pickable");
+}
+
+TEST(TestPattern, WordOrderPatternsDecodeToTheirConstants) {
+  for (WordOrder wo : {WordOrder::kAbcd, WordOrder::kCdab}) {
+    const auto regs = TestPatternRegisters(wo);
+    EXPECT_EQ(static_cast<int32_t>(GetU32(&regs[2], wo)), kTestPatternInt);
+    const uint32_t bits = GetU32(&regs[0], wo);
+    float f = 0;
+    std::memcpy(&f, &bits, sizeof f);
+    EXPECT_EQ(f, kTestPatternFloat);
+  }
+  // ABCD: the high word first, as the docs show a PLC programmer.
+  const auto abcd = TestPatternRegisters(WordOrder::kAbcd);
+  EXPECT_EQ(abcd[2], 0x0102);
+  EXPECT_EQ(abcd[3], 0x0304);
+  const auto cdab = TestPatternRegisters(WordOrder::kCdab);
+  EXPECT_EQ(cdab[2], 0x0304);
+  EXPECT_EQ(cdab[3], 0x0102);
+  for (int k = 0; k < 4; ++k) {
+    bool listed = false;
+    for (const RegisterEntry& e : RegisterMap())
+      listed |= e.address == reg::kTestFloat + k || (e.address + 1 == reg::kTestFloat + k);
+    EXPECT_TRUE(listed) << "register " << reg::kTestFloat + k << " is in the map";
+  }
 }
 
 }  // namespace

@@ -213,11 +213,17 @@ TEST(ModbusServerTest, WriteToReadOnlyBlockIsException02AndChangesNothing) {
   uint16_t out[2];
   EXPECT_EQ(modbus_write_and_read_registers(plc.ctx(), 100, 1, &one, 0, 2, out), -1);
   EXPECT_EQ(errno, EMBXILADD);
+  // The test pattern after the vision block is constant and read-only.
+  const auto pattern = TestPatternRegisters(WordOrder::kAbcd);
+  EXPECT_EQ(plc.Read(kTestPatternStart, kTestPatternSize),
+            std::vector<uint16_t>(pattern.begin(), pattern.end()));
+  EXPECT_EQ(modbus_write_registers(plc.ctx(), reg::kTestInt, 1, &one), -1);
+  EXPECT_EQ(errno, EMBXILADD);
   // Past the map: also 02; and the connection still serves.
-  EXPECT_TRUE(plc.Read(220, 1).empty());
+  EXPECT_TRUE(plc.Read(kRegisterCount, 1).empty());
   EXPECT_EQ(errno, EMBXILADD);
   EXPECT_EQ(At(plc.ReadVision(), reg::kInterfaceVersionReg), kInterfaceVersion);
-  EXPECT_EQ(server->stats().read_only_rejections, 4u);
+  EXPECT_EQ(server->stats().read_only_rejections, 5u);
 }
 
 TEST(ModbusServerTest, OversizeReadIsException03OnTheWire) {

@@ -73,6 +73,15 @@ class Plc:
         hi, lo = (r(a + 1), r(a)) if self.cdab else (r(a), r(a + 1))
         return i32(hi, lo)
 
+    def test_pattern(self):
+        """Registers 220..223 decoded as a PLC program would, in this client's word order."""
+        rr = self.client.read_holding_registers(220, 4, slave=1)
+        check(not rr.isError(), "read of the test pattern: %s" % rr)
+        regs = rr.registers
+        r = lambda a: regs[a - 220]
+        f = struct.unpack(">f", struct.pack(">I", self.u32(r, 220)))[0]
+        return f, self.i32at(r, 222), regs
+
     def poll(self, pred, what):
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline:
@@ -109,7 +118,10 @@ def handshake_and_pages(binary):
     try:
         plc = Plc(port)
         r = plc.block()
-        check(r(100) == 1, "interface_version 1")
+        check(r(100) == 2, "interface_version 2")
+        f, n, regs = plc.test_pattern()
+        check(abs(f - 123.456) < 1e-4 and n == 0x01020304, "test pattern %r %r" % (f, n))
+        check(regs == [0x42F6, 0xE979, 0x0102, 0x0304], "abcd test pattern on the wire: %s" % regs)
         plc.command(1, 1, 2)  # capture + detect, seq 1, parameter set 2
         r = plc.poll(lambda r: r(ACK_SEQ) == 1, "ack_seq 1")
         check(r(STATUS_BITS) & BIT_ACK and not r(STATUS_BITS) & BIT_NACK, "ack bit")
@@ -132,7 +144,7 @@ def handshake_and_pages(binary):
         check(wr.isError() and getattr(wr, "exception_code", None) == 2, "write to ro -> exception 02: %s" % wr)
         rr = plc.client.read_holding_registers(100, 126, slave=1)
         check(rr.isError() and getattr(rr, "exception_code", None) == 3, "read 126 -> exception 03: %s" % rr)
-        check(plc.block()(100) == 1, "still serving after the exceptions")
+        check(plc.block()(100) == 2, "still serving after the exceptions")
 
         plc.command(42, 3)  # unknown command
         r = plc.poll(lambda r: r(ACK_SEQ) == 3, "ack_seq 3")
@@ -159,6 +171,9 @@ def word_order_cdab(binary):
     proc, port = start_server(binary, "--word-order", "cdab")
     try:
         plc = Plc(port, cdab=True)
+        f, n, regs = plc.test_pattern()
+        check(abs(f - 123.456) < 1e-4 and n == 0x01020304, "cdab test pattern %r %r" % (f, n))
+        check(regs == [0xE979, 0x42F6, 0x0304, 0x0102], "cdab test pattern on the wire: %s" % regs)
         plc.command(1, 1)
         r = plc.poll(lambda r: r(DONE_SEQ) == 1, "done_seq 1 (cdab)")
         check(r(RESULT_ID) == 1 and r(RESULT_ID + 1) == 0, "cdab: low word first on the wire")
