@@ -565,35 +565,38 @@ TEST_F(ServiceTest, ConfigGetValidateSet) {
   EXPECT_THAT(cfg.yaml(), HasSubstr("queue_depth: 8"));
   EXPECT_THAT(cfg.parameter_sets(), ::testing::ElementsAre("coarse"));
   ASSERT_GT(cfg.detect_parameters_size(), 40);
-  {  // Validation names each bad field.
+  // ValidateConfig of `yaml` and one `set` (when `set_name` is given).
+  auto validate = [&](const std::string& yaml, const std::string& set_name = "",
+                      const std::string& set_value = "") {
     grpc::ClientContext ctx;
     v1::ConfigChange change;
-    change.set_yaml("detect:\n  watershed:\n    gaussian_px: 0\n");
+    change.set_yaml(yaml);
+    if (!set_name.empty()) {
+      auto* p = change.add_set();
+      p->set_name(set_name);
+      p->set_value(set_value);
+    }
     v1::ValidateConfigResponse v;
-    ASSERT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
+    EXPECT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
+    return v;
+  };
+  {  // Validation names each bad field.
+    const auto v = validate("detect:\n  watershed:\n    gaussian_px: 0\n");
     EXPECT_FALSE(v.valid());
     ASSERT_EQ(v.errors_size(), 1);
     EXPECT_EQ(v.errors(0).field(), "detect.watershed.gaussian_px");
+    EXPECT_THAT(v.errors(0).message(), HasSubstr("yaml:3: detect.watershed.gaussian_px = 0"));
   }
   {
-    grpc::ClientContext ctx;
-    v1::ConfigChange change;
-    change.set_yaml("server:\n  workerz: 2\n");
-    v1::ValidateConfigResponse v;
-    ASSERT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
+    const auto v = validate("server:\n  workerz: 2\n");
     ASSERT_EQ(v.errors_size(), 1);
     EXPECT_THAT(v.errors(0).message(), HasSubstr("yaml:2: server.workerz: unknown field"));
   }
   {  // Every error at once, each with its field and, from YAML, its line: enum, unknown and
      // range errors of one change, and a `set` named as the caller wrote it.
-    grpc::ClientContext ctx;
-    v1::ConfigChange change;
-    change.set_yaml("plc:\n  frame: x\n  word_order: y\nserver:\n  workerz: 1\n  workers: 0\n");
-    auto* p = change.add_set();
-    p->set_name("refine.loss");
-    p->set_value("bogus");
-    v1::ValidateConfigResponse v;
-    ASSERT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
+    const auto v =
+        validate("plc:\n  frame: x\n  word_order: y\nserver:\n  workerz: 1\n  workers: 0\n",
+                 "refine.loss", "bogus");
     EXPECT_FALSE(v.valid());
     std::map<std::string, std::string> by_field;
     for (const auto& e : v.errors()) by_field[e.field()] = e.message();
@@ -606,11 +609,7 @@ TEST_F(ServiceTest, ConfigGetValidateSet) {
     EXPECT_EQ(v.errors_size(), 5) << v.DebugString();
   }
   {  // A YAML syntax error has no field: it is the text's, at its line.
-    grpc::ClientContext ctx;
-    v1::ConfigChange change;
-    change.set_yaml("server:\n  workers: [1\n");
-    v1::ValidateConfigResponse v;
-    ASSERT_TRUE(stub->ValidateConfig(&ctx, change, &v).ok());
+    const auto v = validate("server:\n  workers: [1\n");
     ASSERT_EQ(v.errors_size(), 1);
     EXPECT_EQ(v.errors(0).field(), "yaml");
     EXPECT_THAT(v.errors(0).message(), ::testing::StartsWith("yaml:"));
