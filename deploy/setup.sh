@@ -15,7 +15,7 @@ packages=(
   libmodbus-dev libaravis-dev aravis-tools
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libgtest-dev libgmock-dev libbenchmark-dev
-  clang libclang-rt-14-dev clang-format openssl
+  clang libclang-rt-14-dev clang-format openssl systemd
   nlohmann-json3-dev libyaml-cpp-dev libpng-dev
   python3 python3-grpcio python3-protobuf python3-pymodbus python3-serial-asyncio
 )

@@ -66,8 +66,9 @@ TEST(SystemdUnit, StopTimeoutOutlastsTheLongestDrain) {
 }
 
 TEST(SystemdUnit, SystemdAnalyzeVerifiesItCleanly) {
-  if (std::system("command -v systemd-analyze >/dev/null 2>&1") != 0)
-    GTEST_SKIP() << "systemd-analyze not installed (Debian package systemd)";
+  // deploy/setup.sh installs it (Debian package systemd); a missing one fails, not skips.
+  ASSERT_EQ(std::system("command -v systemd-analyze >/dev/null 2>&1"), 0)
+      << "systemd-analyze not installed: run deploy/setup.sh (Debian package systemd)";
   // The installed binary path does not exist here: verify checks that ExecStart exists.
   std::string unit = ReadFile(kUnit);
   const std::string installed = "/usr/local/bin/stevedored";
