@@ -18,7 +18,6 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
-#include <random>
 #include <utility>
 #include <vector>
 
@@ -72,10 +71,7 @@ const stevedore::Scan& UnorganisedScan() {
 const stevedore::Scan& ShuffledScan() {
   static const stevedore::Scan scan = [] {
     const stevedore::Scan& grid = DefaultScan();
-    std::vector<size_t> keep = stevedore::sim::ValidIndices(grid);
-    std::mt19937_64 rng(1);
-    std::shuffle(keep.begin(), keep.end(), rng);
-    return stevedore::sim::Unorganise(grid, keep);
+    return stevedore::sim::Unorganise(grid, stevedore::sim::ShuffledValidIndices(grid, 1));
   }();
   return scan;
 }

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgproc.hpp>
+#include <random>
 #include <sstream>
 
 #include "vision/io/png.hpp"
@@ -18,6 +19,13 @@ std::vector<size_t> ValidIndices(const Scan& scan) {
   out.reserve(scan.size());
   for (size_t i = 0; i < scan.size(); ++i)
     if (scan.IsValid(i)) out.push_back(i);
+  return out;
+}
+
+std::vector<size_t> ShuffledValidIndices(const Scan& scan, uint64_t seed) {
+  std::vector<size_t> out = ValidIndices(scan);
+  std::mt19937_64 rng(seed);
+  std::shuffle(out.begin(), out.end(), rng);
   return out;
 }
 

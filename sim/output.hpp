@@ -21,6 +21,9 @@ std::string Summary(const SimResult& result);
 
 /// Indices of the valid cells in row-major order: the point order of the files written above.
 std::vector<size_t> ValidIndices(const Scan& scan);
+/// The same indices in an order drawn from `seed` (mt19937_64, std::shuffle): an upload that
+/// does not keep the sweep's order.
+std::vector<size_t> ShuffledValidIndices(const Scan& scan, uint64_t seed);
 
 /// The points `keep` of `scan` (indices into it, in that order) as an unorganised scan with
 /// their intensity and colour: what a file or a gRPC upload without the grid carries.

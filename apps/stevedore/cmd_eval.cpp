@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdio>
 #include <numeric>
-#include <random>
 #include <sstream>
 #include <vector>
 
@@ -153,12 +152,9 @@ Status SelectEffects(const std::string& list, std::vector<sim::ScenePreset>& pre
 /// The scan without its grid, as detection receives a PLY or an upload: "unorganised" (the
 /// valid points in grid order) or "shuffled" (the same in an order drawn from `seed`).
 Scan InputScan(const Scan& scan, const std::string& input, uint64_t seed) {
-  std::vector<size_t> keep = sim::ValidIndices(scan);
-  if (input == "shuffled") {
-    std::mt19937_64 rng(seed ^ 0x5eed5eedull);
-    std::shuffle(keep.begin(), keep.end(), rng);
-  }
-  return sim::Unorganise(scan, keep);
+  return sim::Unorganise(scan, input == "shuffled"
+                                   ? sim::ShuffledValidIndices(scan, seed ^ 0x5eed5eedull)
+                                   : sim::ValidIndices(scan));
 }
 
 double Quantile(std::vector<double> v, double q) {

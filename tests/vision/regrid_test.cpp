@@ -8,7 +8,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
 #include <vector>
 
 #include "sim/output.hpp"
@@ -34,10 +33,7 @@ Scan Simulated(const char* preset_name, int profiles, bool linear = false) {
 }
 
 Scan Shuffled(const Scan& grid, uint64_t seed) {
-  std::vector<size_t> keep = sim::ValidIndices(grid);
-  std::mt19937_64 rng(seed);
-  std::shuffle(keep.begin(), keep.end(), rng);
-  return sim::Unorganise(grid, keep);
+  return sim::Unorganise(grid, sim::ShuffledValidIndices(grid, seed));
 }
 
 /// The regridded cloud holds every valid cell of `grid` at its row and column (shifted by the
@@ -154,9 +150,7 @@ TEST(Regrid, BadParametersAreRefused) {
 // range walk is estimated on the grid), and every input point carries its box's label.
 TEST(Regrid, DetectionOnAShuffledSweepFindsTheOrganisedBoxes) {
   const Scan grid = Simulated("real_uniform", 700);
-  std::vector<size_t> keep = sim::ValidIndices(grid);
-  std::mt19937_64 rng(11);
-  std::shuffle(keep.begin(), keep.end(), rng);
+  const std::vector<size_t> keep = sim::ShuffledValidIndices(grid, 11);
   const Scan cloud = sim::Unorganise(grid, keep);
   const Detection a = DetectBoxes(grid);
   const Detection b = DetectBoxes(cloud);
