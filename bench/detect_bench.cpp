@@ -217,15 +217,15 @@ BENCHMARK(BM_NormalsOrganised)->Unit(benchmark::kMillisecond)->Iterations(3)->Us
 void BM_Projection(benchmark::State& state) {
   const stevedore::Scan& scan = DefaultScan();
   static const auto normals = stevedore::EstimateNormalsOrganised(scan);
-  static const auto frame = normals.ok()
-                                ? stevedore::FindPileFrame(scan, *normals)
-                                : stevedore::Expected<stevedore::PileFrame>(normals.status());
-  if (!frame.ok()) {
+  static const auto frame = normals.status.ok()
+                                ? stevedore::FindPileFrame(scan, normals)
+                                : stevedore::Failed<stevedore::PileFrame>(normals.status);
+  if (!frame.status.ok()) {
     state.SkipWithError("no pile frame");
     return;
   }
   for (auto _ : state) {
-    auto img = stevedore::ProjectZNormals(scan, *normals, *frame);
+    auto img = stevedore::ProjectZNormals(scan, normals, frame);
     benchmark::DoNotOptimize(img);
   }
 }
@@ -259,13 +259,13 @@ BENCHMARK(BM_NormalsPclOmp)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRe
 void BM_Segmentation(benchmark::State& state) {
   const stevedore::Scan& scan = DefaultScan();
   static const auto normals = stevedore::EstimateNormalsOrganised(scan);
-  static const auto frame = normals.ok()
-                                ? stevedore::FindPileFrame(scan, *normals)
-                                : stevedore::Expected<stevedore::PileFrame>(normals.status());
-  static const auto image = frame.ok()
-                                ? stevedore::ProjectZNormals(scan, *normals, *frame)
-                                : stevedore::Expected<stevedore::ZNormalImage>(frame.status());
-  if (!image.ok()) {
+  static const auto frame = normals.status.ok()
+                                ? stevedore::FindPileFrame(scan, normals)
+                                : stevedore::Failed<stevedore::PileFrame>(normals.status);
+  static const auto image = frame.status.ok()
+                                ? stevedore::ProjectZNormals(scan, normals, frame)
+                                : stevedore::Failed<stevedore::ZNormalImage>(frame.status);
+  if (!image.status.ok()) {
     state.SkipWithError("no image");
     return;
   }
@@ -275,14 +275,14 @@ void BM_Segmentation(benchmark::State& state) {
   double checksum = 0;
   for (auto _ : state) {
     auto t0 = std::chrono::steady_clock::now();
-    const stevedore::WatershedResult ws = stevedore::SegmentWatershed(*image, params.watershed);
+    const stevedore::WatershedResult ws = stevedore::SegmentWatershed(image, params.watershed);
     auto t1 = std::chrono::steady_clock::now();
-    stevedore::PostProcessResult post = stevedore::PostProcess(ws, *image, params.post);
+    stevedore::PostProcessResult post = stevedore::PostProcess(ws, image, params.post);
     auto t2 = std::chrono::steady_clock::now();
     const stevedore::GrooveSplitResult groove =
-        stevedore::SplitAlongGrooves(scan, *image, params.groove, params.post, post);
+        stevedore::SplitAlongGrooves(scan, image, params.groove, params.post, post);
     auto t3 = std::chrono::steady_clock::now();
-    const cv::Mat1i grown = stevedore::GrowBoxRegions(*image, post.labels, params.geometry);
+    const cv::Mat1i grown = stevedore::GrowBoxRegions(image, post.labels, params.geometry);
     auto t4 = std::chrono::steady_clock::now();
     benchmark::DoNotOptimize(grown.data);
     segments = post.segments.size();
@@ -321,7 +321,7 @@ void BM_Segmentation(benchmark::State& state) {
     std::nth_element(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(ms.size() / 2), ms.end());
     state.counters[part + "_ms"] = ms[ms.size() / 2];
   }
-  state.counters["pixels"] = static_cast<double>(image->znormal.total());
+  state.counters["pixels"] = static_cast<double>(image.znormal.total());
   state.counters["segments"] = static_cast<double>(segments);
   state.counters["checksum"] = checksum;
 }

@@ -93,4 +93,13 @@ class [[nodiscard]] Expected {
   std::variant<T, Status> v_;
 };
 
+/// A stage's Result (a struct with a `status` member) holding only the error `s`: how a stage
+/// that returns its Result by value reports bad input before it does any work.
+template <typename Result>
+Result Failed(Status s) {
+  Result r;
+  r.status = std::move(s);
+  return r;
+}
+
 }  // namespace stevedore

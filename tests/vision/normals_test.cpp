@@ -51,15 +51,15 @@ TEST(NormalParams, DefaultsValidateAndBadValuesNameTheField) {
   p = {};
   p.samples_per_axis = 4;
   EXPECT_NE(p.Validate().message().find("normals.samples_per_axis = 4"), std::string::npos);
-  EXPECT_FALSE(EstimateNormals(Scan::Organised(4, 4), p).ok());
+  EXPECT_FALSE(EstimateNormals(Scan::Organised(4, 4), p).status.ok());
 }
 
 TEST(Normals, OrganisedPlaneIsAccurateUnitAndFacesTheSensor) {
   const Eigen::Vector3f truth = Eigen::Vector3f(-1, 0.3, 0.2).normalized();  // towards origin
   const Scan scan = PlaneScan(truth, 60, 80, 0.0008f, 1);
   auto n = EstimateNormalsOrganised(scan);
-  ASSERT_TRUE(n.ok()) << n.status().ToString();
-  EXPECT_EQ(n->estimated, scan.size());
+  ASSERT_TRUE(n.status.ok()) << n.status.ToString();
+  EXPECT_EQ(n.estimated, scan.size());
   // Interior points have their whole 2 cm neighbourhood; at the border of the grid only a
   // quarter of it, so noise tilts them more.
   double worst_inside = 0, worst_border = 0, sum_inside = 0;
@@ -67,13 +67,13 @@ TEST(Normals, OrganisedPlaneIsAccurateUnitAndFacesTheSensor) {
   for (int r = 0; r < 60; ++r)
     for (int c = 0; c < 80; ++c) {
       const size_t i = static_cast<size_t>(r) * 80 + c;
-      ASSERT_NEAR(n->normal[i].norm(), 1.0f, 1e-4f);
+      ASSERT_NEAR(n.normal[i].norm(), 1.0f, 1e-4f);
       const bool inside = r >= 7 && r < 53 && c >= 7 && c < 73;
       (inside ? worst_inside : worst_border) =
-          std::max(inside ? worst_inside : worst_border, AngleDeg(n->normal[i], truth));
+          std::max(inside ? worst_inside : worst_border, AngleDeg(n.normal[i], truth));
       if (inside) {
-        EXPECT_LT(n->curvature[i], 0.01f);
-        sum_inside += AngleDeg(n->normal[i], truth);
+        EXPECT_LT(n.curvature[i], 0.01f);
+        sum_inside += AngleDeg(n.normal[i], truth);
         ++n_inside;
       }
     }
@@ -90,8 +90,8 @@ TEST(Normals, ThreadCountDoesNotChangeTheResult) {
   one.threads = 1;
   two.threads = 2;
   auto a = EstimateNormals(scan, one), b = EstimateNormals(scan, two);
-  ASSERT_TRUE(a.ok() && b.ok());
-  for (size_t i = 0; i < scan.size(); ++i) EXPECT_EQ(a->normal[i], b->normal[i]);
+  ASSERT_TRUE(a.status.ok() && b.status.ok());
+  for (size_t i = 0; i < scan.size(); ++i) EXPECT_EQ(a.normal[i], b.normal[i]);
 }
 
 TEST(Normals, UnorganisedAgreesWithOrganisedAndWithPcl) {
@@ -99,7 +99,7 @@ TEST(Normals, UnorganisedAgreesWithOrganisedAndWithPcl) {
   const Scan scan = PlaneScan(truth, 40, 40, 0.0008f, 3);
   auto organised = EstimateNormalsOrganised(scan);
   auto flat = EstimateNormalsUnorganised(Flatten(scan));
-  ASSERT_TRUE(organised.ok() && flat.ok());
+  ASSERT_TRUE(organised.status.ok() && flat.status.ok());
   // PCL's NormalEstimation with the same radius is the reference.
   pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
   ne.setInputCloud(scan.points);
@@ -113,10 +113,10 @@ TEST(Normals, UnorganisedAgreesWithOrganisedAndWithPcl) {
       const size_t i = static_cast<size_t>(r) * 40 + c;
       const Eigen::Vector3f ref = reference[i].getNormalVector3fMap();
       // Same neighbourhood, same plane fit: equal up to float rounding.
-      EXPECT_LT(AngleDeg(flat->normal[i], ref), 0.05);
+      EXPECT_LT(AngleDeg(flat.normal[i], ref), 0.05);
       // The organised stencil samples the neighbourhood (see above).
       if (r >= 7 && r < 33 && c >= 7 && c < 33) {
-        EXPECT_LT(AngleDeg(organised->normal[i], ref), 8.0);
+        EXPECT_LT(AngleDeg(organised.normal[i], ref), 8.0);
       }
     }
 }
@@ -146,35 +146,35 @@ TEST(Normals, RoundedEdgeFlatPartsStayAccurateAndTheEdgeBends) {
     }
   }
   auto n = EstimateNormals(scan);
-  ASSERT_TRUE(n.ok());
+  ASSERT_TRUE(n.status.ok());
   const int row = rows / 2;
   for (int c = 0; c < cols; ++c) {
     const size_t i = static_cast<size_t>(row) * cols + c;
     const float s = s_of[static_cast<size_t>(c)];
     if (s < -0.03f) {
-      EXPECT_LT(AngleDeg(n->normal[i], {-1, 0, 0}), 1.0) << "front, s = " << s;
+      EXPECT_LT(AngleDeg(n.normal[i], {-1, 0, 0}), 1.0) << "front, s = " << s;
     }
     if (s > 0.045f) {
-      EXPECT_LT(AngleDeg(n->normal[i], {0, 1, 0}), 1.0) << "side, s = " << s;
+      EXPECT_LT(AngleDeg(n.normal[i], {0, 1, 0}), 1.0) << "side, s = " << s;
     }
   }
   const size_t apex = static_cast<size_t>(row) * cols + cols / 2 + 3;  // middle of the arc
-  EXPECT_GT(AngleDeg(n->normal[apex], {-1, 0, 0}), 20.0);
-  EXPECT_GT(AngleDeg(n->normal[apex], {0, 1, 0}), 20.0);
-  EXPECT_GT(n->curvature[apex], 0.01f) << "the rounded edge is not flat";
+  EXPECT_GT(AngleDeg(n.normal[apex], {-1, 0, 0}), 20.0);
+  EXPECT_GT(AngleDeg(n.normal[apex], {0, 1, 0}), 20.0);
+  EXPECT_GT(n.curvature[apex], 0.01f) << "the rounded edge is not flat";
 }
 
 TEST(Normals, EmptyAndAllNanGiveNoNormals) {
   auto empty = EstimateNormals(Scan::Unorganised(0));
-  ASSERT_TRUE(empty.ok());
-  EXPECT_EQ(empty->estimated, 0u);
+  ASSERT_TRUE(empty.status.ok());
+  EXPECT_EQ(empty.estimated, 0u);
   auto nan = EstimateNormals(Scan::Organised(10, 10));
-  ASSERT_TRUE(nan.ok());
-  EXPECT_EQ(nan->estimated, 0u);
-  for (const auto& v : nan->normal) EXPECT_TRUE(std::isnan(v.x()));
+  ASSERT_TRUE(nan.status.ok());
+  EXPECT_EQ(nan.estimated, 0u);
+  for (const auto& v : nan.normal) EXPECT_TRUE(std::isnan(v.x()));
   auto nan_flat = EstimateNormals(Scan::Unorganised(50));
-  ASSERT_TRUE(nan_flat.ok());
-  EXPECT_EQ(nan_flat->estimated, 0u);
+  ASSERT_TRUE(nan_flat.status.ok());
+  EXPECT_EQ(nan_flat.estimated, 0u);
 }
 
 TEST(Normals, NeighboursAcrossADepthJumpAreRejected) {
@@ -183,9 +183,9 @@ TEST(Normals, NeighboursAcrossADepthJumpAreRejected) {
   for (int r = 0; r < 30; ++r)
     for (int c = 30; c < 60; ++c) (*scan.points)[static_cast<size_t>(r) * 60 + c].x += 0.1f;
   auto n = EstimateNormals(scan);
-  ASSERT_TRUE(n.ok());
+  ASSERT_TRUE(n.status.ok());
   for (size_t i = 0; i < scan.size(); ++i)
-    EXPECT_LT(AngleDeg(n->normal[i], {-1, 0, 0}), 0.5) << "point " << i << " mixed the two sides";
+    EXPECT_LT(AngleDeg(n.normal[i], {-1, 0, 0}), 0.5) << "point " << i << " mixed the two sides";
 }
 
 }  // namespace
@@ -215,18 +215,18 @@ TEST(Normals, RadiusOrganisedEqualsTheRadiusSearch) {
     auto grid = EstimateRadiusNormalsOrganised(scan, p);
     auto search = EstimateNormalsUnorganised(scan, p);
     auto stencil = EstimateNormalsOrganised(scan, p);
-    ASSERT_TRUE(grid.ok() && search.ok() && stencil.ok());
-    EXPECT_TRUE(grid->organised_path);
-    EXPECT_EQ(grid->estimated, search->estimated);
+    ASSERT_TRUE(grid.status.ok() && search.status.ok() && stencil.status.ok());
+    EXPECT_TRUE(grid.organised_path);
+    EXPECT_EQ(grid.estimated, search.estimated);
     double worst = 0, worst_stencil = 0;
     for (size_t i = 0; i < scan.size(); ++i) {
-      ASSERT_EQ(std::isfinite(grid->normal[i].x()), std::isfinite(search->normal[i].x())) << i;
-      if (!std::isfinite(search->normal[i].x())) continue;
-      EXPECT_NEAR(grid->normal[i].norm(), 1.0f, 1e-5f);
-      worst = std::max(worst, AngleDeg(grid->normal[i], search->normal[i]));
-      EXPECT_NEAR(grid->curvature[i], search->curvature[i], 1e-4f) << i;
-      if (std::isfinite(stencil->normal[i].x()))
-        worst_stencil = std::max(worst_stencil, AngleDeg(stencil->normal[i], search->normal[i]));
+      ASSERT_EQ(std::isfinite(grid.normal[i].x()), std::isfinite(search.normal[i].x())) << i;
+      if (!std::isfinite(search.normal[i].x())) continue;
+      EXPECT_NEAR(grid.normal[i].norm(), 1.0f, 1e-5f);
+      worst = std::max(worst, AngleDeg(grid.normal[i], search.normal[i]));
+      EXPECT_NEAR(grid.curvature[i], search.curvature[i], 1e-4f) << i;
+      if (std::isfinite(stencil.normal[i].x()))
+        worst_stencil = std::max(worst_stencil, AngleDeg(stencil.normal[i], search.normal[i]));
     }
     EXPECT_LT(worst, 0.05);  // same neighbourhood, same fit: float rounding only
     // The scene does exercise the case: beside the 2 cm step the sampled stencil shrinks to a
@@ -238,16 +238,16 @@ TEST(Normals, RadiusOrganisedEqualsTheRadiusSearch) {
 }
 
 TEST(Normals, RadiusOrganisedNeedsAnOrganisedScanAndValidParams) {
-  EXPECT_EQ(EstimateRadiusNormalsOrganised(Scan::Unorganised(10)).status().code(),
+  EXPECT_EQ(EstimateRadiusNormalsOrganised(Scan::Unorganised(10)).status.code(),
             StatusCode::kFailedPrecondition);
   NormalParams p;
   p.radius_m = 0;
-  EXPECT_EQ(EstimateRadiusNormalsOrganised(Scan::Organised(4, 4), p).status().code(),
+  EXPECT_EQ(EstimateRadiusNormalsOrganised(Scan::Organised(4, 4), p).status.code(),
             StatusCode::kOutOfRange);
   auto nan = EstimateRadiusNormalsOrganised(Scan::Organised(4, 4));
-  ASSERT_TRUE(nan.ok());
-  EXPECT_EQ(nan->estimated, 0u);
-  for (const auto& n : nan->normal) EXPECT_TRUE(std::isnan(n.x()));
+  ASSERT_TRUE(nan.status.ok());
+  EXPECT_EQ(nan.estimated, 0u);
+  for (const auto& n : nan.normal) EXPECT_TRUE(std::isnan(n.x()));
 }
 
 }  // namespace
@@ -263,17 +263,16 @@ bool SameBits(float a, float b) { return std::memcmp(&a, &b, sizeof(float)) == 0
 void ExpectSameAsPointwise(const Scan& scan, const NormalParams& params) {
   auto fast = EstimateNormalsOrganised(scan, params);
   auto reference = EstimateNormalsOrganisedPointwise(scan, params);
-  ASSERT_TRUE(fast.ok() && reference.ok());
-  EXPECT_EQ(fast->estimated, reference->estimated);
+  ASSERT_TRUE(fast.status.ok() && reference.status.ok());
+  EXPECT_EQ(fast.estimated, reference.estimated);
   size_t differ = 0;
   for (size_t i = 0; i < scan.size(); ++i) {
-    bool same = SameBits(fast->curvature[i], reference->curvature[i]);
-    for (int k = 0; k < 3; ++k)
-      same = same && SameBits(fast->normal[i][k], reference->normal[i][k]);
+    bool same = SameBits(fast.curvature[i], reference.curvature[i]);
+    for (int k = 0; k < 3; ++k) same = same && SameBits(fast.normal[i][k], reference.normal[i][k]);
     if (!same && ++differ <= 5)
-      ADD_FAILURE() << "point " << i << ": " << fast->normal[i].transpose() << " "
-                    << fast->curvature[i] << " vs " << reference->normal[i].transpose() << " "
-                    << reference->curvature[i];
+      ADD_FAILURE() << "point " << i << ": " << fast.normal[i].transpose() << " "
+                    << fast.curvature[i] << " vs " << reference.normal[i].transpose() << " "
+                    << reference.curvature[i];
   }
   EXPECT_EQ(differ, 0u);
 }
@@ -318,9 +317,9 @@ TEST(Normals, OrganisedEqualsThePointwiseReferenceBitForBit) {
   for (size_t v = 0; v < variants.size(); ++v) {
     SCOPED_TRACE(v);
     auto reference = EstimateNormalsOrganisedPointwise(scan, variants[v]);
-    ASSERT_TRUE(reference.ok());
-    EXPECT_GT(reference->estimated, scan.size() / 10);
-    EXPECT_LT(reference->estimated, scan.CountValid());  // some points have too few neighbours
+    ASSERT_TRUE(reference.status.ok());
+    EXPECT_GT(reference.estimated, scan.size() / 10);
+    EXPECT_LT(reference.estimated, scan.CountValid());  // some points have too few neighbours
     ExpectSameAsPointwise(scan, variants[v]);
   }
   // A single valid row: every neighbourhood is a line, where the Newton iteration on the
@@ -332,8 +331,8 @@ TEST(Normals, OrganisedEqualsThePointwiseReferenceBitForBit) {
     line.status[i] = ReturnStatus::kValid;
   }
   auto reference = EstimateNormalsOrganisedPointwise(line);
-  ASSERT_TRUE(reference.ok());
-  EXPECT_GT(reference->estimated, 0u);
+  ASSERT_TRUE(reference.status.ok());
+  EXPECT_GT(reference.estimated, 0u);
   ExpectSameAsPointwise(line, {});
 }
 

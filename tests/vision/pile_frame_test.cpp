@@ -76,31 +76,31 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 TEST(PileFrame, FindsAFaceTurnedAndTiltedAndTheContainersUpDirection) {
   const Container c = MakeContainer(8 * kDeg, 3 * kDeg, 4 * kDeg);
   auto frame = FindPileFrame(c.scan, c.normals);
-  ASSERT_TRUE(frame.ok()) << frame.status().ToString();
-  const Eigen::Matrix3d R = frame->T_sensor_pile.linear();
+  ASSERT_TRUE(frame.status.ok()) << frame.status.ToString();
+  const Eigen::Matrix3d R = frame.T_sensor_pile.linear();
   EXPECT_LT(AngleDeg(R.col(2), c.face_normal), 0.1);
-  EXPECT_LT(AngleDeg(frame->face.normal, c.face_normal), 0.1);
-  EXPECT_TRUE(frame->axes_from_container) << frame->axis_votes << " votes";
+  EXPECT_LT(AngleDeg(frame.face.normal, c.face_normal), 0.1);
+  EXPECT_TRUE(frame.axes_from_container) << frame.axis_votes << " votes";
   // y = the container's up (the floor's normal), within the face: the sensor's 4 deg roll
   // must not leak into it. x completes a right-handed frame, to the right as seen.
   const Eigen::Vector3d up_in_face = c.up - c.up.dot(c.face_normal) * c.face_normal;
   EXPECT_LT(AngleDeg(R.col(1), up_in_face), 0.5);
   EXPECT_NEAR(R.col(0).cross(R.col(1)).dot(R.col(2)), 1.0, 1e-9);
   // The origin lies on the face plane, among the face points.
-  EXPECT_LT(std::abs(frame->face.Distance(frame->T_sensor_pile.translation())), 1e-9);
-  EXPECT_LT(std::abs(c.face_normal.dot(frame->T_sensor_pile.translation() -
+  EXPECT_LT(std::abs(frame.face.Distance(frame.T_sensor_pile.translation())), 1e-9);
+  EXPECT_LT(std::abs(c.face_normal.dot(frame.T_sensor_pile.translation() -
                                        Eigen::AngleAxisd(4 * kDeg, Eigen::Vector3d::UnitX()) *
                                            Eigen::Vector3d(2, 0, 0))),
             0.002);
-  EXPECT_GE(frame->inliers, c.face_points / 2);  // the candidates are a subsample
+  EXPECT_GE(frame.inliers, c.face_points / 2);  // the candidates are a subsample
 }
 
 TEST(PileFrame, SameScanSameSeedGivesTheSameFrameBitForBit) {
   const Container c = MakeContainer(-5 * kDeg, 0.0, 0.0);
   auto a = FindPileFrame(c.scan, c.normals), b = FindPileFrame(c.scan, c.normals);
-  ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_EQ(a->T_sensor_pile.matrix(), b->T_sensor_pile.matrix());
-  EXPECT_EQ(a->inliers, b->inliers);
+  ASSERT_TRUE(a.status.ok() && b.status.ok());
+  EXPECT_EQ(a.T_sensor_pile.matrix(), b.T_sensor_pile.matrix());
+  EXPECT_EQ(a.inliers, b.inliers);
 }
 
 TEST(PileFrame, TheFaceWithTheMostPointsWinsOverALayerBehindIt) {
@@ -111,9 +111,9 @@ TEST(PileFrame, TheFaceWithTheMostPointsWinsOverALayerBehindIt) {
     PileFrameParams p;
     p.ransac_iterations = trials;
     auto frame = FindPileFrame(c.scan, c.normals, p);
-    ASSERT_TRUE(frame.ok()) << frame.status().ToString();
-    EXPECT_LT(AngleDeg(frame->face.normal, c.face_normal), 0.1) << trials << " trials";
-    EXPECT_NEAR(frame->T_sensor_pile.translation().x(), 2.0, 0.002) << trials << " trials";
+    ASSERT_TRUE(frame.status.ok()) << frame.status.ToString();
+    EXPECT_LT(AngleDeg(frame.face.normal, c.face_normal), 0.1) << trials << " trials";
+    EXPECT_NEAR(frame.T_sensor_pile.translation().x(), 2.0, 0.002) << trials << " trials";
   }
 }
 
@@ -123,29 +123,29 @@ TEST(PileFrame, ThreePointsGiveTheirPlane) {
   p.method = PileFrameParams::Method::kThreePoints;
   p.three_points = {Eigen::Vector3d(2, 1, 0), Eigen::Vector3d(2, -1, 0), Eigen::Vector3d(2, 0, 1)};
   auto frame = FindPileFrame(c.scan, c.normals, p);
-  ASSERT_TRUE(frame.ok()) << frame.status().ToString();
-  EXPECT_LT(AngleDeg(frame->face.normal, Eigen::Vector3d(-1, 0, 0)), 1e-9);
+  ASSERT_TRUE(frame.status.ok()) << frame.status.ToString();
+  EXPECT_LT(AngleDeg(frame.face.normal, Eigen::Vector3d(-1, 0, 0)), 1e-9);
   p.three_points[2] = Eigen::Vector3d(2, 0, 0);  // on the line through the other two
   auto bad = FindPileFrame(c.scan, c.normals, p);
-  ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.status().message().find("collinear"), std::string::npos);
+  ASSERT_FALSE(bad.status.ok());
+  EXPECT_NE(bad.status.message().find("collinear"), std::string::npos);
 }
 
 TEST(PileFrame, NoFacingPointsIsAClearError) {
   Container c = MakeContainer(0.0, 0.0, 0.0);
   for (auto& n : c.normals.normal) n = Eigen::Vector3f(0, 0, 1);  // everything is floor
   auto frame = FindPileFrame(c.scan, c.normals);
-  ASSERT_FALSE(frame.ok());
-  EXPECT_NE(frame.status().message().find("no pile face"), std::string::npos)
-      << frame.status().ToString();
+  ASSERT_FALSE(frame.status.ok());
+  EXPECT_NE(frame.status.message().find("no pile face"), std::string::npos)
+      << frame.status.ToString();
 }
 
 TEST(PileFrame, NormalsOfAnotherScanAreRefused) {
   Container c = MakeContainer(0.0, 0.0, 0.0);
   c.normals.normal.pop_back();
   auto frame = FindPileFrame(c.scan, c.normals);
-  ASSERT_FALSE(frame.ok());
-  EXPECT_NE(frame.status().message().find("do not belong"), std::string::npos);
+  ASSERT_FALSE(frame.status.ok());
+  EXPECT_NE(frame.status.message().find("do not belong"), std::string::npos);
 }
 
 }  // namespace

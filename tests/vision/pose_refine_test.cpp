@@ -337,10 +337,10 @@ FaceRefineResult FrontOf(const AxisBox& b) {
 
 DepthResult Depth(const Scan& scan, const AxisBox& box, const DepthParams& params = {}) {
   auto normals = EstimateNormals(scan);
-  EXPECT_TRUE(normals.ok()) << normals.status().ToString();
+  EXPECT_TRUE(normals.status.ok()) << normals.status.ToString();
   std::vector<uint32_t> all(scan.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<uint32_t>(i);
-  return MeasureDepth(scan, &*normals, all, FrontOf(box), params);
+  return MeasureDepth(scan, &normals, all, FrontOf(box), params);
 }
 
 // A 0.40 x 0.30 m face 2 m ahead, its top 0.6 m below the sensor (seen at 14-17 deg), 0.40 m

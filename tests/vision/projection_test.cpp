@@ -46,25 +46,25 @@ TEST(Projection, PixelsMapBackToTheirPointsWithinHalfAPixel) {
   Normals n;
   AddWall(scan, n, 2.0, -0.3, 0.3, -0.2, 0.2, 0.004);
   auto img = ProjectZNormals(scan, n, Frame());
-  ASSERT_TRUE(img.ok()) << img.status().ToString();
-  EXPECT_NEAR(img->spacing_m, 0.004, 0.0005);
-  EXPECT_NEAR(img->pixel_size_m, 0.003, 0.0004) << "0.75 x the measured spacing";
-  const Eigen::Isometry3d T_ps = img->T_sensor_pile.inverse();
-  const int cols = img->znormal.cols;
+  ASSERT_TRUE(img.status.ok()) << img.status.ToString();
+  EXPECT_NEAR(img.spacing_m, 0.004, 0.0005);
+  EXPECT_NEAR(img.pixel_size_m, 0.003, 0.0004) << "0.75 x the measured spacing";
+  const Eigen::Isometry3d T_ps = img.T_sensor_pile.inverse();
+  const int cols = img.znormal.cols;
   for (size_t i = 0; i < scan.size(); ++i) {
-    const int p = img->point_pixel[i];
+    const int p = img.point_pixel[i];
     ASSERT_GE(p, 0);
     const Eigen::Vector3d q = T_ps * (*scan.points)[i].getVector3fMap().cast<double>();
-    const Eigen::Vector2d centre = img->PixelCentre(p / cols, p % cols);
-    EXPECT_LE(std::abs(centre.x() - q.x()), 0.5 * img->pixel_size_m + 1e-9);
-    EXPECT_LE(std::abs(centre.y() - q.y()), 0.5 * img->pixel_size_m + 1e-9);
-    const Eigen::Vector2d back = img->ToPixel(q.head<2>());
+    const Eigen::Vector2d centre = img.PixelCentre(p / cols, p % cols);
+    EXPECT_LE(std::abs(centre.x() - q.x()), 0.5 * img.pixel_size_m + 1e-9);
+    EXPECT_LE(std::abs(centre.y() - q.y()), 0.5 * img.pixel_size_m + 1e-9);
+    const Eigen::Vector2d back = img.ToPixel(q.head<2>());
     EXPECT_NEAR(back.x(), p % cols, 0.5 + 1e-9);
     EXPECT_NEAR(back.y(), p / cols, 0.5 + 1e-9);
   }
   // The pixel -> points index lists every projected point exactly once.
-  EXPECT_EQ(img->pixel_points.size(), scan.size());
-  EXPECT_EQ(img->pixel_offsets.back(), scan.size());
+  EXPECT_EQ(img.pixel_points.size(), scan.size());
+  EXPECT_EQ(img.pixel_offsets.back(), scan.size());
 }
 
 TEST(Projection, FootprintKeepsTheMaximumZNormal) {
@@ -81,19 +81,19 @@ TEST(Projection, FootprintKeepsTheMaximumZNormal) {
   p.edge_share = 1.0;  // no edge vote here
   p.edge_znormal = 0;
   auto img = ProjectZNormals(scan, n, Frame(), p);
-  ASSERT_TRUE(img.ok());
-  const int px = img->point_pixel.back();
-  const int cols = img->znormal.cols;
-  EXPECT_FLOAT_EQ(img->znormal(px / cols, px % cols), 1.0f);
+  ASSERT_TRUE(img.status.ok());
+  const int px = img.point_pixel.back();
+  const int cols = img.znormal.cols;
+  EXPECT_FLOAT_EQ(img.znormal(px / cols, px % cols), 1.0f);
   // Points 1 cm (5 px) apart with 5 x 5 px footprints cover (nearly: float rounding may put
   // two neighbours 6 px apart) the whole image; 1 x 1 footprints cover a 25th of it.
-  const double painted = cv::countNonZero(img->znormal > 0.5f);
-  const double total = img->znormal.rows * img->znormal.cols;
+  const double painted = cv::countNonZero(img.znormal > 0.5f);
+  const double total = img.znormal.rows * img.znormal.cols;
   EXPECT_GT(painted / total, 0.8);
   p.footprint_px = 1;
   auto single = ProjectZNormals(scan, n, Frame(), p);
-  ASSERT_TRUE(single.ok());
-  EXPECT_LT(cv::countNonZero(single->znormal > 0.5f) / total, 0.06);
+  ASSERT_TRUE(single.status.ok());
+  EXPECT_LT(cv::countNonZero(single.znormal > 0.5f) / total, 0.06);
 }
 
 TEST(Projection, TheWallBehindAGapPaintsOnlyTheGapAndDepthEdgesBoundIt) {
@@ -104,11 +104,11 @@ TEST(Projection, TheWallBehindAGapPaintsOnlyTheGapAndDepthEdgesBoundIt) {
   const size_t front = scan.size();
   AddWall(scan, n, 2.4, -0.3, 0.3, -0.2, 0.2, 0.004);  // the wall behind, everywhere
   auto img = ProjectZNormals(scan, n, Frame());
-  ASSERT_TRUE(img.ok());
+  ASSERT_TRUE(img.status.ok());
   size_t back_front = 0, back_hidden = 0;
   for (size_t i = front; i < scan.size(); ++i) {
     const float y = (*scan.points)[i].y;
-    if (img->point_front[i]) {
+    if (img.point_front[i]) {
       ++back_front;
       EXPECT_LT(std::abs(y), 0.025f) << "a hidden back point painted at y = " << y;
     } else {
@@ -117,13 +117,13 @@ TEST(Projection, TheWallBehindAGapPaintsOnlyTheGapAndDepthEdgesBoundIt) {
   }
   EXPECT_GT(back_front, 0u);
   EXPECT_GT(back_hidden, back_front * 5);
-  for (size_t i = 0; i < front; ++i) EXPECT_TRUE(img->point_front[i]);
+  for (size_t i = 0; i < front; ++i) EXPECT_TRUE(img.point_front[i]);
   // A depth edge runs down each side of the gap: the column at y = 0 (u = 0) stays 0 where
   // the boundary is, and the faces left and right are separated.
-  const int cols = img->znormal.cols;
-  const int row = img->znormal.rows / 2;
+  const int cols = img.znormal.cols;
+  const int row = img.znormal.rows / 2;
   int boundary_cols = 0;
-  for (int c = 0; c < cols; ++c) boundary_cols += img->boundary(row, c) ? 1 : 0;
+  for (int c = 0; c < cols; ++c) boundary_cols += img.boundary(row, c) ? 1 : 0;
   EXPECT_GE(boundary_cols, 4);
 }
 
@@ -135,20 +135,20 @@ TEST(Projection, EdgePointsWinTheVote) {
   for (size_t i = 0; i < scan.size(); ++i)
     if (std::abs((*scan.points)[i].y) < 0.006f) n.curvature[i] = 0.05f;
   auto img = ProjectZNormals(scan, n, Frame());
-  ASSERT_TRUE(img.ok());
-  const int row = img->znormal.rows / 2;
+  ASSERT_TRUE(img.status.ok());
+  const int row = img.znormal.rows / 2;
   int edge_cols = 0;
-  for (int c = 0; c < img->znormal.cols; ++c) edge_cols += img->znormal(row, c) == 0.0f ? 1 : 0;
+  for (int c = 0; c < img.znormal.cols; ++c) edge_cols += img.znormal(row, c) == 0.0f ? 1 : 0;
   EXPECT_GE(edge_cols, 3) << "the groove must survive the max-footprint dilation";
   // Without the vote (the thesis's max rule alone) the footprints paint it over.
   ProjectionParams thesis;
   thesis.edge_curvature = 1.0;
   thesis.edge_share = 1.0;
   auto flat = ProjectZNormals(scan, n, Frame(), thesis);
-  ASSERT_TRUE(flat.ok());
+  ASSERT_TRUE(flat.status.ok());
   int flat_edge_cols = 0;
-  for (int c = 0; c < flat->znormal.cols; ++c)
-    flat_edge_cols += flat->znormal(row, c) == 0.0f ? 1 : 0;
+  for (int c = 0; c < flat.znormal.cols; ++c)
+    flat_edge_cols += flat.znormal(row, c) == 0.0f ? 1 : 0;
   EXPECT_EQ(flat_edge_cols, 0);
 }
 
@@ -160,7 +160,7 @@ TEST(Projection, DensityEqualisationThinsDenseFacesIndependentOfPointOrder) {
   p.pixel_size_m = 0.002;
   p.equalise_spacing_m = 0.004;  // keep about a quarter of the points for painting
   auto a = ProjectZNormals(scan, n, Frame(), p);
-  ASSERT_TRUE(a.ok());
+  ASSERT_TRUE(a.status.ok());
   // The same points in reverse order give the same image.
   Scan reversed;
   Normals nr;
@@ -171,21 +171,21 @@ TEST(Projection, DensityEqualisationThinsDenseFacesIndependentOfPointOrder) {
   }
   reversed.points->width = static_cast<uint32_t>(reversed.size());
   auto b = ProjectZNormals(reversed, nr, Frame(), p);
-  ASSERT_TRUE(b.ok());
-  ASSERT_EQ(a->znormal.size(), b->znormal.size());
-  EXPECT_EQ(cv::countNonZero(a->znormal != b->znormal), 0);
+  ASSERT_TRUE(b.status.ok());
+  ASSERT_EQ(a.znormal.size(), b.znormal.size());
+  EXPECT_EQ(cv::countNonZero(a.znormal != b.znormal), 0);
   // Thinned, with 1 x 1 footprints, fewer pixels are painted than without equalisation.
   p.footprint_px = 1;
   auto thin = ProjectZNormals(scan, n, Frame(), p);
   p.equalise_spacing_m = 0;
   auto full = ProjectZNormals(scan, n, Frame(), p);
-  ASSERT_TRUE(thin.ok() && full.ok());
-  const double ratio = static_cast<double>(cv::countNonZero(thin->znormal > 0.5f)) /
-                       cv::countNonZero(full->znormal > 0.5f);
+  ASSERT_TRUE(thin.status.ok() && full.status.ok());
+  const double ratio = static_cast<double>(cv::countNonZero(thin.znormal > 0.5f)) /
+                       cv::countNonZero(full.znormal > 0.5f);
   EXPECT_GT(ratio, 0.15);
   EXPECT_LT(ratio, 0.40);
   // Every point still gets its pixel (labels go back to all of them).
-  for (size_t i = 0; i < scan.size(); ++i) EXPECT_GE(thin->point_pixel[i], 0);
+  for (size_t i = 0; i < scan.size(); ++i) EXPECT_GE(thin.point_pixel[i], 0);
 }
 
 TEST(Projection, NothingNearThePileIsAClearError) {
@@ -193,8 +193,8 @@ TEST(Projection, NothingNearThePileIsAClearError) {
   Normals n;
   AddWall(scan, n, 5.0, -0.2, 0.2, -0.2, 0.2, 0.01);  // 3 m behind the face
   auto img = ProjectZNormals(scan, n, Frame());
-  EXPECT_FALSE(img.ok());
-  EXPECT_EQ(img.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_FALSE(img.status.ok());
+  EXPECT_EQ(img.status.code(), StatusCode::kFailedPrecondition);
 }
 
 }  // namespace

@@ -87,10 +87,10 @@ TEST_F(AgainstPcl, RegionGrowingGivenTheSameNormals) {
   NormalParams np;
   np.radius_m = p.normal_radius_m;
   auto normals = EstimateNormals(*scan_, np);
-  ASSERT_TRUE(normals.ok());
+  ASSERT_TRUE(normals.status.ok());
   const PlaneSegmentation ours = SegmentRegionGrowing(*scan_, p);
   ASSERT_TRUE(ours.status.ok());
-  const Clouds c = WithNormals(*normals);
+  const Clouds c = WithNormals(normals);
   pcl::RegionGrowing<pcl::PointXYZ, pcl::Normal> rg;
   rg.setMinClusterSize(p.min_segment_size);
   rg.setMaxClusterSize(p.max_segment_size);
@@ -119,10 +119,10 @@ TEST_F(AgainstPcl, ConditionalEuclideanGivenTheSameNormals) {
   NormalParams np;
   np.radius_m = p.normal_radius_m;
   auto normals = EstimateNormals(*scan_, np);
-  ASSERT_TRUE(normals.ok());
+  ASSERT_TRUE(normals.status.ok());
   const PlaneSegmentation ours = SegmentConditionalEuclidean(*scan_, p);
   ASSERT_TRUE(ours.status.ok());
-  const Clouds c = WithNormals(*normals);
+  const Clouds c = WithNormals(normals);
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   pcl::concatenateFields(*c.xyz, *c.normals, *cloud);
   pcl::ConditionalEuclideanClustering<pcl::PointNormal> cec;
@@ -144,19 +144,18 @@ TEST_F(AgainstPcl, DifferenceOfNormalsGivenTheSameNormals) {
   large_p.radius_m = p.large_radius_m;
   auto small = EstimateNormalsUnorganised(*scan_, small_p);
   auto large = EstimateNormalsUnorganised(*scan_, large_p);
-  ASSERT_TRUE(small.ok() && large.ok());
+  ASSERT_TRUE(small.status.ok() && large.status.ok());
   const PlaneSegmentation ours = SegmentDifferenceOfNormals(*scan_, p);
   ASSERT_TRUE(ours.status.ok());
   // Points with both normals, in one cloud.
   Clouds c;
   auto n_large = std::make_shared<pcl::PointCloud<pcl::Normal>>();
   for (size_t i = 0; i < scan_->size(); ++i) {
-    if (!std::isfinite(small->normal[i].x()) || !std::isfinite(large->normal[i].x())) continue;
+    if (!std::isfinite(small.normal[i].x()) || !std::isfinite(large.normal[i].x())) continue;
     c.xyz->push_back((*scan_->points)[i]);
     c.normals->push_back(
-        pcl::Normal(small->normal[i].x(), small->normal[i].y(), small->normal[i].z()));
-    n_large->push_back(
-        pcl::Normal(large->normal[i].x(), large->normal[i].y(), large->normal[i].z()));
+        pcl::Normal(small.normal[i].x(), small.normal[i].y(), small.normal[i].z()));
+    n_large->push_back(pcl::Normal(large.normal[i].x(), large.normal[i].y(), large.normal[i].z()));
     c.to_scan.push_back(static_cast<uint32_t>(i));
   }
   const std::vector<pcl::PointIndices> clusters =

@@ -49,14 +49,6 @@ double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-/// Moves the value of a stage that returns Expected<T> into `out`; its status.
-template <typename T>
-Status Take(Expected<T> result, T& out) {
-  if (!result) return result.status();
-  out = std::move(result).value();
-  return {};
-}
-
 /// FAILED_PRECONDITION unless some valid point lies in front of the sensor (x > 0).
 Status CheckPointsInFront(const Scan& scan) {
   const size_t valid = scan.CountValid();
@@ -343,16 +335,16 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   const Scan& in = *current;
   det.timing_ms["range_walk"] = det.range_walk.elapsed_ms;
 
-  if (Status s = Take(EstimateNormals(in, params.normals), det.normals); !s.ok()) return failed(s);
+  det.normals = EstimateNormals(in, params.normals);
+  if (!det.normals.status.ok()) return failed(det.normals.status);
   det.timing_ms["normals"] = det.normals.elapsed_ms;
 
-  if (Status s = Take(FindPileFrame(in, det.normals, params.pile), det.frame); !s.ok())
-    return failed(s);
+  det.frame = FindPileFrame(in, det.normals, params.pile);
+  if (!det.frame.status.ok()) return failed(det.frame.status);
   det.timing_ms["pile_frame"] = det.frame.elapsed_ms;
 
-  if (Status s = Take(ProjectZNormals(in, det.normals, det.frame, params.projection), det.image);
-      !s.ok())
-    return failed(s);
+  det.image = ProjectZNormals(in, det.normals, det.frame, params.projection);
+  if (!det.image.status.ok()) return failed(det.image.status);
   det.timing_ms["projection"] = det.image.elapsed_ms;
 
   det.watershed = SegmentWatershed(det.image, params.watershed);

@@ -31,12 +31,10 @@ Eigen::Isometry3d FrameFrom(const Eigen::Vector3d& origin,
 
 }  // namespace
 
-Expected<PileFrame> FindPileFrame(const Scan& scan,
-                                  const Normals& normals,
-                                  const PileFrameParams& params) {
-  if (Status s = params.Validate(); !s.ok()) return s;
+PileFrame FindPileFrame(const Scan& scan, const Normals& normals, const PileFrameParams& params) {
+  if (Status s = params.Validate(); !s.ok()) return Failed<PileFrame>(s);
   if (normals.normal.size() != scan.size())
-    return InvalidArgument("pile frame: normals do not belong to this scan");
+    return Failed<PileFrame>(InvalidArgument("pile frame: normals do not belong to this scan"));
   const auto t0 = std::chrono::steady_clock::now();
   PileFrame out;
 
@@ -45,7 +43,8 @@ Expected<PileFrame> FindPileFrame(const Scan& scan,
     const Eigen::Vector3d a = P[1] - P[0], b = P[2] - P[0];
     Eigen::Vector3d z = a.cross(b);
     if (!(z.norm() > 1e-9 * a.norm() * b.norm()) || !(a.norm() > 0))
-      return InvalidArgument("pile_frame.three_points are collinear or coincide");
+      return Failed<PileFrame>(
+          InvalidArgument("pile_frame.three_points are collinear or coincide"));
     z.normalize();
     const Eigen::Vector3d c = (P[0] + P[1] + P[2]) / 3;
     if (z.dot(-c) < 0) z = -z;  // towards the sensor at the origin
@@ -71,8 +70,9 @@ Expected<PileFrame> FindPileFrame(const Scan& scan,
     if (n.dot(to_sensor) >= params.min_facing) candidates.push_back(static_cast<uint32_t>(i));
   }
   if (candidates.size() < 100)
-    return FailedPrecondition("no pile face: only " + std::to_string(candidates.size()) +
-                              " points face the sensor (need >= 100)");
+    return Failed<PileFrame>(FailedPrecondition("no pile face: only " +
+                                                std::to_string(candidates.size()) +
+                                                " points face the sensor (need >= 100)"));
   std::mt19937_64 rng(params.seed);
   std::vector<uint32_t> sample = candidates;
   if (sample.size() > static_cast<size_t>(params.max_samples)) {
@@ -122,7 +122,8 @@ Expected<PileFrame> FindPileFrame(const Scan& scan,
   size_t best_count = 0;
   for (size_t it = 0; it < trials.size(); ++it)
     if (counts[it] > best_count) best_count = counts[it], best = planes[it];
-  if (best_count < 50) return FailedPrecondition("no pile face: no plane holds 50 facing points");
+  if (best_count < 50)
+    return Failed<PileFrame>(FailedPrecondition("no pile face: no plane holds 50 facing points"));
 
   // Refine on all candidates within the threshold, twice (the second pass with the better plane).
   for (int pass = 0; pass < 2; ++pass) {
@@ -133,7 +134,8 @@ Expected<PileFrame> FindPileFrame(const Scan& scan,
         inliers.push_back(p);
     }
     auto plane = FitPlane(inliers);
-    if (!plane) return FailedPrecondition("no pile face: the face inliers are degenerate");
+    if (!plane)
+      return Failed<PileFrame>(FailedPrecondition("no pile face: the face inliers are degenerate"));
     if (plane->normal.dot(-inliers.front()) < 0)
       plane->normal = -plane->normal, plane->d = -plane->d;
     best = *plane;
@@ -199,7 +201,8 @@ Expected<PileFrame> FindPileFrame(const Scan& scan,
     out.axes_from_container = true;
   } else {
     up = sensor_up - sensor_up.dot(f) * f;
-    if (up.norm() < 1e-6) return FailedPrecondition("pile face is horizontal: no up direction");
+    if (up.norm() < 1e-6)
+      return Failed<PileFrame>(FailedPrecondition("pile face is horizontal: no up direction"));
     up.normalize();
   }
   const Eigen::Vector3d x = up.cross(f);  // right as the sensor sees it (x cross up = f)

@@ -44,8 +44,8 @@ struct PileFrame {
   double elapsed_ms = 0;
 };
 
-Expected<PileFrame> FindPileFrame(const Scan& scan,
-                                  const Normals& normals,
-                                  const PileFrameParams& params = {});
+PileFrame FindPileFrame(const Scan& scan,
+                        const Normals& normals,
+                        const PileFrameParams& params = {});
 
 }  // namespace stevedore

@@ -67,20 +67,24 @@ void Release(std::vector<T>& v) {
   std::vector<T>().swap(v);
 }
 
-}  // namespace
+/// The points that the projection keeps (valid, with a normal, between front_m in front of
+/// the face plane and behind_m behind it), in the pile frame, in scan order: their scan
+/// index, face coordinates u, v, height h above the face, z-normal and whether they vote as
+/// edge points; and the bounds of u and v.
+struct PilePoints {
+  std::vector<uint32_t> kept;
+  std::vector<float> u, v, h, zn;
+  std::vector<uint8_t> edge_point;
+  struct Bounds {
+    float umin = std::numeric_limits<float>::infinity(), umax = -umin;
+    float vmin = umin, vmax = -umin;
+  } bounds;
+};
 
-Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
-                                       const Normals& normals,
-                                       const PileFrame& frame,
-                                       const ProjectionParams& params) {
-  if (Status s = params.Validate(); !s.ok()) return s;
-  if (!frame.status.ok())
-    return FailedPrecondition("projection needs a pile frame: " + frame.status.message());
-  if (normals.normal.size() != scan.size())
-    return InvalidArgument("projection: normals do not belong to this scan");
-  const auto t0 = std::chrono::steady_clock::now();
-  ZNormalImage img;
-  img.T_sensor_pile = frame.T_sensor_pile;
+PilePoints ToPileFrame(const Scan& scan,
+                       const Normals& normals,
+                       const PileFrame& frame,
+                       const ProjectionParams& params) {
   const Eigen::Matrix3f R = frame.T_sensor_pile.linear().transpose().cast<float>();
   const Eigen::Vector3f t = frame.T_sensor_pile.translation().cast<float>();
   const Eigen::Vector3f f = frame.T_sensor_pile.linear().col(2).cast<float>();
@@ -92,13 +96,15 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   const size_t n = scan.size();
   constexpr size_t kBlock = size_t{1} << 16;
   const size_t blocks = (n + kBlock - 1) / kBlock;
-  std::vector<uint32_t> kept(n);
-  std::vector<float> u(n), v(n), h(n), zn(n);
-  std::vector<uint8_t> edge_point(n);
-  struct BlockStats {
+  PilePoints out;
+  std::vector<uint32_t>& kept = out.kept;
+  std::vector<float>&u = out.u, &v = out.v, &h = out.h, &zn = out.zn;
+  std::vector<uint8_t>& edge_point = out.edge_point;
+  // assign, not resize: resize trips a GCC 12 -Wnull-dereference false positive.
+  kept.assign(n, 0), u.assign(n, 0.0f), v.assign(n, 0.0f), h.assign(n, 0.0f), zn.assign(n, 0.0f);
+  edge_point.assign(n, 0);
+  struct BlockStats : PilePoints::Bounds {
     size_t count = 0;
-    float umin = std::numeric_limits<float>::infinity(), umax = -umin;
-    float vmin = umin, vmax = -umin;
   };
   std::vector<BlockStats> stats(blocks);
   const float edge_curvature = static_cast<float>(params.edge_curvature);
@@ -124,7 +130,7 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     st.count = o - i0;
     stats[b] = st;
   });
-  BlockStats all_stats;
+  PilePoints::Bounds& all_stats = out.bounds;
   {
     size_t total = 0;
     for (size_t b = 0; b < blocks; ++b) {
@@ -147,9 +153,117 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
     kept.resize(total), u.resize(total), v.resize(total), h.resize(total), zn.resize(total);
     edge_point.resize(total);
   }
+  return out;
+}
+
+/// The edge vote over a window: a pixel is an edge where, in the edge_window_px window around
+/// it, at least 2 and at least edge_share of the painting points are edge points; then, with
+/// edge_min_length_m, only pixels of horizontal or vertical runs that long stay.
+cv::Mat1b VoteEdges(const cv::Mat1f& edge_count,
+                    const cv::Mat1f& all_count,
+                    const ProjectionParams& params,
+                    double px) {
+  const int rows = edge_count.rows, cols = edge_count.cols;
+  const cv::Size win(params.edge_window_px, params.edge_window_px);
+  // Window sums in row bands on all cores (OpenCV's box filter runs on one): a band's
+  // filter reads the rows beyond it from the whole image (ROI, not BORDER_ISOLATED), and
+  // sums of small integer counts are exact in float, so the bands change nothing.
+  cv::Mat1f e(rows, cols), a(rows, cols);
+  cv::Mat1b edges(rows, cols, uint8_t{0});
+  const float share = static_cast<float>(params.edge_share);
+  ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
+    const cv::Range band(static_cast<int>(r0), static_cast<int>(r1));
+    cv::Mat eb = e.rowRange(band), ab = a.rowRange(band);
+    cv::boxFilter(edge_count.rowRange(band), eb, CV_32F, win, cv::Point(-1, -1), false,
+                  cv::BORDER_CONSTANT);
+    cv::boxFilter(all_count.rowRange(band), ab, CV_32F, win, cv::Point(-1, -1), false,
+                  cv::BORDER_CONSTANT);
+    for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
+      const float *er = e.ptr<float>(r), *ar = a.ptr<float>(r);
+      uint8_t* out = edges.ptr<uint8_t>(r);
+      for (int c = 0; c < cols; ++c)
+        if (er[c] >= 2.0f && er[c] >= share * ar[c]) out[c] = 255;
+    }
+  });
+  if (params.edge_min_length_m > 0) {
+    // Grooves and edges are lines; noise gives blobs. Keep edge pixels that belong to a
+    // horizontal or vertical run at least edge_min_length_m long.
+    const int len = std::max(3, static_cast<int>(std::lround(params.edge_min_length_m / px)) | 1);
+    cv::Mat1b horizontal, vertical;
+    cv::morphologyEx(edges, horizontal, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_RECT, cv::Size(len, 1)));
+    cv::morphologyEx(edges, vertical, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_RECT, cv::Size(1, len)));
+    edges = horizontal | vertical;
+  }
+  return edges;
+}
+
+/// Depth edges: marks `boundary` where a pixel's front surface differs from a 4-neighbour's by
+/// more than depth_edge_m (both non-empty), sets z-normal 0 on those and on the `edges`
+/// pixels, and turns the empty depth pixels into NaN.
+cv::Mat1b MarkDepthEdges(cv::Mat1f& depth,
+                         const cv::Mat1b& edges,
+                         double depth_edge_m,
+                         cv::Mat1f& z) {
+  const int rows = depth.rows, cols = depth.cols;
+  // Each pixel decides for itself, so the rows go to both cores.
+  cv::Mat1b boundary(rows, cols, uint8_t{0});
+  const float edge = static_cast<float>(depth_edge_m);
+  ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
+    for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
+      const float* d = depth.ptr<float>(r);
+      const float* above = r > 0 ? depth.ptr<float>(r - 1) : nullptr;
+      const float* below = r + 1 < rows ? depth.ptr<float>(r + 1) : nullptr;
+      uint8_t* b = boundary.ptr<uint8_t>(r);
+      const uint8_t* edge_row = edges.ptr<uint8_t>(r);
+      float* zr = z.ptr<float>(r);
+      auto steps = [&](float nb, float here) { return nb != kEmpty && std::abs(here - nb) > edge; };
+      for (int c = 0; c < cols; ++c) {
+        const bool step =
+            d[c] != kEmpty &&
+            ((c + 1 < cols && steps(d[c + 1], d[c])) || (c > 0 && steps(d[c - 1], d[c])) ||
+             (below && steps(below[c], d[c])) || (above && steps(above[c], d[c])));
+        if (step) b[c] = 255;
+        if (step || edge_row[c]) zr[c] = 0.0f;
+      }
+    }
+  });
+  ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
+    for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
+      float* d = depth.ptr<float>(r);
+      for (int c = 0; c < cols; ++c)
+        if (d[c] == kEmpty) d[c] = std::numeric_limits<float>::quiet_NaN();
+    }
+  });
+  return boundary;
+}
+
+}  // namespace
+
+ZNormalImage ProjectZNormals(const Scan& scan,
+                             const Normals& normals,
+                             const PileFrame& frame,
+                             const ProjectionParams& params) {
+  if (Status s = params.Validate(); !s.ok()) return Failed<ZNormalImage>(s);
+  if (!frame.status.ok())
+    return Failed<ZNormalImage>(
+        FailedPrecondition("projection needs a pile frame: " + frame.status.message()));
+  if (normals.normal.size() != scan.size())
+    return Failed<ZNormalImage>(InvalidArgument("projection: normals do not belong to this scan"));
+  const auto t0 = std::chrono::steady_clock::now();
+  ZNormalImage img;
+  img.T_sensor_pile = frame.T_sensor_pile;
+  const size_t n = scan.size();
+  PilePoints points = ToPileFrame(scan, normals, frame, params);
+  std::vector<uint32_t>& kept = points.kept;
+  std::vector<float>&u = points.u, &v = points.v, &h = points.h, &zn = points.zn;
+  std::vector<uint8_t>& edge_point = points.edge_point;
+  const PilePoints::Bounds& all_stats = points.bounds;
   img.point_pixel.assign(n, -1);
   img.point_front.assign(n, 0);
-  if (kept.empty()) return FailedPrecondition("projection: no point lies near the pile face");
+  if (kept.empty())
+    return Failed<ZNormalImage>(FailedPrecondition("projection: no point lies near the pile face"));
 
   const float umin = all_stats.umin, umax = all_stats.umax;
   const float vmin = all_stats.vmin, vmax = all_stats.vmax;
@@ -176,7 +290,8 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   double px = params.pixel_size_m;
   if (px == 0) {
     if (img.spacing_m <= 0)
-      return FailedPrecondition("projection: cannot measure the point spacing");
+      return Failed<ZNormalImage>(
+          FailedPrecondition("projection: cannot measure the point spacing"));
     px = std::clamp(params.pixel_per_spacing * img.spacing_m, 0.0015, 0.010);
   }
   img.pixel_size_m = px;
@@ -185,10 +300,10 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   const int cols = static_cast<int>(std::floor((umax - umin) / px)) + 1;
   const int rows = static_cast<int>(std::floor((vmax - vmin) / px)) + 1;
   if (cols > params.max_image_side || rows > params.max_image_side)
-    return ResourceExhausted("projection: image would be " + std::to_string(cols) + " x " +
-                             std::to_string(rows) + " px (max " +
-                             std::to_string(params.max_image_side) +
-                             "); the cloud is too wide or the pixel too small");
+    return Failed<ZNormalImage>(ResourceExhausted(
+        "projection: image would be " + std::to_string(cols) + " x " + std::to_string(rows) +
+        " px (max " + std::to_string(params.max_image_side) +
+        "); the cloud is too wide or the pixel too small"));
 
   std::vector<int32_t> pix(kept.size());
   ParallelBlocks(kept.size(), 0, [&](size_t k0, size_t k1) {
@@ -325,80 +440,16 @@ Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
   else
     cv::dilate(z0, z, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k0, k0)));
   z0.release();
-  // Edge vote over a window: edges win over faces where enough of the points are edge points.
-  {
-    const cv::Size win(params.edge_window_px, params.edge_window_px);
-    // Window sums in row bands on all cores (OpenCV's box filter runs on one): a band's
-    // filter reads the rows beyond it from the whole image (ROI, not BORDER_ISOLATED), and
-    // sums of small integer counts are exact in float, so the bands change nothing.
-    cv::Mat1f e(rows, cols), a(rows, cols);
-    img.edges = cv::Mat1b(rows, cols, uint8_t{0});
-    const float share = static_cast<float>(params.edge_share);
-    ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
-      const cv::Range band(static_cast<int>(r0), static_cast<int>(r1));
-      cv::Mat eb = e.rowRange(band), ab = a.rowRange(band);
-      cv::boxFilter(edge_count.rowRange(band), eb, CV_32F, win, cv::Point(-1, -1), false,
-                    cv::BORDER_CONSTANT);
-      cv::boxFilter(all_count.rowRange(band), ab, CV_32F, win, cv::Point(-1, -1), false,
-                    cv::BORDER_CONSTANT);
-      for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
-        const float *er = e.ptr<float>(r), *ar = a.ptr<float>(r);
-        uint8_t* out = img.edges.ptr<uint8_t>(r);
-        for (int c = 0; c < cols; ++c)
-          if (er[c] >= 2.0f && er[c] >= share * ar[c]) out[c] = 255;
-      }
-    });
-    if (params.edge_min_length_m > 0) {
-      // Grooves and edges are lines; noise gives blobs. Keep edge pixels that belong to a
-      // horizontal or vertical run at least edge_min_length_m long.
-      const int len = std::max(3, static_cast<int>(std::lround(params.edge_min_length_m / px)) | 1);
-      cv::Mat1b horizontal, vertical;
-      cv::morphologyEx(img.edges, horizontal, cv::MORPH_OPEN,
-                       cv::getStructuringElement(cv::MORPH_RECT, cv::Size(len, 1)));
-      cv::morphologyEx(img.edges, vertical, cv::MORPH_OPEN,
-                       cv::getStructuringElement(cv::MORPH_RECT, cv::Size(1, len)));
-      img.edges = horizontal | vertical;
-    }
-  }
+  img.edges = VoteEdges(edge_count, all_count, params, px);
   edge_count.release(), all_count.release();
 
-  // Depth edges: neighbouring pixels whose front surfaces differ by more than depth_edge_m.
-  // A pixel is on a boundary when a 4-neighbour differs by more than depth_edge_m (both
-  // non-empty); each pixel decides for itself, so the rows go to both cores. Edge and
-  // boundary pixels get z-normal 0 in the same pass.
-  img.boundary = cv::Mat1b(rows, cols, uint8_t{0});
-  const float edge = static_cast<float>(params.depth_edge_m);
-  ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
-    for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
-      const float* d = depth.ptr<float>(r);
-      const float* above = r > 0 ? depth.ptr<float>(r - 1) : nullptr;
-      const float* below = r + 1 < rows ? depth.ptr<float>(r + 1) : nullptr;
-      uint8_t* b = img.boundary.ptr<uint8_t>(r);
-      const uint8_t* edge_row = img.edges.ptr<uint8_t>(r);
-      float* zr = z.ptr<float>(r);
-      auto steps = [&](float nb, float here) { return nb != kEmpty && std::abs(here - nb) > edge; };
-      for (int c = 0; c < cols; ++c) {
-        const bool step =
-            d[c] != kEmpty &&
-            ((c + 1 < cols && steps(d[c + 1], d[c])) || (c > 0 && steps(d[c - 1], d[c])) ||
-             (below && steps(below[c], d[c])) || (above && steps(above[c], d[c])));
-        if (step) b[c] = 255;
-        if (step || edge_row[c]) zr[c] = 0.0f;
-      }
-    }
-  });
-  ParallelBlocks(static_cast<size_t>(rows), 0, [&](size_t r0, size_t r1) {
-    for (int r = static_cast<int>(r0); r < static_cast<int>(r1); ++r) {
-      float* d = depth.ptr<float>(r);
-      for (int c = 0; c < cols; ++c)
-        if (d[c] == kEmpty) d[c] = std::numeric_limits<float>::quiet_NaN();
-    }
-  });
+  img.boundary = MarkDepthEdges(depth, img.edges, params.depth_edge_m, z);
   img.znormal = z;
   img.depth = depth;
 
   img.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  img.status = {};
   return img;
 }
 

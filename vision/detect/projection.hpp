@@ -61,6 +61,7 @@ struct ProjectionParams {
 };
 
 struct ZNormalImage {
+  Status status = FailedPrecondition("ProjectZNormals was not called");
   cv::Mat1f znormal;   ///< max z-normal over the footprints, [0, 1]; 0 = empty/edge
   cv::Mat1f depth;     ///< front-most height above the face plane [m]; NaN = empty
   cv::Mat1b boundary;  ///< 255 on depth edges
@@ -93,9 +94,9 @@ struct ZNormalImage {
   }
 };
 
-Expected<ZNormalImage> ProjectZNormals(const Scan& scan,
-                                       const Normals& normals,
-                                       const PileFrame& frame,
-                                       const ProjectionParams& params = {});
+ZNormalImage ProjectZNormals(const Scan& scan,
+                             const Normals& normals,
+                             const PileFrame& frame,
+                             const ProjectionParams& params = {});
 
 }  // namespace stevedore

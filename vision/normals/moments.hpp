@@ -117,6 +117,7 @@ inline double MsSince(std::chrono::steady_clock::time_point t0) {
 /// n points, every normal and curvature NaN (the output contract for a point not estimated).
 inline Normals Empty(size_t n) {
   Normals out;
+  out.status = {};
   out.normal.assign(n, Eigen::Vector3f(kNaN, kNaN, kNaN));
   out.curvature.assign(n, kNaN);
   return out;

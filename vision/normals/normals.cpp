@@ -28,7 +28,7 @@ Eigen::Vector3f ViewpointOf(const Scan& scan, size_t i) {
   return Eigen::Vector3f::Zero();
 }
 
-Expected<Normals> EstimateNormals(const Scan& scan, const NormalParams& params) {
+Normals EstimateNormals(const Scan& scan, const NormalParams& params) {
   return scan.IsOrganised() ? EstimateNormalsOrganised(scan, params)
                             : EstimateNormalsUnorganised(scan, params);
 }

@@ -29,6 +29,7 @@ struct NormalParams {
 };
 
 struct Normals {
+  Status status = FailedPrecondition("EstimateNormals was not called");
   std::vector<Eigen::Vector3f> normal;  ///< unit, towards the sensor; NaN where not estimated
   std::vector<float> curvature;         ///< lambda_min / (sum of eigenvalues); NaN likewise
   size_t estimated = 0;                 ///< points with a normal
@@ -37,12 +38,11 @@ struct Normals {
 };
 
 /// Dispatches on scan.IsOrganised().
-Expected<Normals> EstimateNormals(const Scan& scan, const NormalParams& params = {});
-Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams& params = {});
+Normals EstimateNormals(const Scan& scan, const NormalParams& params = {});
+Normals EstimateNormalsOrganised(const Scan& scan, const NormalParams& params = {});
 /// The reference EstimateNormalsOrganised is tested against: the same stencil and fit
 /// computed point by point in scalar code. Same output, bit for bit; slower.
-Expected<Normals> EstimateNormalsOrganisedPointwise(const Scan& scan,
-                                                    const NormalParams& params = {});
+Normals EstimateNormalsOrganisedPointwise(const Scan& scan, const NormalParams& params = {});
 
 /// Organised scans: half-widths [cells] of the grid window around point i that holds every
 /// point within radius_m of it, from the distance of the point to its grid neighbours' rays
@@ -64,8 +64,8 @@ GridWindow RadiusWindow(
 /// the ball are added whole, those outside it skipped, the rest tested point by point: the
 /// result is exact, not sampled (RadiusWindow bounds the search). max_stencil_half caps the
 /// searched half-width [cells]; samples_per_axis is not used. Same output contract as above.
-Expected<Normals> EstimateRadiusNormalsOrganised(const Scan& scan, const NormalParams& params = {});
-Expected<Normals> EstimateNormalsUnorganised(const Scan& scan, const NormalParams& params = {});
+Normals EstimateRadiusNormalsOrganised(const Scan& scan, const NormalParams& params = {});
+Normals EstimateNormalsUnorganised(const Scan& scan, const NormalParams& params = {});
 
 /// Where the sensor was when point i was measured (sensor frame): the origin for tilt sweeps,
 /// (0, 0, sweep_position_m) of its profile for linear sweeps.

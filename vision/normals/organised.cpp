@@ -101,10 +101,10 @@ Moments4 Sum4(const Cell* const centre[kLanes],
 
 }  // namespace
 
-Expected<Normals> EstimateNormalsOrganisedPointwise(const Scan& scan, const NormalParams& params) {
+Normals EstimateNormalsOrganisedPointwise(const Scan& scan, const NormalParams& params) {
   const auto t0 = std::chrono::steady_clock::now();
   Expected<OrganisedSetup> setup = SetUpOrganised(scan, params);
-  if (!setup.ok()) return setup.status();
+  if (!setup.ok()) return Failed<Normals>(setup.status());
   const PaddedGrid& g = setup->grid;
   const float r2 = setup->r2;
   const int half_samples = setup->half_samples;
@@ -143,10 +143,10 @@ Expected<Normals> EstimateNormalsOrganisedPointwise(const Scan& scan, const Norm
   return out;
 }
 
-Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams& params) {
+Normals EstimateNormalsOrganised(const Scan& scan, const NormalParams& params) {
   const auto t0 = std::chrono::steady_clock::now();
   Expected<OrganisedSetup> setup = SetUpOrganised(scan, params);
-  if (!setup.ok()) return setup.status();
+  if (!setup.ok()) return Failed<Normals>(setup.status());
   const PaddedGrid& g = setup->grid;
   const float r2 = setup->r2;
   const F4 r2v = F4{} + r2;
@@ -158,6 +158,7 @@ Expected<Normals> EstimateNormalsOrganised(const Scan& scan, const NormalParams&
   // more pass over the 17 MB of results, on one thread. (Eigen leaves the normals
   // uninitialised here.)
   Normals out;
+  out.status = {};
   out.normal.resize(scan.size());
   out.curvature.resize(scan.size());
   out.organised_path = true;

@@ -135,9 +135,10 @@ BoxVsBall Classify(const CellBlocks::Block& b, const Eigen::Vector3f& p, float r
 
 }  // namespace
 
-Expected<Normals> EstimateRadiusNormalsOrganised(const Scan& scan, const NormalParams& params) {
-  if (Status s = params.Validate(); !s.ok()) return s;
-  if (!scan.IsOrganised()) return FailedPrecondition("organised normals need an organised scan");
+Normals EstimateRadiusNormalsOrganised(const Scan& scan, const NormalParams& params) {
+  if (Status s = params.Validate(); !s.ok()) return Failed<Normals>(s);
+  if (!scan.IsOrganised())
+    return Failed<Normals>(FailedPrecondition("organised normals need an organised scan"));
   const auto t0 = std::chrono::steady_clock::now();
   const int rows = scan.rows(), cols = scan.cols();
   Normals out = Empty(scan.size());

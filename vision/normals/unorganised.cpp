@@ -19,8 +19,8 @@ using normals_internal::Moments;
 using normals_internal::MsSince;
 using normals_internal::Orient;
 
-Expected<Normals> EstimateNormalsUnorganised(const Scan& scan, const NormalParams& params) {
-  if (Status s = params.Validate(); !s.ok()) return s;
+Normals EstimateNormalsUnorganised(const Scan& scan, const NormalParams& params) {
+  if (Status s = params.Validate(); !s.ok()) return Failed<Normals>(s);
   const auto t0 = std::chrono::steady_clock::now();
   const size_t n = scan.size();
   Normals out = Empty(n);

@@ -278,7 +278,7 @@ void MajorityFill(const Scan& scan,
   }
 }
 
-Expected<Normals> SegmenterNormals(const Scan& scan, double radius_m, int threads) {
+Normals SegmenterNormals(const Scan& scan, double radius_m, int threads) {
   NormalParams np;
   np.radius_m = radius_m;
   np.threads = threads;

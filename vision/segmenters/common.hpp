@@ -154,6 +154,6 @@ void MajorityFill(const Scan& scan,
                   std::vector<uint32_t>& labels);
 
 /// Normals from vision/normals/normals.hpp (the organised fast path on organised scans).
-Expected<Normals> SegmenterNormals(const Scan& scan, double radius_m, int threads);
+Normals SegmenterNormals(const Scan& scan, double radius_m, int threads);
 
 }  // namespace stevedore::segmenters

@@ -52,15 +52,15 @@ PlaneSegmentation SegmentConditionalEuclidean(const Scan& scan,
   segmenters::StageClock clock;
   if (!segmenters::Open(scan, params, "conditional_euclidean", false, r, clock)) return r;
   auto normals = segmenters::SegmenterNormals(scan, params.normal_radius_m, params.threads);
-  if (!normals) {
-    r.status = normals.status();
+  if (!normals.status.ok()) {
+    r.status = normals.status;
     return r;
   }
   clock.Mark(r, "normals");
   std::vector<int8_t> axis(scan.size(), -1);
   std::vector<uint8_t> usable = segmenters::ValidMask(scan);
   for (size_t i = 0; i < scan.size(); ++i) {
-    if (usable[i]) axis[i] = static_cast<int8_t>(DominantAxis(normals->normal[i]));
+    if (usable[i]) axis[i] = static_cast<int8_t>(DominantAxis(normals.normal[i]));
     if (axis[i] < 0) usable[i] = 0;
   }
   const segmenters::Neighbours nb =

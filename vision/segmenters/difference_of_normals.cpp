@@ -33,7 +33,7 @@ const segmenters::FieldTable<DifferenceOfNormalsParams>& Fields() {
   return table;
 }
 
-Expected<Normals> NormalsAt(const Scan& scan, double radius, const DifferenceOfNormalsParams& p) {
+Normals NormalsAt(const Scan& scan, double radius, const DifferenceOfNormalsParams& p) {
   NormalParams np;
   np.radius_m = radius;
   np.threads = p.threads;
@@ -70,14 +70,14 @@ PlaneSegmentation SegmentDifferenceOfNormals(const Scan& scan,
   segmenters::StageClock clock;
   if (!segmenters::Open(scan, params, "difference_of_normals", false, r, clock)) return r;
   auto small = NormalsAt(scan, params.small_radius_m, params);
-  if (!small) {
-    r.status = small.status();
+  if (!small.status.ok()) {
+    r.status = small.status;
     return r;
   }
   clock.Mark(r, "normals_small");
   auto large = NormalsAt(scan, params.large_radius_m, params);
-  if (!large) {
-    r.status = large.status();
+  if (!large.status.ok()) {
+    r.status = large.status;
     return r;
   }
   clock.Mark(r, "normals_large");
@@ -86,7 +86,7 @@ PlaneSegmentation SegmentDifferenceOfNormals(const Scan& scan,
   const float thr = static_cast<float>(params.threshold);
   for (size_t i = 0; i < scan.size(); ++i) {
     if (!keep[i]) continue;
-    const float don = 0.5f * (small->normal[i] - large->normal[i]).norm();
+    const float don = 0.5f * (small.normal[i] - large.normal[i]).norm();
     if (!(don <= thr)) keep[i] = 0;  // NaN (no normal) is removed too
   }
   clock.Mark(r, "don_filter");

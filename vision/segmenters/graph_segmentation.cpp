@@ -83,11 +83,11 @@ PlaneSegmentation SegmentGraph(const Scan& scan, const GraphSegmentationParams& 
   std::vector<Eigen::Vector3f> normals;
   if (params.normal_radius_m > 0) {
     auto est = segmenters::SegmenterNormals(scan, params.normal_radius_m, params.threads);
-    if (!est) {
-      r.status = est.status();
+    if (!est.status.ok()) {
+      r.status = est.status;
       return r;
     }
-    normals = std::move(est->normal);
+    normals = std::move(est.normal);
   } else {
     normals = MeshNormals(scan, mesh);
   }

@@ -52,14 +52,14 @@ PlaneSegmentation SegmentRegionGrowing(const Scan& scan, const RegionGrowingPara
   segmenters::StageClock clock;
   if (!segmenters::Open(scan, params, "region_growing", false, r, clock)) return r;
   auto normals = segmenters::SegmenterNormals(scan, params.normal_radius_m, params.threads);
-  if (!normals) {
-    r.status = normals.status();
+  if (!normals.status.ok()) {
+    r.status = normals.status;
     return r;
   }
   clock.Mark(r, "normals");
   std::vector<uint8_t> usable = segmenters::ValidMask(scan);
   for (size_t i = 0; i < usable.size(); ++i)
-    if (usable[i] && !std::isfinite(normals->normal[i].x())) usable[i] = 0;
+    if (usable[i] && !std::isfinite(normals.normal[i].x())) usable[i] = 0;
   const segmenters::Neighbours nb = segmenters::KNearest(
       scan, usable, params.neighbours - 1, params.max_neighbour_distance_m, params.threads);
   clock.Mark(r, "neighbours");
@@ -68,11 +68,11 @@ PlaneSegmentation SegmentRegionGrowing(const Scan& scan, const RegionGrowingPara
   std::vector<std::pair<float, uint32_t>> order;
   order.reserve(scan.size());
   for (size_t i = 0; i < usable.size(); ++i)
-    if (usable[i]) order.emplace_back(normals->curvature[i], static_cast<uint32_t>(i));
+    if (usable[i]) order.emplace_back(normals.curvature[i], static_cast<uint32_t>(i));
   std::sort(order.begin(), order.end());
   const float cos_thr = static_cast<float>(std::cos(params.smoothness_deg * M_PI / 180.0));
   const float curv_thr = static_cast<float>(params.curvature_threshold);
-  const auto& n = normals->normal;
+  const auto& n = normals.normal;
   uint32_t label = 0;
   std::vector<uint32_t> sizes(1, 0);
   std::deque<uint32_t> seeds;
@@ -91,7 +91,7 @@ PlaneSegmentation SegmentRegionGrowing(const Scan& scan, const RegionGrowingPara
         if (std::abs(n[q].dot(n[cur])) < cos_thr) continue;
         r.labels[q] = label;
         ++count;
-        if (normals->curvature[q] <= curv_thr) seeds.push_back(q);
+        if (normals.curvature[q] <= curv_thr) seeds.push_back(q);
       }
     }
     sizes.push_back(count);

@@ -63,17 +63,17 @@ PlaneSegmentation SegmentSegmentGrowing(const Scan& scan, const SegmentGrowingPa
   segmenters::StageClock clock;
   if (!segmenters::Open(scan, params, "segment_growing", false, r, clock)) return r;
   auto normals = segmenters::SegmenterNormals(scan, params.normal_radius_m, params.threads);
-  if (!normals) {
-    r.status = normals.status();
+  if (!normals.status.ok()) {
+    r.status = normals.status;
     return r;
   }
   clock.Mark(r, "normals");
   const Eigen::Vector3f axis =
-      params.axis < 0 ? DominantDirection(normals->normal) : Eigen::Vector3f::Unit(params.axis);
+      params.axis < 0 ? DominantDirection(normals.normal) : Eigen::Vector3f::Unit(params.axis);
   // z-normal: |n . axis| (the thesis orients normals to the positive axis); NaN where no normal.
   std::vector<float> z(scan.size(), std::numeric_limits<float>::quiet_NaN());
   for (size_t i = 0; i < scan.size(); ++i)
-    if (std::isfinite(normals->normal[i].x())) z[i] = std::abs(normals->normal[i].dot(axis));
+    if (std::isfinite(normals.normal[i].x())) z[i] = std::abs(normals.normal[i].dot(axis));
   const std::vector<uint8_t> valid = segmenters::ValidMask(scan);
   const segmenters::Neighbours nb =
       segmenters::KNearest(scan, valid, params.neighbours, 0, params.threads);
