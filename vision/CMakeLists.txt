@@ -28,6 +28,8 @@ add_library(stevedore_vision STATIC
   detect/pile_frame.cpp
   detect/projection.cpp
   detect/watershed.cpp
+  detect/distance_transform.cpp
+  detect/flooding.cpp
   detect/postprocess.cpp
   detect/postprocess_evidence.cpp
   detect/postprocess_thesis.cpp

@@ -6,6 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "vision/detect/distance_transform.hpp"
+#include "vision/detect/flooding.hpp"
 #include "vision/detect/postprocess.hpp"
 
 namespace stevedore {

@@ -6,6 +6,7 @@
 
 #include "core/parallel.hpp"
 #include "vision/detect/detect_params.hpp"
+#include "vision/detect/flooding.hpp"
 #include "vision/detect/watershed.hpp"
 #include "vision/pose/orientation.hpp"
 #include "vision/pose/robust_extent.hpp"

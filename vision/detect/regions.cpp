@@ -4,9 +4,96 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/parallel.hpp"
-#include "vision/detect/watershed.hpp"
 
 namespace stevedore {
+
+namespace {
+
+/// A region's entry from the leftmost and rightmost pixel of each of its rows (one point for
+/// a row of one pixel), in row order: the convex hull of these is the hull of all its pixels.
+ImageSegment Describe(int label, int area, const std::vector<cv::Point>& extremes) {
+  ImageSegment s;
+  s.label = label;
+  s.area_px = area;
+  s.bbox = cv::boundingRect(extremes);
+  std::vector<cv::Point> hull;
+  cv::convexHull(extremes, hull);
+  s.rotated = cv::minAreaRect(hull);
+  // +1: a rectangle over pixel centres is one pixel short of the pixels' extent.
+  const double rect_area = (s.rotated.size.width + 1.0) * (s.rotated.size.height + 1.0);
+  s.fill = rect_area > 0 ? std::min(1.0, s.area_px / rect_area) : 0.0;
+  return s;
+}
+
+}  // namespace
+
+ImageSegment DescribeRegion(int label, const std::vector<cv::Point>& pts) {
+  std::vector<cv::Point> extremes;
+  for (size_t k = 0; k < pts.size();) {
+    size_t e = k;
+    while (e + 1 < pts.size() && pts[e + 1].y == pts[k].y) ++e;
+    extremes.push_back(pts[k]);
+    if (e != k) extremes.push_back(pts[e]);
+    k = e + 1;
+  }
+  return Describe(label, static_cast<int>(pts.size()), extremes);
+}
+
+std::vector<ImageSegment> DescribeSegments(const cv::Mat1i& labels) {
+  // Row bands on all cores, each with its own areas and row extremes per label; a label's
+  // extremes are its bands' in band order, the sequence one raster scan gives.
+  const int nbands = std::clamp(labels.rows / 32, 1, 8);
+  struct Band {
+    std::vector<int> area;
+    std::vector<std::vector<cv::Point>> extremes;
+  };
+  std::vector<Band> bands(static_cast<size_t>(nbands));
+  ParallelTasks(bands.size(), 0, [&](size_t b) {
+    const int r0 = static_cast<int>(labels.rows * b / bands.size());
+    const int r1 = static_cast<int>(labels.rows * (b + 1) / bands.size());
+    Band& band = bands[b];
+    for (int r = r0; r < r1; ++r) {
+      const int* row = labels[r];
+      for (int c = 0; c < labels.cols;) {
+        const int v = row[c];
+        if (v <= 0) {
+          ++c;
+          continue;
+        }
+        int e = c + 1;  // the run of v in this row
+        while (e < labels.cols && row[e] == v) ++e;
+        const size_t l = static_cast<size_t>(v);
+        if (l >= band.area.size()) band.area.resize(l + 1, 0), band.extremes.resize(l + 1);
+        std::vector<cv::Point>& ex = band.extremes[l];
+        AddRunToRowExtremes(ex, band.area[l] > 0, c, e, r);
+        band.area[l] += e - c;
+        c = e;
+      }
+    }
+  });
+  size_t n = 0;
+  for (const Band& band : bands) n = std::max(n, band.area.size());
+  std::vector<int> present;
+  for (size_t l = 1; l < n; ++l)
+    for (const Band& band : bands)
+      if (l < band.area.size() && band.area[l] > 0) {
+        present.push_back(static_cast<int>(l));
+        break;
+      }
+  std::vector<ImageSegment> out(present.size());
+  ParallelTasks(present.size(), 0, [&](size_t k) {
+    const size_t l = static_cast<size_t>(present[k]);
+    int area = 0;
+    std::vector<cv::Point> extremes;
+    for (const Band& band : bands) {
+      if (l >= band.area.size()) continue;
+      area += band.area[l];
+      extremes.insert(extremes.end(), band.extremes[l].begin(), band.extremes[l].end());
+    }
+    out[k] = Describe(present[k], area, extremes);
+  });
+  return out;
+}
 
 int FindRoot(std::vector<int>& parent, int x) {
   while (parent[static_cast<size_t>(x)] != x)

@@ -9,6 +9,35 @@
 
 namespace stevedore {
 
+/// One watershed region.
+struct ImageSegment {
+  int label = 0;  ///< >= 1
+  int area_px = 0;
+  cv::Rect bbox;            ///< axis-aligned bounding rectangle [px]
+  cv::RotatedRect rotated;  ///< minimum-area rectangle [px]
+  double fill = 0;          ///< area / rotated rectangle area
+};
+
+/// Regions of a label image (labels >= 1), with rectangles and fill, in label order.
+std::vector<ImageSegment> DescribeSegments(const cv::Mat1i& labels);
+
+/// The entry DescribeSegments gives for a region `label` whose pixels are `pts`, in row-major
+/// order (as a raster scan collects them).
+ImageSegment DescribeRegion(int label, const std::vector<cv::Point>& pts);
+
+/// Adds the run of pixels [c, e) of row r to a region's row extremes (per row its leftmost and
+/// rightmost pixel, rows in scan order, as DescribeRegion takes them); `has_pixels`: the region
+/// already has pixels (a further run in the same row then moves that row's right end).
+inline void AddRunToRowExtremes(std::vector<cv::Point>& ex, bool has_pixels, int c, int e, int r) {
+  if (has_pixels && ex.back().y == r) {
+    if (ex.size() >= 2 && ex[ex.size() - 2].y == r) ex.pop_back();
+    ex.push_back({e - 1, r});
+  } else {
+    ex.push_back({c, r});
+    if (e - 1 != c) ex.push_back({e - 1, r});
+  }
+}
+
 /// The root of x in a union-find forest `parent` (parent[x] == x at a root), halving the path.
 int FindRoot(std::vector<int>& parent, int x);
 

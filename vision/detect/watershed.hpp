@@ -1,7 +1,7 @@
 #pragma once
 // Marker watershed on the z-normal image ([Thesis] 4.1.6): smoothing, threshold, morphology,
-// Euclidean distance transform, markers from the distance peaks, flooding from the markers,
-// contours and rectangles.
+// Euclidean distance transform (distance_transform.hpp), markers from the distance peaks,
+// flooding from the markers (flooding.hpp), the regions' rectangles (regions.hpp).
 
 #include <opencv2/core.hpp>
 #include <string>
@@ -9,6 +9,7 @@
 
 #include "core/status.hpp"
 #include "vision/detect/projection.hpp"
+#include "vision/detect/regions.hpp"
 
 namespace stevedore {
 
@@ -30,15 +31,6 @@ struct WatershedParams {
   Status Validate() const;
 };
 
-/// One watershed region.
-struct ImageSegment {
-  int label = 0;  ///< >= 1
-  int area_px = 0;
-  cv::Rect bbox;            ///< axis-aligned bounding rectangle [px]
-  cv::RotatedRect rotated;  ///< minimum-area rectangle [px]
-  double fill = 0;          ///< area / rotated rectangle area
-};
-
 struct WatershedResult {
   Status status = FailedPrecondition("SegmentWatershed was not called");
   double threshold_used = 0;  ///< the z-normal threshold applied
@@ -52,40 +44,5 @@ struct WatershedResult {
 };
 
 WatershedResult SegmentWatershed(const ZNormalImage& image, const WatershedParams& params = {});
-
-/// Regions of a label image (labels >= 1), with rectangles and fill, in label order.
-std::vector<ImageSegment> DescribeSegments(const cv::Mat1i& labels);
-
-/// The entry DescribeSegments gives for a region `label` whose pixels are `pts`, in row-major
-/// order (as a raster scan collects them).
-ImageSegment DescribeRegion(int label, const std::vector<cv::Point>& pts);
-
-/// Adds the run of pixels [c, e) of row r to a region's row extremes (per row its leftmost and
-/// rightmost pixel, rows in scan order, as DescribeRegion takes them); `has_pixels`: the region
-/// already has pixels (a further run in the same row then moves that row's right end).
-inline void AddRunToRowExtremes(std::vector<cv::Point>& ex, bool has_pixels, int c, int e, int r) {
-  if (has_pixels && ex.back().y == r) {
-    if (ex.size() >= 2 && ex[ex.size() - 2].y == r) ex.pop_back();
-    ex.push_back({e - 1, r});
-  } else {
-    ex.push_back({c, r});
-    if (e - 1 != c) ex.push_back({e - 1, r});
-  }
-}
-
-/// Euclidean distance [px] of every non-zero pixel of `binary` to the nearest zero pixel (0 on
-/// zero pixels; pixels outside the image are not zeros): the values of cv::distanceTransform
-/// with DIST_L2 and DIST_MASK_PRECISE, on all cores.
-cv::Mat1f DistanceToBackground(const cv::Mat1b& binary);
-
-/// Flooding from markers over `mask` in order of decreasing `priority` (a marker-controlled
-/// watershed without lines); pixels outside the mask stay 0.
-cv::Mat1i FloodFromMarkers(const cv::Mat1i& markers,
-                           const cv::Mat1b& mask,
-                           const cv::Mat1f& priority);
-
-/// Grows labelled regions into unlabelled `mask` pixels by breadth-first steps (4-connected),
-/// at most `max_steps`; regions meet halfway across a band they share.
-cv::Mat1i GrowRegions(const cv::Mat1i& labels, const cv::Mat1b& mask, int max_steps);
 
 }  // namespace stevedore
