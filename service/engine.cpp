@@ -222,9 +222,15 @@ Outcome Engine::Run(Job& job) {
     out.status = Status(StatusCode::kCancelled, "cancelled before detection");
     return out;
   }
-  Detection det = DetectBoxes(*scan, job.params);
-  if (job.request.cancel->load()) {
-    out.status = Status(StatusCode::kCancelled, "cancelled during detection; result discarded");
+  // A cancelled job (its client gone or past its deadline, or the service stopping) stops at
+  // the detection's next check and frees this worker.
+  const CancelFlag cancel = job.request.cancel;
+  Detection det = DetectBoxes(*scan, job.params, [&cancel] { return cancel->load(); });
+  if (cancel->load()) {
+    out.status =
+        Status(StatusCode::kCancelled, det.status.code() == StatusCode::kCancelled
+                                           ? "cancelled during detection: " + det.status.message()
+                                           : "cancelled during detection; result discarded");
     return out;
   }
   auto msg = std::make_shared<v1::DetectResult>();

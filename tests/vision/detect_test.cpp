@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <random>
 
@@ -185,6 +186,37 @@ TEST(DetectBoxes, SacksAreNotReportedAsBoxes) {
     for (const FaceRectangle& f : Faces(det))
       EXPECT_LT(FaceIoU(f, sack, det.frame.T_sensor_pile), 0.3) << "a sack was reported";
   }
+}
+
+TEST(DetectBoxes, AStopRequestEndsTheDetectionAtTheNextCheck) {
+  const sim::SimResult sim = Simulated("standard", 21);
+  const Detection full = DetectBoxes(sim.scan);
+  ASSERT_TRUE(full.status.ok()) << full.status.ToString();
+  // Never asked to stop: the same boxes as without a stop hook, and every check was asked.
+  std::atomic<int> asked{0};
+  const Detection kept = DetectBoxes(sim.scan, {}, [&] { return ++asked, false; });
+  ASSERT_TRUE(kept.status.ok());
+  ASSERT_EQ(kept.boxes.size(), full.boxes.size());
+  for (size_t k = 0; k < kept.boxes.size(); ++k)
+    EXPECT_EQ(kept.boxes[k].center, full.boxes[k].center) << k;
+  const int checks = asked.load();
+  EXPECT_GE(checks, 14 + static_cast<int>(full.boxes.size())) << "14 stages, then per box";
+  // Asked to stop at the n-th check: CANCELLED before the stage that would come next, no
+  // boxes, no picks, and the times of the stages that ran.
+  for (int n : {1, 4, 8, 13, checks}) {
+    std::atomic<int> calls{0};
+    const Detection d = DetectBoxes(sim.scan, {}, [&] { return ++calls >= n; });
+    EXPECT_EQ(d.status.code(), StatusCode::kCancelled) << n << ": " << d.status.ToString();
+    EXPECT_NE(d.status.message().find("stopped before the"), std::string::npos);
+    EXPECT_TRUE(d.boxes.empty()) << n;
+    EXPECT_TRUE(d.picks.empty()) << n;
+    EXPECT_TRUE(d.timing_ms.count("total")) << n;
+    EXPECT_EQ(d.timing_ms.count("picks"), 0u) << n;
+  }
+  std::atomic<int> first{0};
+  const Detection at_once = DetectBoxes(sim.scan, {}, [&] { return ++first >= 1; });
+  EXPECT_EQ(at_once.status.message(), "detection stopped before the regrid stage");
+  EXPECT_EQ(first.load(), 1) << "nothing ran after the first check";
 }
 
 TEST(DetectBoxes, BadInputGivesAClearStatus) {

@@ -128,10 +128,12 @@ std::vector<size_t> BiggestFirst(const std::vector<std::vector<Eigen::Vector3d>>
 std::vector<FaceRefineResult> RefineBoxes(const BoxGeometryResult& geometry,
                                           const PileFrame& frame,
                                           const std::vector<size_t>& order,
-                                          const PoseRefineParams& params) {
+                                          const PoseRefineParams& params,
+                                          const StopRequested& stop) {
   std::vector<FaceRefineResult> refined(geometry.boxes.size());
   if (params.enabled)
     ParallelTasks(refined.size(), params.threads, [&](size_t task) {
+      if (stop && stop()) return;
       const size_t k = order[task];
       refined[k] = RefineFace(geometry.points[k], geometry.planes[k], frame.T_sensor_pile, params);
     });
@@ -145,10 +147,12 @@ std::vector<DepthResult> MeasureBoxDepths(const Scan& scan,
                                           const ZNormalImage& image,
                                           const std::vector<FaceRefineResult>& refined,
                                           const std::vector<size_t>& order,
-                                          const DetectParams& params) {
+                                          const DetectParams& params,
+                                          const StopRequested& stop) {
   std::vector<DepthResult> depths(refined.size());
   if (params.refine.enabled && params.depth.enabled)
     ParallelTasks(refined.size(), params.refine.threads, [&](size_t task) {
+      if (stop && stop()) return;
       const size_t k = order[task];
       if (refined[k].status.ok())
         depths[k] = MeasureDepth(scan, &normals, PointsNearFace(image, refined[k], params.depth),
@@ -281,7 +285,7 @@ Status PlanBoxPicks(const DetectParams& params, Detection& det) {
 
 }  // namespace
 
-Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
+Detection DetectBoxes(const Scan& scan, const DetectParams& params, const StopRequested& stop) {
   Detection det;
   const auto t_total = Clock::now();
   // Bad input is refused before any work, without timings; a failed stage ends the detection
@@ -289,7 +293,14 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   auto failed = [&](const Status& s, bool with_total = true) {
     det.status = s;
     if (with_total) det.timing_ms["total"] = MsSince(t_total);
+    det.boxes.clear(), det.picks.clear(), det.pick_order.clear();
     return std::move(det);
+  };
+  // Asked before each stage; the stage that would start next is named.
+  auto stop_now = [&] { return stop && stop(); };
+  auto cancelled = [&](const char* stage) {
+    return failed(Status(StatusCode::kCancelled,
+                         std::string("detection stopped before the ") + stage + " stage"));
   };
   if (Status s = params.Validate(); !s.ok()) return failed(s, false);
   if (Status s = scan.Validate(); !s.ok())
@@ -299,6 +310,7 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
 
   // An unorganised sweep goes back on its grid; the film and dust returns are taken out, then
   // the range walk. `work` is the scan the later stages see when it differs from the input.
+  if (stop_now()) return cancelled("regrid");
   det.regrid = RegridScan(scan, params.regrid);
   if (!det.regrid.status.ok()) return failed(det.regrid.status);
   det.timing_ms["regrid"] = det.regrid.elapsed_ms;
@@ -315,6 +327,7 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   };
   const Scan* current = det.regrid.applied ? &work : &scan;
 
+  if (stop_now()) return cancelled("front_returns");
   det.front_returns = FindFrontReturns(*current, params.front_returns);
   if (!det.front_returns.status.ok()) return failed(det.front_returns.status);
   if (!det.front_returns.cells.empty()) {
@@ -324,6 +337,7 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   }
   det.timing_ms["front_returns"] = det.front_returns.elapsed_ms;
 
+  if (stop_now()) return cancelled("range_walk");
   det.range_walk = EstimateRangeWalk(*current, params.range_walk);
   if (!det.range_walk.status.ok()) return failed(det.range_walk.status);
   if (det.range_walk.applied) {
@@ -335,33 +349,41 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   const Scan& in = *current;
   det.timing_ms["range_walk"] = det.range_walk.elapsed_ms;
 
+  if (stop_now()) return cancelled("normals");
   det.normals = EstimateNormals(in, params.normals);
   if (!det.normals.status.ok()) return failed(det.normals.status);
   det.timing_ms["normals"] = det.normals.elapsed_ms;
 
+  if (stop_now()) return cancelled("pile_frame");
   det.frame = FindPileFrame(in, det.normals, params.pile);
   if (!det.frame.status.ok()) return failed(det.frame.status);
   det.timing_ms["pile_frame"] = det.frame.elapsed_ms;
 
+  if (stop_now()) return cancelled("projection");
   det.image = ProjectZNormals(in, det.normals, det.frame, params.projection);
   if (!det.image.status.ok()) return failed(det.image.status);
   det.timing_ms["projection"] = det.image.elapsed_ms;
 
+  if (stop_now()) return cancelled("watershed");
   det.watershed = SegmentWatershed(det.image, params.watershed);
   if (!det.watershed.status.ok()) return failed(det.watershed.status);
   det.timing_ms["watershed"] = det.watershed.elapsed_ms;
 
+  if (stop_now()) return cancelled("postprocess");
   det.post = PostProcess(det.watershed, det.image, params.post);
   if (!det.post.status.ok()) return failed(det.post.status);
   // In 3D, the grooves between touching faces that the image lost.
+  if (stop_now()) return cancelled("groove");
   det.groove = SplitAlongGrooves(in, det.image, params.groove, params.post, det.post);
   if (!det.groove.status.ok()) return failed(det.groove.status);
   // Then the faces a flap seam split, put back together.
+  if (stop_now()) return cancelled("face_merge");
   det.face_merge = MergeSplitFaces(in, det.image, params.face_merge, det.post);
   if (!det.face_merge.status.ok()) return failed(det.face_merge.status);
   det.timing_ms["postprocess"] =
       det.post.elapsed_ms + det.groove.elapsed_ms + det.face_merge.elapsed_ms;
 
+  if (stop_now()) return cancelled("geometry");
   BoxGeometryResult geometry = MeasureBoxGeometry(in, det.image, det.frame, det.post,
                                                   params.geometry, params.refine.threads);
   if (!geometry.status.ok()) return failed(geometry.status);
@@ -369,17 +391,20 @@ Detection DetectBoxes(const Scan& scan, const DetectParams& params) {
   det.rejected = std::move(geometry.rejected);
   det.timing_ms["geometry"] = geometry.elapsed_ms;
 
+  if (stop_now()) return cancelled("refine");
   const std::vector<size_t> order = BiggestFirst(geometry.points);
   const auto t_refine = Clock::now();
   const std::vector<FaceRefineResult> refined =
-      RefineBoxes(geometry, det.frame, order, params.refine);
+      RefineBoxes(geometry, det.frame, order, params.refine, stop);
   det.timing_ms["refine"] = MsSince(t_refine);
 
+  if (stop_now()) return cancelled("depth");
   const auto t_depth = Clock::now();
   const std::vector<DepthResult> depths =
-      MeasureBoxDepths(in, det.normals, det.image, refined, order, params);
+      MeasureBoxDepths(in, det.normals, det.image, refined, order, params, stop);
   det.timing_ms["depth"] = MsSince(t_depth);
 
+  if (stop_now()) return cancelled("gates");
   det.boxes =
       GateBoxes(std::move(geometry.boxes), refined, depths, det.frame, params, det.rejected);
   if (det.regrid.applied) {

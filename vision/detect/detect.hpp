@@ -5,6 +5,7 @@
 // stages in order; each stage is a Params + function + Result in its own file.
 
 #include <Eigen/Geometry>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -87,10 +88,19 @@ struct Detection {
   Eigen::Isometry3d T_base_sensor = Eigen::Isometry3d::Identity();
 };
 
+/// How a caller stops a detection it no longer wants (its client cancelled, its deadline
+/// passed, the service is stopping): asked before every stage and before each box's
+/// refinement and depth, from any thread; true = stop. It must be cheap and thread-safe
+/// (reading an atomic flag or the clock).
+using StopRequested = std::function<bool()>;
+
 /// Runs every stage. Bad parameters give their OUT_OF_RANGE / INVALID_ARGUMENT status and a
 /// malformed scan INVALID_ARGUMENT, both before any work; a scan without a valid point in front
 /// of the sensor or without a pile gives FAILED_PRECONDITION and no boxes; otherwise the first
-/// failed stage's status.
-Detection DetectBoxes(const Scan& scan, const DetectParams& params = {});
+/// failed stage's status. When `stop` says so, the detection ends at the next check with
+/// CANCELLED naming the stage it did not start, and no boxes.
+Detection DetectBoxes(const Scan& scan,
+                      const DetectParams& params = {},
+                      const StopRequested& stop = {});
 
 }  // namespace stevedore
