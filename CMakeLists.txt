@@ -13,6 +13,7 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(StevedoreWarnings)
+include(GNUInstallDirs)
 
 option(STEVEDORE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(STEVEDORE_BUILD_BENCH "Build the Google Benchmark binaries" ON)
@@ -51,6 +52,7 @@ add_subdirectory(record)
 add_subdirectory(replay)
 add_subdirectory(service)
 add_subdirectory(apps)
+include(StevedorePackage)  # install rules and the .deb (docs/install.md)
 
 if(STEVEDORE_BUILD_TESTS OR STEVEDORE_BUILD_BENCH)
   add_subdirectory(tests/support)

@@ -63,3 +63,6 @@ stevedore_set_warnings(stevedore_wire)
 add_library(stevedore_wire_segmentation STATIC segmentation_convert.cpp)
 target_link_libraries(stevedore_wire_segmentation PUBLIC stevedore_wire stevedore_segmenters)
 stevedore_set_warnings(stevedore_wire_segmentation)
+
+# The Python stubs for the installed client (cmake/StevedorePackage.cmake).
+install(DIRECTORY ${gen_py}/ DESTINATION lib/stevedore/python PATTERN __pycache__ EXCLUDE)

@@ -113,6 +113,7 @@ stevedore_add_test(replay_test SOURCES replay/replay_test.cpp LIBS stevedore_rep
 stevedore_add_test(apps_replay_plc_test SOURCES apps/replay_plc_test.cpp LIBS stevedore_plc stevedore_record nlohmann_json::nlohmann_json)
 add_dependencies(apps_replay_plc_test stevedore)
 include(${PROJECT_SOURCE_DIR}/fuzz/replay.cmake)
+add_subdirectory(deploy)
 
 # A typed reflection client (tests/proto/reflection_client.proto) for the reflection test.
 set(reflection_gen ${CMAKE_CURRENT_BINARY_DIR}/proto)

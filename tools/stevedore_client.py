@@ -9,7 +9,9 @@
 until it answers (whatever its status) or SECONDS have passed (then exit 1), and only then
 does COMMAND run. Scripts start stevedored and the client together without a sleep.
 
-Uses Debian's python3-grpcio and the stubs generated in the build (build/proto/python).
+Uses Debian's python3-grpcio and the stubs generated in the build (build/proto/python); the
+installed client (/usr/bin/stevedore-client, docs/install.md) uses the installed stubs
+(/usr/lib/stevedore/python) unless --build is given.
 Results are printed as JSON (protobuf's JSON mapping). Exit code 0 on success, 1 on an RPC
 error (the status and message on stderr), 2 on bad usage.
 """
@@ -22,10 +24,20 @@ import sys
 here = os.path.dirname(os.path.abspath(__file__))
 
 
-def load_stubs(build):
-    sys.path.insert(0, os.path.join(build, "proto", "python"))
+def stubs_dir(build):
+    """BUILD/proto/python; without --build, the checkout's build or else the installed stubs
+    (<prefix>/lib/stevedore/python beside <prefix>/bin/stevedore-client)."""
+    if build is not None:
+        return os.path.join(os.path.abspath(build), "proto", "python")
+    checkout = os.path.join(here, "..", "build", "proto", "python")
+    installed = os.path.join(here, "..", "lib", "stevedore", "python")
+    return installed if not os.path.isdir(checkout) and os.path.isdir(installed) else checkout
+
+
+def load_stubs(stubs):
+    sys.path.insert(0, stubs)
     import grpc
-    grpc.__path__.append(os.path.join(build, "proto", "python", "grpc"))
+    grpc.__path__.append(os.path.join(stubs, "grpc"))
     from grpc.health.v1 import health_pb2, health_pb2_grpc
     from stevedore.v1 import scan_pb2, service_pb2, service_pb2_grpc
     return grpc, health_pb2, health_pb2_grpc, scan_pb2, service_pb2, service_pb2_grpc
@@ -88,7 +100,7 @@ def chunks(scan, scan_pb2, per_chunk=65536):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--connect", default="127.0.0.1:50051")
-    ap.add_argument("--build", default=os.path.join(here, "..", "build"))
+    ap.add_argument("--build", default=None)
     ap.add_argument("--set", action="append", default=[], metavar="STAGE.FIELD=VALUE")
     ap.add_argument("--parameter-set", default="")
     ap.add_argument("--wait", type=float, default=0, metavar="SECONDS",
@@ -97,7 +109,7 @@ def main():
                                         "segmenters", "config"])
     ap.add_argument("args", nargs="*")
     opt = ap.parse_args()
-    grpc, health_pb2, health_pb2_grpc, scan_pb2, pb, rpc = load_stubs(os.path.abspath(opt.build))
+    grpc, health_pb2, health_pb2_grpc, scan_pb2, pb, rpc = load_stubs(stubs_dir(opt.build))
     from google.protobuf import json_format
 
     options = [("grpc.max_receive_message_length", -1)]

@@ -38,3 +38,6 @@ target_link_libraries(stevedore-segmenters PRIVATE stevedore_cli_core stevedore_
 stevedore_set_warnings(stevedore-segmenters)
 # Building `stevedore` builds the sibling it runs.
 add_dependencies(stevedore stevedore-segmenters)
+
+# stevedore runs stevedore-segmenters from its own directory: they install side by side.
+install(TARGETS stevedore stevedore-segmenters RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
