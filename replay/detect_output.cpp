@@ -100,11 +100,14 @@ std::vector<FaceRectangle> Faces(const Detection& det) {
   return out;
 }
 
-Status WriteDebug(const Scan& scan, const Detection& det, const std::string& dir) {
+Status WriteDebug(const Scan& scan,
+                  const Detection& det,
+                  const std::string& dir,
+                  const std::string& frame_name) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return NotFound(dir + ": cannot create directory: " + ec.message());
-  for (const auto& [stem, image] : RenderDetectionImages(det)) {
+  for (const auto& [stem, image] : RenderDetectionImages(scan, det, frame_name)) {
     const std::string path = dir + "/" + stem + ".png";
     if (Status s = WritePng(image, path); !s.ok()) return s;
   }

@@ -22,8 +22,11 @@ std::string DetectionToJson(const Detection& detection,
 
 /// The stage pictures (STAGE.png) and labels.ply (points coloured by box) into `dir`, which is
 /// created if missing; NOT_FOUND if it cannot be, the writer's status if a file cannot be
-/// written.
-Status WriteDebug(const Scan& scan, const Detection& detection, const std::string& dir);
+/// written. `frame_name` names the scan in the pictures (RenderDetectionImages).
+Status WriteDebug(const Scan& scan,
+                  const Detection& detection,
+                  const std::string& dir,
+                  const std::string& frame_name);
 
 /// The detected boxes as face rectangles, in box order, for EvaluateBoxes.
 std::vector<FaceRectangle> Faces(const Detection& detection);

@@ -166,7 +166,7 @@ Status ReplayScan(const Input& item, const ReplayOptions& opt, ScanResult& row) 
     if (!out) return DataLoss(json_path + ": cannot write");
   }
   if (opt.pictures) {
-    if (Status s = WriteDebug(scan, det, dir.string()); !s.ok()) return s;
+    if (Status s = WriteDebug(scan, det, dir.string(), item.path); !s.ok()) return s;
     if (fs::exists(dir / "boxes.png")) row.pictures.push_back("boxes.png");
   }
   if (truth) {

@@ -11,6 +11,7 @@
 
 #include "vision/io/png.hpp"
 #include "vision/io/scan_io.hpp"
+#include "vision/pictures.hpp"
 
 namespace stevedore::sim {
 
@@ -101,7 +102,10 @@ Status WritePictures(const SimResult& result, const std::string& dir) {
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c)
       if (range8.at<uint8_t>(r, c) == 0) range_colour.at<cv::Vec3b>(r, c) = {0, 0, 0};
-  if (Status s = WritePng(range_colour, dir + "/range.png"); !s.ok()) return s;
+  // Index 255 is the nearest range, 1 the farthest (0: no return, black).
+  const ColourScale scale{cv::COLORMAP_TURBO, hi, lo, "range [m]"};
+  if (Status s = WritePng(WithColourBar(range_colour, scale), dir + "/range.png"); !s.ok())
+    return s;
   if (Status s = WritePng(intensity, dir + "/intensity.png"); !s.ok()) return s;
   return WritePng(truth, dir + "/truth.png");
 }

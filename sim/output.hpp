@@ -5,7 +5,8 @@
 //   ground_truth.json     boxes, planes, sensor pose
 //   labels_instance.bin   uint32 LE per point in the order of the two PLY files
 //   labels_plane.bin      likewise, plane ids
-//   range.png, intensity.png, truth.png   pictures (left of the image = left in the container)
+//   range.png, intensity.png, truth.png   pictures (left of the image = left in the container;
+//                         range.png with a colour bar in metres at its right)
 
 #include <string>
 

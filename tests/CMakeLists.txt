@@ -21,7 +21,8 @@ stevedore_add_test(vision_scan_io_test SOURCES vision/scan_io_test.cpp LIBS stev
 stevedore_add_test(vision_png_test SOURCES vision/png_test.cpp LIBS stevedore_vision opencv_imgcodecs)
 stevedore_add_test(sim_simulator_test SOURCES sim/simulator_test.cpp LIBS stevedore_sim)
 stevedore_add_test(sim_realism_test SOURCES sim/realism_test.cpp LIBS stevedore_sim)
-stevedore_add_test(apps_cli_test SOURCES apps/cli_test.cpp LIBS stevedore_vision nlohmann_json::nlohmann_json)
+stevedore_add_test(apps_cli_test SOURCES apps/cli_test.cpp LIBS stevedore_vision nlohmann_json::nlohmann_json
+  opencv_imgcodecs)
 add_dependencies(apps_cli_test stevedore stevedored)
 target_compile_definitions(apps_cli_test PRIVATE STEVEDORE_VERSION="${PROJECT_VERSION}")
 stevedore_add_test(apps_scan_heap_test SOURCES apps/scan_heap_test.cpp LIBS stevedore_scan_heap)

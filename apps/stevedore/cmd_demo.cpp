@@ -2,6 +2,7 @@
 // cartons, prints them and the score against the exact ground truth, writes the pictures.
 #include <cstdio>
 #include <filesystem>
+#include <string>
 
 #include "apps/stevedore/cli.hpp"
 #include "apps/stevedore/commands.hpp"
@@ -45,8 +46,10 @@ int RunDemo(int argc, char** argv) {
 
   const Detection det = DetectBoxes(sim_result->scan);
   if (!det.status.ok()) return Fail(cmd, det.status);
+  // The frame's name, as the table and boxes.png give it: what reproduces it.
+  const std::string frame = "scene " + preset->name + ", seed " + std::to_string(*seed);
   std::printf("\n");
-  PrintTable(det);
+  PrintTable(det, frame);
   const BoxEvalResult e = EvaluateBoxes(
       replay::Faces(det), sim::ReferencesFromTruth(sim_result->truth), det.frame.T_sensor_pile);
   std::printf(
@@ -54,7 +57,7 @@ int RunDemo(int argc, char** argv) {
       "recall %.3f, F1 %.3f); median centre error %.1f mm, size error %.1f mm\n",
       e.strict.tp, e.required, e.strict.precision, e.strict.recall, e.strict.f1,
       e.median_center_error_m * 1000, e.median_size_error_m * 1000);
-  if (Status s = replay::WriteDebug(sim_result->scan, det, out + "/detection"); !s.ok())
+  if (Status s = replay::WriteDebug(sim_result->scan, det, out + "/detection", frame); !s.ok())
     return Fail(cmd, s);
   std::printf("pictures: %s/detection/boxes.png (and every stage beside it), scene: %s/scene/\n",
               out.c_str(), out.c_str());

@@ -59,12 +59,20 @@ Expected<std::vector<BoxCatalogueEntry>> ReadCatalogueFile(const std::string& pa
   return out;
 }
 
-void PrintTable(const Detection& det) {
-  std::printf(" id   center x      y      z [m]   width  height [m]   tilt  points  conf\n");
-  for (const DetectedBox& b : det.boxes)
-    std::printf("%3d  %6.3f %6.3f %6.3f      %5.3f  %5.3f       %4.1f  %6d  %.2f\n", b.id,
-                b.center.x(), b.center.y(), b.center.z(), b.width, b.height, b.alpha_deg,
-                b.num_points, b.confidence);
+void PrintTable(const Detection& det, const std::string& frame_name) {
+  std::printf("boxes of %s (sensor frame [m]; pick: the robot's order, - = not offered)\n",
+              frame_name.c_str());
+  std::printf(" id  pick   center x      y      z [m]   width  height [m]   tilt  points  conf\n");
+  for (const DetectedBox& b : det.boxes) {
+    const std::string pick = b.pick_rank > 0 ? std::to_string(b.pick_rank) : "-";
+    std::printf("%3d  %4s  %6.3f %6.3f %6.3f      %5.3f  %5.3f       %4.1f  %6d  %.2f%s%s\n", b.id,
+                pick.c_str(), b.center.x(), b.center.y(), b.center.z(), b.width, b.height,
+                b.alpha_deg, b.num_points, b.confidence, b.pick_rank > 0 ? "" : "  ",
+                b.not_pickable_reason.c_str());
+  }
+  std::printf("pick order (box ids):");
+  for (int id : det.pick_order) std::printf(" %d", id);
+  std::printf("%s\n", det.pick_order.empty() ? " none" : "");
   std::printf("%zu boxes, %zu rejected candidates; timing [ms]:", det.boxes.size(),
               det.rejected.size());
   for (const auto& [stage, ms] : det.timing_ms) std::printf(" %s %.1f", stage.c_str(), ms);
@@ -173,11 +181,11 @@ int RunDetect(int argc, char** argv) {
   }
   if (!json_out || *json_out != "-") {
     if (!det.status.ok()) std::printf("no boxes: %s\n", det.status.message().c_str());
-    PrintTable(det);
+    PrintTable(det, path);
     std::printf("read %s (%zu cells) in %.1f ms\n", path.c_str(), scan->size(), read_ms);
   }
   if (auto dir = args.Get("debug-dir"))
-    if (Status s = replay::WriteDebug(*scan, det, *dir); !s.ok()) return Fail(cmd, s);
+    if (Status s = replay::WriteDebug(*scan, det, *dir, path); !s.ok()) return Fail(cmd, s);
   if (auto rec = args.Get("record"))
     if (Status s = WriteDetectRecording(*rec, path, *scan, *params, det); !s.ok())
       return Fail(cmd, s);

@@ -15,8 +15,9 @@ namespace stevedore::cli {
 
 /// "default" or "thesis".
 Expected<DetectParams> ParamsByName(const std::string& name);
-/// One line per box, then the counts and the stage timings.
-void PrintTable(const Detection& det);
+/// The frame it shows (`frame_name`), one line per box with its pick rank ("-" and the reason
+/// when not offered), the pick order, then the counts and the stage timings.
+void PrintTable(const Detection& det, const std::string& frame_name);
 /// One line: the range-walk curve taken out of the scan (bias in mm at each knot's amplitude
 /// relative to the median echo), or why none was.
 void PrintRangeWalk(const RangeWalkResult& walk);

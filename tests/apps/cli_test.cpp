@@ -6,11 +6,14 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <regex>
 #include <sstream>
 #include <string>
 
 #include "tests/support/cli_runner.hpp"
+#include "vision/pictures.hpp"
 
 namespace {
 
@@ -332,6 +335,14 @@ TEST(Cli, OutputsThatCannotBeWrittenFailBeforeTheWork) {
   fs::remove_all(base);
 }
 
+// Pixels of exactly `colour` in `image` (BGR).
+int CountColour(const cv::Mat3b& image, cv::Vec3b colour) {
+  int n = 0;
+  for (int r = 0; r < image.rows; ++r)
+    for (int c = 0; c < image.cols; ++c) n += image(r, c) == colour;
+  return n;
+}
+
 TEST(Cli, DemoRunsTheMainJobOnTheDefaultScene) {
   namespace fs = std::filesystem;
   const fs::path out = fs::temp_directory_path() / "stevedore_cli_demo";
@@ -340,8 +351,42 @@ TEST(Cli, DemoRunsTheMainJobOnTheDefaultScene) {
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("scene standard (seed 1)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("cartons found at IoU >= 0.8"), std::string::npos) << r.out;
-  EXPECT_TRUE(fs::exists(out / "detection" / "boxes.png"));
+  // The table names its frame and gives each box its pick rank; the order follows it.
+  EXPECT_NE(r.out.find("boxes of scene standard, seed 1 (sensor frame [m]"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("\n id  pick   center x"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(\n +\d+ +1  [ -]\d\.\d{3} )"))) << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(\npick order \(box ids\):( \d+){40,}\n)")))
+      << r.out;
   EXPECT_TRUE(fs::exists(out / "scene" / "ground_truth.json"));
+
+  // boxes.png: a legend with a swatch for each state (in the strip below the picture) and the
+  // outline of the next pick in its colour.
+  const cv::Mat3b boxes = cv::imread((out / "detection" / "boxes.png").string(), cv::IMREAD_COLOR);
+  const cv::Mat3b znormal = cv::imread((out / "detection" / "znormal.png").string());
+  ASSERT_FALSE(boxes.empty());
+  ASSERT_GT(boxes.rows, znormal.rows + 40) << "no title or legend strip";
+  const cv::Mat3b legend = boxes(cv::Rect(0, boxes.rows - 30, boxes.cols, 30));
+  for (auto state : {stevedore::PickState::kNext, stevedore::PickState::kLater,
+                     stevedore::PickState::kBlocked, stevedore::PickState::kRejected})
+    EXPECT_GE(CountColour(legend, stevedore::PickStateColour(state)), 100)
+        << "no legend swatch for state " << static_cast<int>(state);
+  EXPECT_GE(CountColour(boxes, stevedore::PickStateColour(stevedore::PickState::kNext)), 500);
+  // regions.png shows the final boxes' regions, not the watershed's again.
+  EXPECT_NE(Slurp(out / "detection" / "regions.png"), Slurp(out / "detection" / "watershed.png"));
+  // range.png: a colour bar beside the picture holding the whole map (index 1..255).
+  const cv::Mat3b range = cv::imread((out / "scene" / "range.png").string());
+  const cv::Mat3b intensity = cv::imread((out / "scene" / "intensity.png").string());
+  ASSERT_GT(range.cols, intensity.cols + 40) << "no colour bar";
+  const cv::Mat3b bar = range(cv::Rect(intensity.cols, 0, range.cols - intensity.cols, range.rows));
+  cv::Mat1b index(1, 255);
+  for (int i = 0; i < 255; ++i) index(0, i) = static_cast<uint8_t>(i + 1);
+  cv::Mat3b turbo;
+  cv::applyColorMap(index, turbo, cv::COLORMAP_TURBO);
+  int shown = 0;
+  for (int i = 0; i < 255; ++i) shown += CountColour(bar, turbo(0, i)) > 0;
+  EXPECT_GE(shown, 250);
+
   EXPECT_EQ(Stevedore("demo --scene nowhere").exit_code, 2);
   fs::remove_all(out);
 }
