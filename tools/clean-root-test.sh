@@ -41,7 +41,6 @@ if [ ! -f "$base" ]; then
 fi
 
 root=$(mktemp -d /tmp/stevedore-clean-root.XXXXXX)
-chmod 0755 "$root"  # the root directory of the chroot: apt drops to user _apt
 daemon=
 cleanup() {
   local rc=$?
@@ -55,6 +54,7 @@ cleanup() {
 }
 trap cleanup EXIT
 tar --numeric-owner -C "$root" -xf "$base"
+chmod 0755 "$root"  # after tar, which gives it the bootstrap directory's 0700: apt drops to _apt
 mount -t proc proc "$root/proc"
 mount --bind /dev "$root/dev"
 mount --bind "$cache/archives" "$root/var/cache/apt/archives"
