@@ -21,7 +21,8 @@ stevedore_add_test(vision_scan_io_test SOURCES vision/scan_io_test.cpp LIBS stev
 stevedore_add_test(vision_png_test SOURCES vision/png_test.cpp LIBS stevedore_vision opencv_imgcodecs)
 stevedore_add_test(sim_simulator_test SOURCES sim/simulator_test.cpp LIBS stevedore_sim)
 stevedore_add_test(sim_realism_test SOURCES sim/realism_test.cpp LIBS stevedore_sim)
-stevedore_add_test(apps_cli_test SOURCES apps/cli_test.cpp LIBS stevedore_vision nlohmann_json::nlohmann_json)
+stevedore_add_test(apps_cli_test SOURCES apps/cli_test.cpp LIBS stevedore_vision nlohmann_json::nlohmann_json
+  opencv_imgcodecs)
 add_dependencies(apps_cli_test stevedore stevedored)
 target_compile_definitions(apps_cli_test PRIVATE STEVEDORE_VERSION="${PROJECT_VERSION}")
 stevedore_add_test(apps_scan_heap_test SOURCES apps/scan_heap_test.cpp LIBS stevedore_scan_heap)
@@ -113,6 +114,7 @@ stevedore_add_test(replay_test SOURCES replay/replay_test.cpp LIBS stevedore_rep
 stevedore_add_test(apps_replay_plc_test SOURCES apps/replay_plc_test.cpp LIBS stevedore_plc stevedore_record nlohmann_json::nlohmann_json)
 add_dependencies(apps_replay_plc_test stevedore)
 include(${PROJECT_SOURCE_DIR}/fuzz/replay.cmake)
+add_subdirectory(deploy)
 
 # A typed reflection client (tests/proto/reflection_client.proto) for the reflection test.
 set(reflection_gen ${CMAKE_CURRENT_BINARY_DIR}/proto)
