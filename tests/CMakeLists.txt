@@ -16,6 +16,7 @@ function(stevedore_add_test name)
 endfunction()
 
 stevedore_add_test(core_param_table_test SOURCES core/param_table_test.cpp LIBS stevedore_vision)
+stevedore_add_test(core_parallel_test SOURCES core/parallel_test.cpp LIBS stevedore_core)
 stevedore_add_test(vision_scan_test SOURCES vision/scan_test.cpp LIBS stevedore_vision)
 stevedore_add_test(vision_scan_io_test SOURCES vision/scan_io_test.cpp LIBS stevedore_vision pcl_io)
 stevedore_add_test(vision_png_test SOURCES vision/png_test.cpp LIBS stevedore_vision opencv_imgcodecs)
