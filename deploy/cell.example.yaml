@@ -344,7 +344,8 @@ detect:
     # Evidence: and the union fills its rotated rectangle this well. (double, in [0, 1]; default
     # 0.85)
     merge_min_fill: 0.85
-    # Evidence: regions narrower than this are dropped. (double [m], in [0, inf); default 0.08)
+    # Evidence: regions narrower than this are dropped (at most the sensor's 3 m range). (double
+    # [m], in [0, 3]; default 0.08)
     min_side_m: 0.08
     # Evidence: regions filling less of their rectangle are dropped. (double, in [0, 1]; default
     # 0.7)
@@ -352,8 +353,9 @@ detect:
     # Evidence: split a region along a straight cut when this share of the cut is not the region; 1
     # = never. (double, in [0, 1]; default 0.3)
     split_min_gap: 0.3
-    # Evidence: a cut position counts as region only if region pixels span +- this across it.
-    # (double [m], in [0, inf); default 0.005)
+    # Evidence: a cut position counts as region only if region pixels span +- this across it (at
+    # most 10 cm, half the smallest carton: wider bands cut nothing). (double [m], in [0, 0.1];
+    # default 0.005)
     split_band_m: 0.005
     # Evidence: regions filling less than this count every gap on a cut, not only slits. (double, in
     # [0, 1]; default 0.7)

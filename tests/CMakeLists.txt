@@ -48,6 +48,8 @@ stevedore_add_test(vision_regrid_test SOURCES vision/regrid_test.cpp LIBS steved
 stevedore_add_test(vision_box_geometry_test SOURCES vision/box_geometry_test.cpp LIBS stevedore_vision)
 stevedore_add_test(vision_box_eval_test SOURCES vision/box_eval_test.cpp LIBS stevedore_vision)
 stevedore_add_test(vision_detect_test SOURCES vision/detect_test.cpp LIBS stevedore_sim stevedore_vision)
+stevedore_add_test(vision_detect_bounds_test SOURCES vision/detect_bounds_test.cpp LIBS stevedore_sim
+                   stevedore_vision)
 stevedore_add_test(vision_detect_evidence_test SOURCES vision/detect_evidence_test.cpp LIBS stevedore_sim
   stevedore_vision stevedore_replay)
 stevedore_add_test(vision_detect_realism_test SOURCES vision/detect_realism_test.cpp LIBS stevedore_sim
