@@ -68,10 +68,7 @@ std::string ParametersMarkdown() {
   for (const SegmenterInfo& m : ListSegmenters()) {
     out << "### " << m.name << "\n\n"
         << Cell(m.summary) << " Source: " << Cell(m.source) << ".\n\n";
-    std::vector<ParamListing> rows;
-    for (const ParamInfo& p : m.params)
-      rows.push_back({p.name, p.type, "", p.range, "", p.description, p.default_value, "", {}});
-    Table(out, rows, "");
+    Table(out, m.params, "");
   }
   std::string text = out.str();
   text.pop_back();  // one newline at the end

@@ -90,12 +90,12 @@ Expected<std::string> ReadFile(const std::string& path, const std::string& field
   return ss.str();
 }
 
-void FillParameterInfo(const ParamInfo& p, v1::ParameterInfo* out) {
+void FillParameterInfo(const ParamListing& p, v1::ParameterInfo* out) {
   out->set_name(p.name);
   out->set_type(p.type);
   out->set_default_value(p.default_value);
   out->set_range(p.range);
-  out->set_description(p.description);
+  out->set_description(p.description + (p.unit.empty() ? "" : " [" + p.unit + "]"));
 }
 
 // The client host of a gRPC peer ("ipv4:10.0.0.7:53412" -> "10.0.0.7", "ipv6:[::1]:5" ->
@@ -349,7 +349,7 @@ class StevedoreServiceImpl final
       out->set_uses_organised(info.uses_organised);
       out->set_needs_organised(info.needs_organised);
       out->set_input_note(info.input_note);
-      for (const ParamInfo& p : info.params) FillParameterInfo(p, out->add_params());
+      for (const ParamListing& p : info.params) FillParameterInfo(p, out->add_params());
     }
     return grpc::Status::OK;
   }

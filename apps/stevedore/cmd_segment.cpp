@@ -43,9 +43,10 @@ void PrintList() {
     std::printf("%d %s%s%s: %s\n", m.number, m.name.c_str(), m.needs_colour ? " [needs rgb]" : "",
                 m.needs_organised ? " [organised only]" : "", m.summary.c_str());
     std::printf("  source: %s\n  input: %s\n", m.source.c_str(), m.input_note.c_str());
-    for (const ParamInfo& p : m.params)
-      std::printf("    %-26s %-6s default %-8s range %-14s %s\n", p.name.c_str(), p.type.c_str(),
-                  p.default_value.c_str(), p.range.c_str(), p.description.c_str());
+    for (const ParamListing& p : m.params)
+      std::printf("    %-26s %-6s %-6s default %-8s range %-16s source %-20s %s\n", p.name.c_str(),
+                  p.type.c_str(), p.unit.empty() ? "-" : p.unit.c_str(), p.default_value.c_str(),
+                  p.range.c_str(), p.source.c_str(), p.description.c_str());
   }
 }
 

@@ -48,8 +48,10 @@ TEST_F(SegmentCli, ListShowsEveryMethodWithParametersAndDefaults) {
     EXPECT_NE(r.out.find(m.name), std::string::npos) << m.name;
     for (const auto& p : m.params) EXPECT_NE(r.out.find(p.name), std::string::npos) << p.name;
   }
-  EXPECT_NE(r.out.find("distance_threshold         double default 0.03"), std::string::npos)
+  // Unit and source have their own columns.
+  EXPECT_NE(r.out.find("distance_threshold         double m      default 0.03 "), std::string::npos)
       << r.out;
+  EXPECT_NE(r.out.find("source [Paper001] sec. 3.1"), std::string::npos) << r.out;
 }
 
 TEST_F(SegmentCli, BadParameterIsOneLineAndExitTwo) {

@@ -5,11 +5,17 @@
 #include <set>
 #include <string>
 
+#include "tests/field_count.hpp"
+#include "vision/segmenters/color_region_growing.hpp"
+#include "vision/segmenters/conditional_euclidean.hpp"
+#include "vision/segmenters/difference_of_normals.hpp"
 #include "vision/segmenters/graph_segmentation.hpp"
+#include "vision/segmenters/grg.hpp"
 #include "vision/segmenters/ransac.hpp"
 #include "vision/segmenters/region_growing.hpp"
 #include "vision/segmenters/registry.hpp"
 #include "vision/segmenters/segment_growing.hpp"
+#include "vision/segmenters/supervoxel.hpp"
 
 namespace stevedore {
 namespace {
@@ -32,10 +38,32 @@ TEST(SegmenterRegistry, ListsMethodsInOrderWithDescribedParams) {
       EXPECT_FALSE(p.default_value.empty()) << m.name << "." << p.name;
       EXPECT_FALSE(p.range.empty()) << m.name << "." << p.name;
       EXPECT_FALSE(p.description.empty()) << m.name << "." << p.name;
+      EXPECT_FALSE(p.source.empty()) << m.name << "." << p.name;
     }
   }
   for (const char* n : {"ransac", "region_growing", "graph_segmentation", "segment_growing"})
     EXPECT_TRUE(names.count(n)) << n;
+}
+
+template <typename P>
+size_t Members(const ParamTable<P>& table) {
+  std::set<std::string> out;
+  for (const ParamRow<P>& r : table) out.insert(r.member);
+  return out.size();
+}
+
+// A field added to a Params struct without a row makes FieldCount exceed the rows.
+TEST(SegmenterRegistry, EveryFieldHasARow) {
+  using testing::FieldCount;
+  EXPECT_EQ(Members(RansacParamTable()), FieldCount<RansacParams>());
+  EXPECT_EQ(Members(RegionGrowingParamTable()), FieldCount<RegionGrowingParams>());
+  EXPECT_EQ(Members(ConditionalEuclideanParamTable()), FieldCount<ConditionalEuclideanParams>());
+  EXPECT_EQ(Members(DifferenceOfNormalsParamTable()), FieldCount<DifferenceOfNormalsParams>());
+  EXPECT_EQ(Members(SupervoxelParamTable()), FieldCount<SupervoxelParams>());
+  EXPECT_EQ(Members(ColorRegionGrowingParamTable()), FieldCount<ColorRegionGrowingParams>());
+  EXPECT_EQ(Members(GrgParamTable()), FieldCount<GrgParams>());
+  EXPECT_EQ(Members(GraphSegmentationParamTable()), FieldCount<GraphSegmentationParams>());
+  EXPECT_EQ(Members(SegmentGrowingParamTable()), FieldCount<SegmentGrowingParams>());
 }
 
 TEST(SegmenterRegistry, DefaultsValidateAndRoundTripAsText) {

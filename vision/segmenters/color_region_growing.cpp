@@ -14,33 +14,6 @@ namespace stevedore {
 
 namespace {
 
-using segmenters::AtLeast;
-using segmenters::Closed;
-using segmenters::OpenClosed;
-
-const segmenters::FieldTable<ColorRegionGrowingParams>& Fields() {
-  static const segmenters::FieldTable<ColorRegionGrowingParams> table = {
-      {"alpha", &ColorRegionGrowingParams::alpha, Closed(0, 1),
-       "hybrid seed weight (000 sec. 4.1: 0.7)"},
-      {"neighbours", &ColorRegionGrowingParams::neighbours, Closed(3, 1000),
-       "k nearest within radius_m (000: values lost; ours 30)"},
-      {"radius_m", &ColorRegionGrowingParams::radius_m, OpenClosed(0, 0.5),
-       "neighbourhood radius r [m] (value lost; ours 0.02)"},
-      {"colour_strict", &ColorRegionGrowingParams::colour_strict, Closed(0, 2),
-       "epsilon_1: moment distance alone enough to join (ours); 0 = off"},
-      {"angle_strict_deg", &ColorRegionGrowingParams::angle_strict_deg, Closed(0, 90),
-       "theta_1: normal angle alone enough [deg] (ours); 0 = off"},
-      {"angle_loose_deg", &ColorRegionGrowingParams::angle_loose_deg, Closed(0, 90),
-       "theta_2, joint with colour_loose [deg] (ours)"},
-      {"colour_loose", &ColorRegionGrowingParams::colour_loose, Closed(0, 2),
-       "epsilon_2, joint with angle_loose (ours)"},
-      {"min_segment_size", &ColorRegionGrowingParams::min_segment_size, AtLeast(1),
-       "smaller segments dropped [points] (ours)"},
-      {"threads", &ColorRegionGrowingParams::threads, AtLeast(0), "0 = all cores"},
-  };
-  return table;
-}
-
 /// RGB -> HSV, each in [0, 1] (H = hue / 360 deg).
 std::array<float, 3> Hsv(const Rgb& c) {
   const float r = c.r / 255.0f, g = c.g / 255.0f, b = c.b / 255.0f;
@@ -68,8 +41,34 @@ struct PointFeatures {
 
 }  // namespace
 
+const ParamTable<ColorRegionGrowingParams>& ColorRegionGrowingParamTable() {
+  using P = ColorRegionGrowingParams;
+  static const ParamTable<P> table = {
+      Row("alpha", &P::alpha, "", Closed(0, 1), "[Paper000] sec. 4.1",
+          "Hybrid seed weight (0.7 was best)."),
+      Row("neighbours", &P::neighbours, "points", Closed(3, 1000), "ours",
+          "k nearest within radius_m for normals, moments and growth ([Paper000]'s values are "
+          "lost; as region_growing)."),
+      Row("radius_m", &P::radius_m, "m", OpenClosed(0, 0.5), "[Thesis] 4.1.3",
+          "Neighbourhood radius r ([Paper000]'s value is lost)."),
+      Row("colour_strict", &P::colour_strict, "", Closed(0, 2), "ours",
+          "epsilon_1: the moment distance alone enough to join; 0 = this case off."),
+      Row("angle_strict_deg", &P::angle_strict_deg, "deg", Closed(0, 90), "[Paper001] sec. 3.1",
+          "theta_1: the normal angle alone enough to join (region_growing's smoothness); 0 = off."),
+      Row("angle_loose_deg", &P::angle_loose_deg, "deg", Closed(0, 90), "ours",
+          "theta_2 >> theta_1, joint with colour_loose; 0 = this case off."),
+      Row("colour_loose", &P::colour_loose, "", Closed(0, 2), "ours",
+          "epsilon_2 >> epsilon_1, joint with angle_loose_deg."),
+      Row("min_segment_size", &P::min_segment_size, "points", AtLeast(1), "ours",
+          "Smaller segments are dropped."),
+      Row("threads", &P::threads, "", AtLeast(0), "ours",
+          "0 = all cores; results do not depend on it."),
+  };
+  return table;
+}
+
 Status ColorRegionGrowingParams::Validate() const {
-  return segmenters::ValidateFields(Fields(), *this, "color_region_growing");
+  return CheckParams(ColorRegionGrowingParamTable(), *this, "color_region_growing.");
 }
 
 PlaneSegmentation SegmentColorRegionGrowing(const Scan& scan,
@@ -200,9 +199,10 @@ Entry ColorRegionGrowingEntry() {
   info.source = "000 sec. 3.1-3.2 (colour-enhanced hybrid segmentation); written after the paper";
   info.needs_colour = true;
   info.input_note = "needs rgb; any scan (k nearest within radius_m)";
-  return MakeEntry(info, Fields(), [](const Scan& s, const ColorRegionGrowingParams& p) {
-    return SegmentColorRegionGrowing(s, p);
-  });
+  return MakeEntry(info, ColorRegionGrowingParamTable(),
+                   [](const Scan& s, const ColorRegionGrowingParams& p) {
+                     return SegmentColorRegionGrowing(s, p);
+                   });
 }
 
 }  // namespace segmenters

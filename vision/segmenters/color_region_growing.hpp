@@ -14,6 +14,7 @@
 // The symbols of eq. (6)-(10) survive in our copy of [Paper000] but their threshold values do not;
 // the defaults below are ours and say so. Colour is required (FAILED_PRECONDITION otherwise).
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -38,6 +39,9 @@ struct ColorRegionGrowingParams {
   int threads = 0;                ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("color_region_growing." in messages).
+const ParamTable<ColorRegionGrowingParams>& ColorRegionGrowingParamTable();
 
 PlaneSegmentation SegmentColorRegionGrowing(const Scan& scan,
                                             const ColorRegionGrowingParams& params = {});

@@ -9,24 +9,6 @@ namespace stevedore {
 
 namespace {
 
-using segmenters::AtLeast;
-using segmenters::OpenClosed;
-
-const segmenters::FieldTable<ConditionalEuclideanParams>& Fields() {
-  static const segmenters::FieldTable<ConditionalEuclideanParams> table = {
-      {"radius_m", &ConditionalEuclideanParams::radius_m, OpenClosed(0, 1),
-       "cluster tolerance [m] (001 sec. 3.1: 0.015)"},
-      {"min_cluster_size", &ConditionalEuclideanParams::min_cluster_size, AtLeast(1),
-       "smaller clusters dropped [points] (001: 3000)"},
-      {"max_cluster_size", &ConditionalEuclideanParams::max_cluster_size, AtLeast(1),
-       "larger clusters dropped [points] (001: 1e6)"},
-      {"normal_radius_m", &ConditionalEuclideanParams::normal_radius_m, OpenClosed(0, 0.5),
-       "normal support radius [m] (thesis 4.1.3: 0.02)"},
-      {"threads", &ConditionalEuclideanParams::threads, AtLeast(0), "0 = all cores"},
-  };
-  return table;
-}
-
 /// 001 eq. (3): the axis of the largest |component|; -1 without a normal.
 int DominantAxis(const Eigen::Vector3f& n) {
   if (!std::isfinite(n.x())) return -1;
@@ -36,8 +18,26 @@ int DominantAxis(const Eigen::Vector3f& n) {
 
 }  // namespace
 
+const ParamTable<ConditionalEuclideanParams>& ConditionalEuclideanParamTable() {
+  using P = ConditionalEuclideanParams;
+  static const ParamTable<P> table = {
+      Row("radius_m", &P::radius_m, "m", OpenClosed(0, 1), "[Paper001] sec. 3.1",
+          "Cluster tolerance (about 30 neighbours on the paper's data)."),
+      Row("min_cluster_size", &P::min_cluster_size, "points", AtLeast(1), "[Paper001] sec. 3.1",
+          "Smaller clusters are dropped."),
+      Row("max_cluster_size", &P::max_cluster_size, "points", AtLeast(1), "[Paper001] sec. 3.1",
+          "Larger clusters are dropped; >= min_cluster_size."),
+      Row("normal_radius_m", &P::normal_radius_m, "m", OpenClosed(0, 0.5), "[Thesis] 4.1.3",
+          "Normal support radius."),
+      Row("threads", &P::threads, "", AtLeast(0), "ours",
+          "0 = all cores; results do not depend on it."),
+  };
+  return table;
+}
+
 Status ConditionalEuclideanParams::Validate() const {
-  if (Status s = segmenters::ValidateFields(Fields(), *this, "conditional_euclidean"); !s.ok())
+  if (Status s = CheckParams(ConditionalEuclideanParamTable(), *this, "conditional_euclidean.");
+      !s.ok())
     return s;
   if (max_cluster_size < min_cluster_size)
     return OutOfRange(
@@ -91,9 +91,10 @@ Entry ConditionalEuclideanEntry() {
   info.summary = "conditional Euclidean clustering with 001's dominant-normal-axis condition";
   info.source = "001 sec. 2.3, eq. (3); reference pcl::ConditionalEuclideanClustering";
   info.input_note = "any scan; planes not parallel to a sensor axis split where the axis flips";
-  return MakeEntry(info, Fields(), [](const Scan& s, const ConditionalEuclideanParams& p) {
-    return SegmentConditionalEuclidean(s, p);
-  });
+  return MakeEntry(info, ConditionalEuclideanParamTable(),
+                   [](const Scan& s, const ConditionalEuclideanParams& p) {
+                     return SegmentConditionalEuclidean(s, p);
+                   });
 }
 
 }  // namespace segmenters

@@ -10,6 +10,7 @@
 // the connected components of the radius graph restricted to same-axis pairs; we build that
 // graph on all cores and join it with a union-find.
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -27,6 +28,9 @@ struct ConditionalEuclideanParams {
   int threads = 0;                 ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("conditional_euclidean." in messages).
+const ParamTable<ConditionalEuclideanParams>& ConditionalEuclideanParamTable();
 
 PlaneSegmentation SegmentConditionalEuclidean(const Scan& scan,
                                               const ConditionalEuclideanParams& params = {});

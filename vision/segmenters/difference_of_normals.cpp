@@ -11,28 +11,6 @@ namespace stevedore {
 
 namespace {
 
-using segmenters::AtLeast;
-using segmenters::OpenClosed;
-
-const segmenters::FieldTable<DifferenceOfNormalsParams>& Fields() {
-  static const segmenters::FieldTable<DifferenceOfNormalsParams> table = {
-      {"small_radius_m", &DifferenceOfNormalsParams::small_radius_m, OpenClosed(0, 1),
-       "r_s [m] (001 sec. 3.1: 0.015)"},
-      {"large_radius_m", &DifferenceOfNormalsParams::large_radius_m, OpenClosed(0, 1),
-       "r_l [m] (001: 0.075)"},
-      {"threshold", &DifferenceOfNormalsParams::threshold, OpenClosed(0, 1),
-       "remove points with |DoN| above (001: 0.1)"},
-      {"cluster_tolerance_m", &DifferenceOfNormalsParams::cluster_tolerance_m, OpenClosed(0, 1),
-       "Euclidean clustering distance [m] (ours: r_s)"},
-      {"min_cluster_size", &DifferenceOfNormalsParams::min_cluster_size, AtLeast(1),
-       "smaller clusters dropped [points] (PCL DoN tutorial: 50)"},
-      {"max_cluster_size", &DifferenceOfNormalsParams::max_cluster_size, AtLeast(1),
-       "larger clusters dropped [points] (ours: 1e6)"},
-      {"threads", &DifferenceOfNormalsParams::threads, AtLeast(0), "0 = all cores"},
-  };
-  return table;
-}
-
 Expected<Normals> NormalsAt(const Scan& scan, double radius, const DifferenceOfNormalsParams& p) {
   NormalParams np;
   np.radius_m = radius;
@@ -50,13 +28,36 @@ Expected<Normals> NormalsAt(const Scan& scan, double radius, const DifferenceOfN
 
 }  // namespace
 
+const ParamTable<DifferenceOfNormalsParams>& DifferenceOfNormalsParamTable() {
+  using P = DifferenceOfNormalsParams;
+  static const ParamTable<P> table = {
+      Row("small_radius_m", &P::small_radius_m, "m", OpenClosed(0, 1), "[Paper001] sec. 3.1",
+          "r_s, the small normal scale; < large_radius_m."),
+      Row("large_radius_m", &P::large_radius_m, "m", OpenClosed(0, 1), "[Paper001] sec. 3.1",
+          "r_l, the large normal scale (5 r_s, Ioannou's advice)."),
+      Row("threshold", &P::threshold, "", OpenClosed(0, 1), "[Paper001] sec. 3.1",
+          "Points with |DoN| above are removed (0.1 was best)."),
+      Row("cluster_tolerance_m", &P::cluster_tolerance_m, "m", OpenClosed(0, 1), "ours",
+          "Euclidean clustering distance ([Paper001] gives none; ours: r_s)."),
+      Row("min_cluster_size", &P::min_cluster_size, "points", AtLeast(1), "PCL",
+          "Smaller clusters are dropped (PCL's DoN tutorial: 50)."),
+      Row("max_cluster_size", &P::max_cluster_size, "points", AtLeast(1), "ours",
+          "Larger clusters are dropped (PCL's tutorial 1e5; walls are larger); >= "
+          "min_cluster_size."),
+      Row("threads", &P::threads, "", AtLeast(0), "ours",
+          "0 = all cores; results do not depend on it."),
+  };
+  return table;
+}
+
 Status DifferenceOfNormalsParams::Validate() const {
-  if (Status s = segmenters::ValidateFields(Fields(), *this, "difference_of_normals"); !s.ok())
+  if (Status s = CheckParams(DifferenceOfNormalsParamTable(), *this, "difference_of_normals.");
+      !s.ok())
     return s;
   if (!(small_radius_m < large_radius_m))
     return OutOfRange(
-        "difference_of_normals.small_radius_m = " + segmenters::FormatNumber(small_radius_m) +
-        ", must be < large_radius_m (" + segmenters::FormatNumber(large_radius_m) + ")");
+        "difference_of_normals.small_radius_m = " + FormatParamDouble(small_radius_m) +
+        ", must be < large_radius_m (" + FormatParamDouble(large_radius_m) + ")");
   if (max_cluster_size < min_cluster_size)
     return OutOfRange(
         "difference_of_normals.max_cluster_size = " + std::to_string(max_cluster_size) +
@@ -142,9 +143,10 @@ Entry DifferenceOfNormalsEntry() {
       "001 sec. 2.4, eq. (4) (Ioannou et al. 2012); reference "
       "pcl::DifferenceOfNormalsEstimation + ConditionalRemoval + EuclideanClusterExtraction";
   info.input_note = "any scan; radius normals through the grid on organised scans";
-  return MakeEntry(info, Fields(), [](const Scan& s, const DifferenceOfNormalsParams& p) {
-    return SegmentDifferenceOfNormals(s, p);
-  });
+  return MakeEntry(info, DifferenceOfNormalsParamTable(),
+                   [](const Scan& s, const DifferenceOfNormalsParams& p) {
+                     return SegmentDifferenceOfNormals(s, p);
+                   });
 }
 
 }  // namespace segmenters

@@ -9,6 +9,7 @@
 // organised scans through the scan grid (vision/normals/normals.hpp EstimateRadiusNormalsOrganised;
 // exact, not sampled). Points without a normal at either scale are removed with the edges.
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -31,6 +32,9 @@ struct DifferenceOfNormalsParams {
   int threads = 0;                     ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("difference_of_normals." in messages).
+const ParamTable<DifferenceOfNormalsParams>& DifferenceOfNormalsParamTable();
 
 PlaneSegmentation SegmentDifferenceOfNormals(const Scan& scan,
                                              const DifferenceOfNormalsParams& params = {});

@@ -11,27 +11,6 @@ namespace stevedore {
 
 namespace {
 
-using segmenters::AtLeast;
-using segmenters::Closed;
-using segmenters::Positive;
-
-const segmenters::FieldTable<GraphSegmentationParams>& Fields() {
-  static const segmenters::FieldTable<GraphSegmentationParams> table = {
-      {"edge_cut_m", &GraphSegmentationParams::edge_cut_m, Positive(),
-       "mesh edges longer than this are cut [m] (004 Table 1: 0.25)"},
-      {"k_rgb", &GraphSegmentationParams::k_rgb, Positive(),
-       "colour scale constant (004 Table 1: 9000)"},
-      {"k_norm", &GraphSegmentationParams::k_norm, Positive(),
-       "normal scale constant [rad] (004 Table 1: 10)"},
-      {"min_size", &GraphSegmentationParams::min_size, AtLeast(1),
-       "smallest segment [points] (004 Table 1: 100)"},
-      {"normal_radius_m", &GraphSegmentationParams::normal_radius_m, Closed(0, 0.5),
-       "normal support [m]; 0 = 004's PlanePCA over the 8 mesh neighbours"},
-      {"threads", &GraphSegmentationParams::threads, AtLeast(0), "0 = all cores"},
-  };
-  return table;
-}
-
 struct Edge {
   uint32_t a, b;
   float w_norm;
@@ -67,8 +46,28 @@ std::vector<Eigen::Vector3f> MeshNormals(const Scan& scan, const segmenters::Nei
 
 }  // namespace
 
+const ParamTable<GraphSegmentationParams>& GraphSegmentationParamTable() {
+  using P = GraphSegmentationParams;
+  static const ParamTable<P> table = {
+      Row("edge_cut_m", &P::edge_cut_m, "m", Positive(), "[Paper004] Table 1",
+          "Mesh edges longer than this are cut."),
+      Row("k_rgb", &P::k_rgb, "RGB x points", Positive(), "[Paper004] Table 1",
+          "Colour scale constant (fig. 4e: 9000)."),
+      Row("k_norm", &P::k_norm, "rad x points", Positive(), "[Paper004] Table 1",
+          "Normal scale constant."),
+      Row("min_size", &P::min_size, "points", AtLeast(1), "[Paper004] Table 1",
+          "Smallest segment."),
+      Row("normal_radius_m", &P::normal_radius_m, "m", Closed(0, 0.5), "[Thesis] 4.1.3",
+          "Normal support; 0 = [Paper004]'s PlanePCA over the 8 mesh neighbours (noisy at full "
+          "LMS4000 density)."),
+      Row("threads", &P::threads, "", AtLeast(0), "ours",
+          "0 = all cores; results do not depend on it."),
+  };
+  return table;
+}
+
 Status GraphSegmentationParams::Validate() const {
-  return segmenters::ValidateFields(Fields(), *this, "graph_segmentation");
+  return CheckParams(GraphSegmentationParamTable(), *this, "graph_segmentation.");
 }
 
 PlaneSegmentation SegmentGraph(const Scan& scan, const GraphSegmentationParams& params) {
@@ -181,9 +180,9 @@ Entry GraphSegmentationEntry() {
   info.uses_organised = true;
   info.input_note =
       "needs rgb; organised scans use the grid mesh, unorganised ones 8 nearest neighbours";
-  return MakeEntry(info, Fields(), [](const Scan& s, const GraphSegmentationParams& p) {
-    return SegmentGraph(s, p);
-  });
+  return MakeEntry(
+      info, GraphSegmentationParamTable(),
+      [](const Scan& s, const GraphSegmentationParams& p) { return SegmentGraph(s, p); });
 }
 
 }  // namespace segmenters

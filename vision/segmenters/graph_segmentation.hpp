@@ -15,6 +15,7 @@
 //    across uncut edges; segments still below min_size are unlabelled.
 // Colour is required (FAILED_PRECONDITION otherwise).
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -36,6 +37,9 @@ struct GraphSegmentationParams {
   int threads = 0;                ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("graph_segmentation." in messages).
+const ParamTable<GraphSegmentationParams>& GraphSegmentationParamTable();
 
 PlaneSegmentation SegmentGraph(const Scan& scan, const GraphSegmentationParams& params = {});
 

@@ -15,42 +15,6 @@ namespace stevedore {
 
 namespace {
 
-using segmenters::AtLeast;
-using segmenters::Closed;
-using segmenters::OpenClosed;
-
-const segmenters::FieldTable<GrgParams>& Fields() {
-  static const segmenters::FieldTable<GrgParams> table = {
-      {"mask_frame_step", &GrgParams::mask_frame_step, Closed(1, 16),
-       "s_f: distance between mask frames [cells] (003 Table I: 2)"},
-      {"mask_point_step", &GrgParams::mask_point_step, Closed(1, 16),
-       "s_p: mask point spacing along a frame [cells] (Table I: 2)"},
-      {"mask_radius", &GrgParams::mask_radius, Closed(1, 64),
-       "s_r: outermost mask frame [cells] (Table I: 8)"},
-      {"c", &GrgParams::c, OpenClosed(0, 1), "depth threshold c |p|^2 [1/m] (Table I: 0.006)"},
-      {"alpha_th_rad", &GrgParams::alpha_th_rad, OpenClosed(0, M_PI / 2),
-       "growth: angle to the average normal [rad] (Table I: 0.61)"},
-      {"beta_th_rad", &GrgParams::beta_th_rad, OpenClosed(0, M_PI / 2),
-       "refinement: smooth border pair angle [rad] (Table I: 0.87)"},
-      {"p_th",
-       &GrgParams::p_th,
-       {0, 1, false, true},
-       "refinement: merge above this smooth share (Table I: 0.8)"},
-      {"min_segment_size", &GrgParams::min_segment_size, AtLeast(1),
-       "smaller segments dropped [points] (ours)"},
-      {"plane_ratio", &GrgParams::plane_ratio, OpenClosed(0, 1),
-       "PCA planar if lambda_min < this x lambda_mid (ours)"},
-      {"flat_curvature", &GrgParams::flat_curvature, OpenClosed(0, 1),
-       "per point pc1 below = plane (ours)"},
-      {"cylinder_ratio", &GrgParams::cylinder_ratio, OpenClosed(0, 1),
-       "per point pc2 < this x pc1 = cylinder (ours)"},
-      {"hull_spacing_m", &GrgParams::hull_spacing_m, OpenClosed(0, 1),
-       "hull resampling step [m] (ours)"},
-      {"threads", &GrgParams::threads, AtLeast(0), "0 = all cores"},
-  };
-  return table;
-}
-
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 /// One frame of the search mask (Fig. 2): cell offsets at Chebyshev distance `d`, every
@@ -186,8 +150,41 @@ struct BorderPair {
 
 }  // namespace
 
+const ParamTable<GrgParams>& GrgParamTable() {
+  using P = GrgParams;
+  static const ParamTable<P> table = {
+      Row("mask_frame_step", &P::mask_frame_step, "cells", Closed(1, 16), "[Paper003] Table I",
+          "s_f, the distance between mask frames; <= mask_radius."),
+      Row("mask_point_step", &P::mask_point_step, "cells", Closed(1, 16), "[Paper003] Table I",
+          "s_p, the mask point spacing along a frame."),
+      Row("mask_radius", &P::mask_radius, "cells", Closed(1, 64), "[Paper003] Table I",
+          "s_r, the outermost mask frame."),
+      Row("c", &P::c, "1/m", OpenClosed(0, 1), "[Paper003] Table I",
+          "Depth threshold factor, d_th = c |p|^2, times the frame distance of a mask point."),
+      Row("alpha_th_rad", &P::alpha_th_rad, "rad", OpenClosed(0, M_PI / 2), "[Paper003] Table I",
+          "Growth: max angle to the average normal."),
+      Row("beta_th_rad", &P::beta_th_rad, "rad", OpenClosed(0, M_PI / 2), "[Paper003] Table I",
+          "Refinement: max angle of a smooth border pair."),
+      Row("p_th", &P::p_th, "", ClosedOpen(0, 1), "[Paper003] Table I",
+          "Refinement: merge when the smooth share P_s exceeds this."),
+      Row("min_segment_size", &P::min_segment_size, "points", AtLeast(1), "ours",
+          "Smaller final segments are dropped."),
+      Row("plane_ratio", &P::plane_ratio, "", OpenClosed(0, 1), "ours",
+          "PCA: planar when lambda_min < this x lambda_mid."),
+      Row("flat_curvature", &P::flat_curvature, "", OpenClosed(0, 1), "ours",
+          "Per point: principal curvature pc1 below this = plane (PCL's pc1)."),
+      Row("cylinder_ratio", &P::cylinder_ratio, "", OpenClosed(0, 1), "ours",
+          "Per point: pc2 < this x pc1 = cylinder, else complex."),
+      Row("hull_spacing_m", &P::hull_spacing_m, "m", OpenClosed(0, 1), "ours",
+          "Hull resampling step along the border."),
+      Row("threads", &P::threads, "", AtLeast(0), "ours",
+          "0 = all cores; results do not depend on it."),
+  };
+  return table;
+}
+
 Status GrgParams::Validate() const {
-  if (Status s = segmenters::ValidateFields(Fields(), *this, "grg"); !s.ok()) return s;
+  if (Status s = CheckParams(GrgParamTable(), *this, "grg."); !s.ok()) return s;
   if (mask_frame_step > mask_radius)
     return OutOfRange("grg.mask_frame_step = " + std::to_string(mask_frame_step) +
                       ", must be <= mask_radius (" + std::to_string(mask_radius) + ")");
@@ -394,7 +391,7 @@ Entry GrgEntry() {
   info.uses_organised = true;
   info.needs_organised = true;
   info.input_note = "organised scans only: FAILED_PRECONDITION on unorganised input";
-  return MakeEntry(info, Fields(),
+  return MakeEntry(info, GrgParamTable(),
                    [](const Scan& s, const GrgParams& p) { return SegmentGrg(s, p); });
 }
 

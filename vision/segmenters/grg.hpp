@@ -19,6 +19,7 @@
 //    resampled to equal spacing in 3-D, projected onto the plane.
 // Thresholds the paper does not give (classification, hull spacing, minimum size) are ours.
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -50,6 +51,9 @@ struct GrgParams {
   int threads = 0;                ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("grg." in messages).
+const ParamTable<GrgParams>& GrgParamTable();
 
 PlaneSegmentation SegmentGrg(const Scan& scan, const GrgParams& params = {});
 

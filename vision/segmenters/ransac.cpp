@@ -12,35 +12,6 @@ namespace stevedore {
 
 namespace {
 
-using segmenters::AtLeast;
-using segmenters::Closed;
-using segmenters::Positive;
-
-const segmenters::FieldTable<RansacParams>& Fields() {
-  static const segmenters::FieldTable<RansacParams> table = {
-      {"distance_threshold", &RansacParams::distance_threshold, Positive(),
-       "inlier distance to the plane [m] (001 sec. 3.1: 0.03)"},
-      {"max_iterations", &RansacParams::max_iterations, Closed(1, 1e7),
-       "hypotheses per plane at most"},
-      {"probability",
-       &RansacParams::probability,
-       {0, 1, true, true},
-       "adaptive stop: chance of an all-inlier sample (PCL default 0.99)"},
-      {"min_inliers", &RansacParams::min_inliers, AtLeast(3),
-       "a best plane with fewer inliers ends the search [points]"},
-      {"min_remaining_fraction",
-       &RansacParams::min_remaining_fraction,
-       {0, 1, false, true},
-       "stop when fewer than this share of valid points remains (ours; PCL tutorial 0.3)"},
-      {"max_planes", &RansacParams::max_planes, Closed(1, 100000), "at most this many planes"},
-      {"score_sample", &RansacParams::score_sample, AtLeast(0),
-       "score hypotheses on this many random points (ours); 0 = all (PCL)"},
-      {"refit", &RansacParams::refit, {}, "least-squares refit, then inliers again (PCL: on)"},
-      {"seed", &RansacParams::seed, AtLeast(0), "random seed"},
-  };
-  return table;
-}
-
 struct Soa {
   std::vector<float> x, y, z;
   void Reserve(size_t n) { x.reserve(n), y.reserve(n), z.reserve(n); }
@@ -72,9 +43,32 @@ bool PlaneThrough(const Eigen::Vector3f& p0,
 
 }  // namespace
 
-Status RansacParams::Validate() const {
-  return segmenters::ValidateFields(Fields(), *this, "ransac");
+const ParamTable<RansacParams>& RansacParamTable() {
+  using P = RansacParams;
+  static const ParamTable<P> table = {
+      Row("distance_threshold", &P::distance_threshold, "m", Positive(), "[Paper001] sec. 3.1",
+          "Inlier distance to the plane; 0.03 m for noisy laser data."),
+      Row("max_iterations", &P::max_iterations, "", Closed(1, 1e7), "ours",
+          "Hypotheses per plane at most."),
+      Row("probability", &P::probability, "", Open(0, 1), "PCL",
+          "Adaptive stop: chance that one hypothesis was drawn from inliers only."),
+      Row("min_inliers", &P::min_inliers, "points", AtLeast(3), "ours",
+          "A best plane with fewer inliers ends the search and is not kept."),
+      Row("min_remaining_fraction", &P::min_remaining_fraction, "", ClosedOpen(0, 1), "ours",
+          "Stop when fewer than this share of the valid points is left (PCL's tutorial: 0.3, "
+          "which stops before the carton faces)."),
+      Row("max_planes", &P::max_planes, "", Closed(1, 100000), "ours", "At most this many planes."),
+      Row("score_sample", &P::score_sample, "points", AtLeast(0), "ours",
+          "Hypotheses are scored on this many random remaining points; 0 = on all (as PCL)."),
+      BoolRow("refit", &P::refit, "PCL",
+              "Least-squares refit on the inliers, then select the inliers again."),
+      Row("seed", &P::seed, "", AtLeast(0), "ours",
+          "Random seed; results are deterministic per seed."),
+  };
+  return table;
 }
+
+Status RansacParams::Validate() const { return CheckParams(RansacParamTable(), *this, "ransac."); }
 
 PlaneSegmentation SegmentRansac(const Scan& scan, const RansacParams& params) {
   PlaneSegmentation r;
@@ -190,7 +184,7 @@ Entry RansacEntry() {
   info.summary = "iterative multi-plane RANSAC: best plane, remove its inliers, repeat";
   info.source = "001 sec. 2.1 (Fischler & Bolles 1981); reference pcl::SACSegmentation";
   info.input_note = "any scan; no normals; coplanar surfaces far apart share a segment";
-  return MakeEntry(info, Fields(),
+  return MakeEntry(info, RansacParamTable(),
                    [](const Scan& s, const RansacParams& p) { return SegmentRansac(s, p); });
 }
 

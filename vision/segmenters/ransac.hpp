@@ -7,6 +7,7 @@
 // all of them), and the number of hypotheses adapts to the inlier share found so far.
 // Known limitation ([Paper001] sec. 3.2.2): coplanar surfaces far apart become one segment.
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -35,6 +36,9 @@ struct RansacParams {
   int seed = 1;  ///< random seed; results are deterministic per seed; >= 0
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("ransac." in messages).
+const ParamTable<RansacParams>& RansacParamTable();
 
 PlaneSegmentation SegmentRansac(const Scan& scan, const RansacParams& params = {});
 

@@ -9,38 +9,34 @@
 
 namespace stevedore {
 
-namespace {
+namespace {}  // namespace
 
-using segmenters::AtLeast;
-using segmenters::Closed;
-using segmenters::OpenClosed;
-using segmenters::Positive;
-
-const segmenters::FieldTable<RegionGrowingParams>& Fields() {
-  static const segmenters::FieldTable<RegionGrowingParams> table = {
-      {"neighbours", &RegionGrowingParams::neighbours, Closed(2, 1000),
-       "k nearest incl. the point (001 / PCL tutorial: 30)"},
-      {"smoothness_deg", &RegionGrowingParams::smoothness_deg, OpenClosed(0, 90),
-       "max angle between neighbouring normals [deg] (001: 3)"},
-      {"curvature_threshold", &RegionGrowingParams::curvature_threshold, Positive(),
-       "points below this curvature grow further (001: 1)"},
-      {"min_segment_size", &RegionGrowingParams::min_segment_size, AtLeast(1),
-       "smaller regions dropped [points] (PCL tutorial: 50)"},
-      {"max_segment_size", &RegionGrowingParams::max_segment_size, AtLeast(1),
-       "larger regions dropped [points] (PCL tutorial: 1e6)"},
-      {"normal_radius_m", &RegionGrowingParams::normal_radius_m, OpenClosed(0, 0.5),
-       "normal support radius [m] (thesis 4.1.3: 0.02)"},
-      {"max_neighbour_distance_m", &RegionGrowingParams::max_neighbour_distance_m, AtLeast(0),
-       "ignore k-NN farther than this [m]; 0 = no limit (PCL)"},
-      {"threads", &RegionGrowingParams::threads, AtLeast(0), "0 = all cores"},
+const ParamTable<RegionGrowingParams>& RegionGrowingParamTable() {
+  using P = RegionGrowingParams;
+  static const ParamTable<P> table = {
+      Row("neighbours", &P::neighbours, "points", Closed(2, 1000), "[Paper001] sec. 3.1",
+          "k nearest, counting the point itself as PCL does (PCL's tutorial: 30)."),
+      Row("smoothness_deg", &P::smoothness_deg, "deg", OpenClosed(0, 90), "[Paper001] sec. 3.1",
+          "Max angle between neighbouring normals."),
+      Row("curvature_threshold", &P::curvature_threshold, "", Positive(), "[Paper001] sec. 3.1",
+          "Points below this curvature grow further; 1 = every point (curvature <= 1/3)."),
+      Row("min_segment_size", &P::min_segment_size, "points", AtLeast(1), "PCL",
+          "Smaller regions are dropped (PCL's tutorial: 50)."),
+      Row("max_segment_size", &P::max_segment_size, "points", AtLeast(1), "PCL",
+          "Larger regions are dropped (PCL's tutorial: 1e6); >= min_segment_size."),
+      Row("normal_radius_m", &P::normal_radius_m, "m", OpenClosed(0, 0.5), "[Thesis] 4.1.3",
+          "Normal support radius."),
+      Row("max_neighbour_distance_m", &P::max_neighbour_distance_m, "m", AtLeast(0), "PCL",
+          "k-NN beyond this are ignored; 0 = no limit."),
+      Row("threads", &P::threads, "", AtLeast(0), "ours",
+          "0 = all cores; results do not depend on it."),
   };
   return table;
 }
 
-}  // namespace
-
 Status RegionGrowingParams::Validate() const {
-  if (Status s = segmenters::ValidateFields(Fields(), *this, "region_growing"); !s.ok()) return s;
+  if (Status s = CheckParams(RegionGrowingParamTable(), *this, "region_growing."); !s.ok())
+    return s;
   if (max_segment_size < min_segment_size)
     return OutOfRange("region_growing.max_segment_size = " + std::to_string(max_segment_size) +
                       ", must be >= min_segment_size (" + std::to_string(min_segment_size) + ")");
@@ -114,9 +110,9 @@ Entry RegionGrowingEntry() {
   info.summary = "smoothness-constrained region growing over k nearest neighbours";
   info.source = "001 sec. 2.2 (Rabbani et al. 2006); reference pcl::RegionGrowing";
   info.input_note = "any scan; normals on the grid for organised scans";
-  return MakeEntry(info, Fields(), [](const Scan& s, const RegionGrowingParams& p) {
-    return SegmentRegionGrowing(s, p);
-  });
+  return MakeEntry(
+      info, RegionGrowingParamTable(),
+      [](const Scan& s, const RegionGrowingParams& p) { return SegmentRegionGrowing(s, p); });
 }
 
 }  // namespace segmenters

@@ -11,6 +11,7 @@
 // on all cores. One deliberate difference: PCL lets points without a finite normal join any
 // region (NaN comparisons pass); here they stay unlabelled.
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -34,6 +35,9 @@ struct RegionGrowingParams {
   int threads = 0;                      ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("region_growing." in messages).
+const ParamTable<RegionGrowingParams>& RegionGrowingParamTable();
 
 PlaneSegmentation SegmentRegionGrowing(const Scan& scan, const RegionGrowingParams& params = {});
 

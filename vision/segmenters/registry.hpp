@@ -1,7 +1,8 @@
 #pragma once
-// The plane segmenters by name: what each one is, its parameters (name, type, default, valid
-// range, description with the source of the default) and a way to run it with parameter
-// overrides given as text, so the CLI and the service can list and run every method alike.
+// The plane segmenters by name: what each one is, its parameters (the rows of its parameter
+// table, core/param_table.hpp: name, type, unit, range, source of the default, description)
+// and a way to run it with parameter overrides given as text, so the CLI and the service can
+// list and run every method alike.
 //
 // Every method also has its own typed API (Params + free function + PlaneSegmentation) in
 // vision/segmenters/<method>.hpp; the registry is a thin layer over those. Only methods that
@@ -11,30 +12,23 @@
 #include <utility>
 #include <vector>
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
 
 namespace stevedore {
 
-struct ParamInfo {
-  std::string name;           ///< "distance_threshold"
-  std::string type;           ///< "double", "int" or "bool"
-  std::string default_value;  ///< as text, from Params{}
-  std::string range;          ///< "(0, inf)", "[1, 100]", "{true, false}"
-  std::string description;    ///< unit, meaning, source of the default
-};
-
 struct SegmenterInfo {
-  std::string name;              ///< registry key, e.g. "region_growing"
-  int number = 0;                ///< its number in docs/segmenters.md (1..9)
-  std::string summary;           ///< one line
-  std::string source;            ///< the paper / reference it follows
-  bool needs_colour = false;     ///< FAILED_PRECONDITION on scans without rgb
-  bool uses_organised = false;   ///< exploits the grid of an organised scan
-  bool needs_organised = false;  ///< FAILED_PRECONDITION on unorganised scans
-  std::string input_note;        ///< what happens on unorganised input, or other limits
-  std::vector<ParamInfo> params;
+  std::string name;                  ///< registry key, e.g. "region_growing"
+  int number = 0;                    ///< its number in docs/segmenters.md (1..9)
+  std::string summary;               ///< one line
+  std::string source;                ///< the paper / reference it follows
+  bool needs_colour = false;         ///< FAILED_PRECONDITION on scans without rgb
+  bool uses_organised = false;       ///< exploits the grid of an organised scan
+  bool needs_organised = false;      ///< FAILED_PRECONDITION on unorganised scans
+  std::string input_note;            ///< what happens on unorganised input, or other limits
+  std::vector<ParamListing> params;  ///< its table's rows; value = default_value, from Params{}
 };
 
 /// "key=value" pairs; keys are the parameter names of one method.

@@ -12,37 +12,6 @@ namespace stevedore {
 
 namespace {
 
-using segmenters::AtLeast;
-using segmenters::Closed;
-using segmenters::OpenClosed;
-
-const segmenters::FieldTable<SegmentGrowingParams>& Fields() {
-  static const segmenters::FieldTable<SegmentGrowingParams> table = {
-      {"neighbours", &SegmentGrowingParams::neighbours, Closed(1, 1000),
-       "k nearest neighbours (thesis 4.1.4: 30)"},
-      {"znormal_threshold",
-       &SegmentGrowingParams::znormal_threshold,
-       {0, 1, true, true},
-       "z-normal below = edge (thesis 4.1.4: 0.90)"},
-      {"similarity", &SegmentGrowingParams::similarity, OpenClosed(0, 1),
-       "max |z-normal - segment mean| to join (thesis: no value; ours 0.1)"},
-      {"axis", &SegmentGrowingParams::axis, Closed(-1, 2),
-       "z-normal axis: -1 dominant normal direction, 0/1/2 sensor x/y/z"},
-      {"min_segment_size", &SegmentGrowingParams::min_segment_size, AtLeast(1),
-       "smaller segments dissolved before the majority filter [points] (ours)"},
-      {"majority_filter",
-       &SegmentGrowingParams::majority_filter,
-       {},
-       "label leftover points by the majority around them (thesis: on)"},
-      {"majority_radius_m", &SegmentGrowingParams::majority_radius_m, OpenClosed(0, 2),
-       "majority filter radius [m] (thesis: 1 m at 10x scale = 0.1)"},
-      {"normal_radius_m", &SegmentGrowingParams::normal_radius_m, OpenClosed(0, 0.5),
-       "normal support radius [m] (thesis 4.1.3: 0.02)"},
-      {"threads", &SegmentGrowingParams::threads, AtLeast(0), "0 = all cores"},
-  };
-  return table;
-}
-
 /// Largest eigenvector of sum n n^T: the direction most normals are parallel to (sign-free).
 Eigen::Vector3f DominantDirection(const std::vector<Eigen::Vector3f>& normals) {
   Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
@@ -54,8 +23,35 @@ Eigen::Vector3f DominantDirection(const std::vector<Eigen::Vector3f>& normals) {
 
 }  // namespace
 
+const ParamTable<SegmentGrowingParams>& SegmentGrowingParamTable() {
+  using P = SegmentGrowingParams;
+  static const ParamTable<P> table = {
+      Row("neighbours", &P::neighbours, "points", Closed(1, 1000), "[Thesis] 4.1.4",
+          "k nearest neighbours."),
+      Row("znormal_threshold", &P::znormal_threshold, "", Open(0, 1), "[Thesis] 4.1.4",
+          "z-normal below = edge, at or above = surface."),
+      Row("similarity", &P::similarity, "", OpenClosed(0, 1), "ours",
+          "A candidate joins when |z-normal - segment mean| is at most this ([Thesis]: \"close "
+          "to the average\", no value)."),
+      Row("axis", &P::axis, "", Closed(-1, 2), "ours",
+          "z-normal axis: -1 = the dominant normal direction (the pile face), 0/1/2 = sensor "
+          "x/y/z."),
+      Row("min_segment_size", &P::min_segment_size, "points", AtLeast(1), "ours",
+          "Smaller segments are dissolved before the majority filter ([Thesis]: none given)."),
+      BoolRow("majority_filter", &P::majority_filter, "[Thesis] 4.1.4",
+              "Label leftover points by the majority around them."),
+      Row("majority_radius_m", &P::majority_radius_m, "m", OpenClosed(0, 2), "[Thesis] 4.1.4",
+          "Majority filter radius (1 m in the thesis' 10x scaled coordinates)."),
+      Row("normal_radius_m", &P::normal_radius_m, "m", OpenClosed(0, 0.5), "[Thesis] 4.1.3",
+          "Normal support radius."),
+      Row("threads", &P::threads, "", AtLeast(0), "ours",
+          "0 = all cores; results do not depend on it."),
+  };
+  return table;
+}
+
 Status SegmentGrowingParams::Validate() const {
-  return segmenters::ValidateFields(Fields(), *this, "segment_growing");
+  return CheckParams(SegmentGrowingParamTable(), *this, "segment_growing.");
 }
 
 PlaneSegmentation SegmentSegmentGrowing(const Scan& scan, const SegmentGrowingParams& params) {
@@ -135,9 +131,9 @@ Entry SegmentGrowingEntry() {
   info.input_note =
       "any scan; segments only surfaces facing along the axis (carton fronts), others stay "
       "unlabelled or join a neighbour through the majority filter";
-  return MakeEntry(info, Fields(), [](const Scan& s, const SegmentGrowingParams& p) {
-    return SegmentSegmentGrowing(s, p);
-  });
+  return MakeEntry(
+      info, SegmentGrowingParamTable(),
+      [](const Scan& s, const SegmentGrowingParams& p) { return SegmentSegmentGrowing(s, p); });
 }
 
 }  // namespace segmenters

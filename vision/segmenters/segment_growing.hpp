@@ -10,6 +10,7 @@
 // walls, carton sides): by design of [Thesis], those stay unlabelled or are absorbed by the
 // majority filter.
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -34,6 +35,9 @@ struct SegmentGrowingParams {
   int threads = 0;                  ///< 0 = all cores; results do not depend on it
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("segment_growing." in messages).
+const ParamTable<SegmentGrowingParams>& SegmentGrowingParamTable();
 
 PlaneSegmentation SegmentSegmentGrowing(const Scan& scan, const SegmentGrowingParams& params = {});
 

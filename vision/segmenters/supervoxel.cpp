@@ -11,40 +11,38 @@
 
 namespace stevedore {
 
-namespace {
+namespace {}  // namespace
 
-using segmenters::AtLeast;
-using segmenters::Closed;
-using segmenters::OpenClosed;
-
-const segmenters::FieldTable<SupervoxelParams>& Fields() {
-  static const segmenters::FieldTable<SupervoxelParams> table = {
-      {"voxel_resolution_m", &SupervoxelParams::voxel_resolution_m, Closed(0.001, 1),
-       "R_voxel [m] (001 sec. 3.1: 0.01)"},
-      {"seed_resolution_m", &SupervoxelParams::seed_resolution_m, OpenClosed(0, 100),
-       "R_seed [m] (001: 5.0)"},
-      {"colour_importance", &SupervoxelParams::colour_importance, AtLeast(0), "w_c (001: 0)"},
-      {"spatial_importance", &SupervoxelParams::spatial_importance, AtLeast(0), "w_s (001: 0)"},
-      {"normal_importance", &SupervoxelParams::normal_importance, AtLeast(0), "w_n (001: 1)"},
-      {"merge", &SupervoxelParams::merge, {}, "merge supervoxels into planes (ours)"},
-      {"merge_angle_deg", &SupervoxelParams::merge_angle_deg, OpenClosed(0, 90),
-       "max normal angle to merge [deg] (ours)"},
-      {"merge_distance_m", &SupervoxelParams::merge_distance_m, OpenClosed(0, 1),
-       "max centroid-plane distance to merge [m] (ours)"},
-      {"min_segment_size", &SupervoxelParams::min_segment_size, AtLeast(1),
-       "smaller segments dropped [points] (ours)"},
+const ParamTable<SupervoxelParams>& SupervoxelParamTable() {
+  using P = SupervoxelParams;
+  static const ParamTable<P> table = {
+      Row("voxel_resolution_m", &P::voxel_resolution_m, "m", Closed(0.001, 1),
+          "[Paper001] sec. 3.1", "R_voxel, the octree leaf size."),
+      Row("seed_resolution_m", &P::seed_resolution_m, "m", OpenClosed(0, 100),
+          "[Paper001] sec. 3.1", "R_seed, the seed grid; > voxel_resolution_m."),
+      Row("colour_importance", &P::colour_importance, "", AtLeast(0), "[Paper001] sec. 3.1",
+          "w_c (our scans have no colour anyway)."),
+      Row("spatial_importance", &P::spatial_importance, "", AtLeast(0), "[Paper001] sec. 3.1",
+          "w_s."),
+      Row("normal_importance", &P::normal_importance, "", AtLeast(0), "[Paper001] sec. 3.1",
+          "w_n."),
+      BoolRow("merge", &P::merge, "ours", "Merge supervoxels into planes (not in [Paper001])."),
+      Row("merge_angle_deg", &P::merge_angle_deg, "deg", OpenClosed(0, 90), "ours",
+          "Max normal angle between merged supervoxels."),
+      Row("merge_distance_m", &P::merge_distance_m, "m", OpenClosed(0, 1), "ours",
+          "Max centroid-to-plane distance between merged supervoxels."),
+      Row("min_segment_size", &P::min_segment_size, "points", AtLeast(1), "ours",
+          "Smaller segments are dropped."),
   };
   return table;
 }
 
-}  // namespace
-
 Status SupervoxelParams::Validate() const {
-  if (Status s = segmenters::ValidateFields(Fields(), *this, "supervoxel"); !s.ok()) return s;
+  if (Status s = CheckParams(SupervoxelParamTable(), *this, "supervoxel."); !s.ok()) return s;
   if (!(seed_resolution_m > voxel_resolution_m))
-    return OutOfRange(
-        "supervoxel.seed_resolution_m = " + segmenters::FormatNumber(seed_resolution_m) +
-        ", must be > voxel_resolution_m (" + segmenters::FormatNumber(voxel_resolution_m) + ")");
+    return OutOfRange("supervoxel.seed_resolution_m = " + FormatParamDouble(seed_resolution_m) +
+                      ", must be > voxel_resolution_m (" + FormatParamDouble(voxel_resolution_m) +
+                      ")");
   return {};
 }
 
@@ -132,7 +130,7 @@ Entry SupervoxelEntry() {
   info.summary = "PCL supervoxels (001's settings), then adjacent supervoxels merged into planes";
   info.source = "001 sec. 2.5 (Papon et al. 2013); calls pcl::SupervoxelClustering";
   info.input_note = "any scan; with 001's R_seed = 5 m supervoxels are huge (001: unsuited)";
-  return MakeEntry(info, Fields(), [](const Scan& s, const SupervoxelParams& p) {
+  return MakeEntry(info, SupervoxelParamTable(), [](const Scan& s, const SupervoxelParams& p) {
     return SegmentSupervoxel(s, p);
   });
 }

@@ -10,6 +10,7 @@
 // expect the same. R_seed around 0.1 m with the merge gives a usable plane segmenter.
 // This method calls PCL (its octree adjacency is the method); it is not re-implemented.
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -31,6 +32,9 @@ struct SupervoxelParams {
   int min_segment_size = 50;         ///< smaller segments are dropped [points] (ours); >= 1
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("supervoxel." in messages).
+const ParamTable<SupervoxelParams>& SupervoxelParamTable();
 
 PlaneSegmentation SegmentSupervoxel(const Scan& scan, const SupervoxelParams& params = {});
 
