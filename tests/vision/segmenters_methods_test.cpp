@@ -41,7 +41,7 @@ std::map<std::string, Expectation> MakeExpectations() {
   // 001's 3000-point minimum is larger than the box faces of this small scene, and its
   // 1.5 cm radius is below the row spacing on the grazing box top (1.4-2 cm).
   e["conditional_euclidean"].planes = all;
-  e["conditional_euclidean"].overrides = {{"min_cluster_size", "500"}, {"radius_m", "0.03"}};
+  e["conditional_euclidean"].overrides = {{"min_cluster_size", "500"}, {"radius_m", "0.025"}};
   e["conditional_euclidean"].sim_min_accuracy = 0.1;
   // DoN removes a band of about r_l along every edge by design: the 20 cm box front keeps
   // a third of its points. 0.1 keeps the sharp box edge itself (both scales tilt alike
@@ -140,6 +140,77 @@ void ExpectPlanesRecovered(const std::string& name,
 TEST(Segmenters, EveryMethodHasExpectations) {
   for (const auto& m : ListSegmenters())
     EXPECT_TRUE(Expectations().count(m.name)) << m.name << " has no synthetic-scene test";
+}
+
+// The upper bounds of each method's cost parameters (docs/segmenters.md, "Cost bounds"), all
+// at once, and one value past a bound.
+struct CostBound {
+  ParamOverrides worst;
+  std::pair<std::string, std::string> past;
+};
+
+std::map<std::string, CostBound> CostBounds() {
+  std::map<std::string, CostBound> b;
+  b["ransac"] = {{{"max_planes", "200"},
+                  {"max_iterations", "10000"},
+                  {"score_sample", "1000"},
+                  {"min_inliers", "3"},
+                  {"min_remaining_fraction", "0"},
+                  {"probability", "0.999999"}},
+                 {"max_iterations", "10001"}};
+  b["region_growing"] = {{{"neighbours", "100"}, {"normal_radius_m", "0.05"}, {"threads", "256"}},
+                         {"neighbours", "101"}};
+  b["conditional_euclidean"] = {
+      {{"radius_m", "0.025"}, {"normal_radius_m", "0.05"}, {"min_cluster_size", "1"}},
+      {"radius_m", "0.026"}};
+  b["difference_of_normals"] = {{{"small_radius_m", "0.05"},
+                                 {"large_radius_m", "0.15"},
+                                 {"cluster_tolerance_m", "0.025"},
+                                 {"threshold", "1"},
+                                 {"min_cluster_size", "1"}},
+                                {"large_radius_m", "0.16"}};
+  b["supervoxel"] = {{{"voxel_resolution_m", "0.008"}, {"seed_resolution_m", "4"}},
+                     {"voxel_resolution_m", "0.007"}};
+  b["color_region_growing"] = {{{"neighbours", "100"}, {"radius_m", "0.05"}}, {"radius_m", "0.06"}};
+  b["grg"] = {{{"mask_radius", "12"}, {"mask_frame_step", "1"}, {"mask_point_step", "2"}},
+              {"mask_radius", "33"}};
+  b["graph_segmentation"] = {{{"normal_radius_m", "0.05"}, {"edge_cut_m", "10"}},
+                             {"normal_radius_m", "0.06"}};
+  b["segment_growing"] = {
+      {{"neighbours", "100"}, {"majority_radius_m", "0.2"}, {"normal_radius_m", "0.05"}},
+      {"majority_radius_m", "0.3"}};
+  return b;
+}
+
+TEST(Segmenters, AtTheirCostBoundsFinishWithAValidResult) {
+  const auto scene = testing::MakeSyntheticScene();
+  const auto bounds = CostBounds();
+  for (const auto& m : ListSegmenters()) {
+    SCOPED_TRACE(m.name);
+    ASSERT_TRUE(bounds.count(m.name)) << "no cost bounds tested";
+    const CostBound& b = bounds.at(m.name);
+    const PlaneSegmentation r = RunSegmenter(m.name, scene.scan, b.worst);
+    ASSERT_TRUE(r.status.ok()) << r.status.ToString();
+    ASSERT_EQ(r.labels.size(), scene.scan.size());
+    EXPECT_GT(r.labelled_points, 0u);
+    for (uint32_t l : r.labels) ASSERT_LE(l, r.segments.size());
+    const Status past = CheckSegmenterParams(m.name, {b.past});
+    EXPECT_EQ(past.code(), StatusCode::kOutOfRange);
+    EXPECT_EQ(past.message().rfind(m.name + "." + b.past.first + " = " + b.past.second, 0), 0u)
+        << past.message();
+  }
+}
+
+TEST(Segmenters, JointCostBoundsNameTheirFields) {
+  EXPECT_EQ(CheckSegmenterParams("ransac", {{"max_iterations", "10000"}}).message(),
+            "ransac.max_iterations = 10000 with max_planes = 100 and score_sample = 20000 scores "
+            "2e+10 points, must be <= 2e+09");
+  EXPECT_EQ(
+      CheckSegmenterParams("grg", {{"mask_radius", "16"}, {"mask_frame_step", "1"}}).message(),
+      "grg.mask_radius = 16 with mask_frame_step = 1 and mask_point_step = 2 makes a mask of "
+      "544 points, must be <= 320");
+  EXPECT_EQ(CheckSegmenterParams("supervoxel", {{"voxel_resolution_m", "0.008"}}).message(),
+            "supervoxel.seed_resolution_m = 5, must be <= 500 x voxel_resolution_m (0.008)");
 }
 
 TEST(Segmenters, RecoverTheKnownPlanesOfASyntheticOrganisedScene) {

@@ -46,11 +46,12 @@ const ParamTable<ColorRegionGrowingParams>& ColorRegionGrowingParamTable() {
   static const ParamTable<P> table = {
       Row("alpha", &P::alpha, "", Closed(0, 1), "[Paper000] sec. 4.1",
           "Hybrid seed weight (0.7 was best)."),
-      Row("neighbours", &P::neighbours, "points", Closed(3, 1000), "ours",
+      Row("neighbours", &P::neighbours, "points", Closed(3, 100), "ours",
           "k nearest within radius_m for normals, moments and growth ([Paper000]'s values are "
-          "lost; as region_growing)."),
-      Row("radius_m", &P::radius_m, "m", OpenClosed(0, 0.5), "[Thesis] 4.1.3",
-          "Neighbourhood radius r ([Paper000]'s value is lost)."),
+          "lost; as region_growing, and bounded as it)."),
+      Row("radius_m", &P::radius_m, "m", OpenClosed(0, 0.05), "[Thesis] 4.1.3",
+          "Neighbourhood radius r ([Paper000]'s value is lost); at most 5 cm as the other "
+          "segmenters' normal support."),
       Row("colour_strict", &P::colour_strict, "", Closed(0, 2), "ours",
           "epsilon_1: the moment distance alone enough to join; 0 = this case off."),
       Row("angle_strict_deg", &P::angle_strict_deg, "deg", Closed(0, 90), "[Paper001] sec. 3.1",
@@ -61,8 +62,7 @@ const ParamTable<ColorRegionGrowingParams>& ColorRegionGrowingParamTable() {
           "epsilon_2 >> epsilon_1, joint with angle_loose_deg."),
       Row("min_segment_size", &P::min_segment_size, "points", AtLeast(1), "ours",
           "Smaller segments are dropped."),
-      Row("threads", &P::threads, "", AtLeast(0), "ours",
-          "0 = all cores; results do not depend on it."),
+      segmenters::ThreadsRow<P>(),
   };
   return table;
 }

@@ -26,8 +26,8 @@ struct ColorRegionGrowingParams {
                                   ///< [0, 1]
   int neighbours = 30;            ///< k nearest for normals, moments and growth ([Paper000]: "k
                                   ///< neighbour points of radius r", values lost; ours as
-                                  ///< region_growing); [3, 1000]
-  double radius_m = 0.02;         ///< r [m] (value lost; ours, [Thesis] 4.1.3); (0, 0.5]
+                                  ///< region_growing); [3, 100]
+  double radius_m = 0.02;         ///< r [m] (value lost; ours, [Thesis] 4.1.3); (0, 0.05]
   double colour_strict = 0.01;    ///< epsilon_1 on the moment distance, alone enough to join
                                   ///< (value lost; ours); [0, 2], 0 = this case off
   double angle_strict_deg = 3.0;  ///< theta_1, alone enough (value lost; ours = [Paper001]'s region
@@ -36,7 +36,7 @@ struct ColorRegionGrowingParams {
                                   ///< 0 = this case off
   double colour_loose = 0.05;     ///< epsilon_2 >> epsilon_1, with angle_loose (ours); [0, 2]
   int min_segment_size = 50;      ///< smaller segments are dropped [points] (ours); >= 1
-  int threads = 0;                ///< 0 = all cores; results do not depend on it
+  int threads = 0;                ///< 0 = all cores; results do not depend on it; [0, 256]
   Status Validate() const;
 };
 

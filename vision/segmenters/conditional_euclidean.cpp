@@ -21,16 +21,16 @@ int DominantAxis(const Eigen::Vector3f& n) {
 const ParamTable<ConditionalEuclideanParams>& ConditionalEuclideanParamTable() {
   using P = ConditionalEuclideanParams;
   static const ParamTable<P> table = {
-      Row("radius_m", &P::radius_m, "m", OpenClosed(0, 1), "[Paper001] sec. 3.1",
-          "Cluster tolerance (about 30 neighbours on the paper's data)."),
+      Row("radius_m", &P::radius_m, "m", OpenClosed(0, 0.025), "[Paper001] sec. 3.1",
+          "Cluster tolerance (about 30 neighbours on the paper's data); at most 2.5 cm, 8 point "
+          "spacings at 2 m: the radius graph holds every point within it (2.4 x the memory of "
+          "the default)."),
       Row("min_cluster_size", &P::min_cluster_size, "points", AtLeast(1), "[Paper001] sec. 3.1",
           "Smaller clusters are dropped."),
       Row("max_cluster_size", &P::max_cluster_size, "points", AtLeast(1), "[Paper001] sec. 3.1",
           "Larger clusters are dropped; >= min_cluster_size."),
-      Row("normal_radius_m", &P::normal_radius_m, "m", OpenClosed(0, 0.5), "[Thesis] 4.1.3",
-          "Normal support radius."),
-      Row("threads", &P::threads, "", AtLeast(0), "ours",
-          "0 = all cores; results do not depend on it."),
+      segmenters::NormalRadiusRow<P>(),
+      segmenters::ThreadsRow<P>(),
   };
   return table;
 }

@@ -19,13 +19,13 @@ namespace stevedore {
 
 struct ConditionalEuclideanParams {
   double radius_m = 0.015;         ///< cluster tolerance [m] ([Paper001] sec. 3.1: 0.015, about 30
-                                   ///< neighbours on its data); (0, 1]
+                                   ///< neighbours on its data); (0, 0.025]
   int min_cluster_size = 3000;     ///< smaller clusters are dropped [points] ([Paper001]: 3000);
                                    ///< >= 1
   int max_cluster_size = 1000000;  ///< larger clusters are dropped [points] ([Paper001]: 1e6);
                                    ///< >= min_cluster_size
-  double normal_radius_m = 0.02;   ///< normal support radius [m] ([Thesis] 4.1.3); (0, 0.5]
-  int threads = 0;                 ///< 0 = all cores; results do not depend on it
+  double normal_radius_m = 0.02;   ///< normal support radius [m] ([Thesis] 4.1.3); (0, 0.05]
+  int threads = 0;                 ///< 0 = all cores; results do not depend on it; [0, 256]
   Status Validate() const;
 };
 

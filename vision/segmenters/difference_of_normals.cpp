@@ -31,21 +31,22 @@ Expected<Normals> NormalsAt(const Scan& scan, double radius, const DifferenceOfN
 const ParamTable<DifferenceOfNormalsParams>& DifferenceOfNormalsParamTable() {
   using P = DifferenceOfNormalsParams;
   static const ParamTable<P> table = {
-      Row("small_radius_m", &P::small_radius_m, "m", OpenClosed(0, 1), "[Paper001] sec. 3.1",
+      Row("small_radius_m", &P::small_radius_m, "m", OpenClosed(0, 0.05), "[Paper001] sec. 3.1",
           "r_s, the small normal scale; < large_radius_m."),
-      Row("large_radius_m", &P::large_radius_m, "m", OpenClosed(0, 1), "[Paper001] sec. 3.1",
-          "r_l, the large normal scale (5 r_s, Ioannou's advice)."),
+      Row("large_radius_m", &P::large_radius_m, "m", OpenClosed(0, 0.15), "[Paper001] sec. 3.1",
+          "r_l, the large normal scale (5 r_s, Ioannou's advice); at most 15 cm, the smallest "
+          "carton face: both scales read every point within their radius."),
       Row("threshold", &P::threshold, "", OpenClosed(0, 1), "[Paper001] sec. 3.1",
           "Points with |DoN| above are removed (0.1 was best)."),
-      Row("cluster_tolerance_m", &P::cluster_tolerance_m, "m", OpenClosed(0, 1), "ours",
-          "Euclidean clustering distance ([Paper001] gives none; ours: r_s)."),
+      Row("cluster_tolerance_m", &P::cluster_tolerance_m, "m", OpenClosed(0, 0.025), "ours",
+          "Euclidean clustering distance ([Paper001] gives none; ours: r_s); at most 3 cm as "
+          "conditional_euclidean's radius."),
       Row("min_cluster_size", &P::min_cluster_size, "points", AtLeast(1), "PCL",
           "Smaller clusters are dropped (PCL's DoN tutorial: 50)."),
       Row("max_cluster_size", &P::max_cluster_size, "points", AtLeast(1), "ours",
           "Larger clusters are dropped (PCL's tutorial 1e5; walls are larger); >= "
           "min_cluster_size."),
-      Row("threads", &P::threads, "", AtLeast(0), "ours",
-          "0 = all cores; results do not depend on it."),
+      segmenters::ThreadsRow<P>(),
   };
   return table;
 }

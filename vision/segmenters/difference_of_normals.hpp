@@ -18,18 +18,18 @@ namespace stevedore {
 
 struct DifferenceOfNormalsParams {
   double small_radius_m = 0.015;       ///< r_s [m] ([Paper001] sec. 3.1: 0.015);
-                                       ///< (0, large_radius_m)
+                                       ///< (0, 0.05], < large_radius_m
   double large_radius_m = 0.075;       ///< r_l [m] ([Paper001]: 0.075 = 5 r_s, Ioannou's advice);
-                                       ///< (0, 1]
+                                       ///< (0, 0.15]
   double threshold = 0.1;              ///< points with |DoN| above are removed ([Paper001]: 0.1 was
                                        ///< best); (0, 1]
   double cluster_tolerance_m = 0.015;  ///< Euclidean clustering distance [m] ([Paper001] gives
-                                       ///< none; ours: r_s); (0, 1]
+                                       ///< none; ours: r_s); (0, 0.025]
   int min_cluster_size = 50;           ///< smaller clusters dropped [points] (PCL's DoN tutorial:
                                        ///< 50); >= 1
   int max_cluster_size = 1000000;      ///< larger clusters dropped [points] (PCL's tutorial 1e5;
                                        ///< ours 1e6 as [Paper001]'s CEC, walls are larger); >= min
-  int threads = 0;                     ///< 0 = all cores; results do not depend on it
+  int threads = 0;                     ///< 0 = all cores; results do not depend on it; [0, 256]
   Status Validate() const;
 };
 

@@ -34,6 +34,20 @@ Status ApplyOverrides(const ParamTable<P>& table,
   return {};
 }
 
+/// The rows several segmenters share, written once with their bounds' reasons.
+template <typename P>
+ParamRow<P> ThreadsRow() {
+  return Row("threads", &P::threads, "", Closed(0, 256), "ours",
+             "0 = all cores; results do not depend on it (bounded as the normals' threads).");
+}
+template <typename P>
+ParamRow<P> NormalRadiusRow() {
+  return Row("normal_radius_m", &P::normal_radius_m, "m", OpenClosed(0, 0.05), "[Thesis] 4.1.3",
+             "Normal support radius; at most 5 cm, a quarter of the smallest carton face: a "
+             "wider support rounds the face edges, and on unorganised scans every point within "
+             "it is read.");
+}
+
 /// A registry entry: the description and a runner over text overrides.
 struct Entry {
   SegmenterInfo info;

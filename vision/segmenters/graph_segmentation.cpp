@@ -49,7 +49,7 @@ std::vector<Eigen::Vector3f> MeshNormals(const Scan& scan, const segmenters::Nei
 const ParamTable<GraphSegmentationParams>& GraphSegmentationParamTable() {
   using P = GraphSegmentationParams;
   static const ParamTable<P> table = {
-      Row("edge_cut_m", &P::edge_cut_m, "m", Positive(), "[Paper004] Table 1",
+      Row("edge_cut_m", &P::edge_cut_m, "m", OpenClosed(0, 10), "[Paper004] Table 1",
           "Mesh edges longer than this are cut."),
       Row("k_rgb", &P::k_rgb, "RGB x points", Positive(), "[Paper004] Table 1",
           "Colour scale constant (fig. 4e: 9000)."),
@@ -57,11 +57,10 @@ const ParamTable<GraphSegmentationParams>& GraphSegmentationParamTable() {
           "Normal scale constant."),
       Row("min_size", &P::min_size, "points", AtLeast(1), "[Paper004] Table 1",
           "Smallest segment."),
-      Row("normal_radius_m", &P::normal_radius_m, "m", Closed(0, 0.5), "[Thesis] 4.1.3",
+      Row("normal_radius_m", &P::normal_radius_m, "m", Closed(0, 0.05), "[Thesis] 4.1.3",
           "Normal support; 0 = [Paper004]'s PlanePCA over the 8 mesh neighbours (noisy at full "
-          "LMS4000 density)."),
-      Row("threads", &P::threads, "", AtLeast(0), "ours",
-          "0 = all cores; results do not depend on it."),
+          "LMS4000 density); at most 5 cm as the other segmenters' normal support."),
+      segmenters::ThreadsRow<P>(),
   };
   return table;
 }

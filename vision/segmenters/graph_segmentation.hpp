@@ -24,7 +24,7 @@ namespace stevedore {
 
 struct GraphSegmentationParams {
   double edge_cut_m = 0.25;  ///< mesh edges longer than this are cut [m] ([Paper004] Table 1:
-                             ///< 0.25); (0, inf)
+                             ///< 0.25); (0, 10]
   double k_rgb = 9000;       ///< colour scale constant [RGB units x points] ([Paper004] Table 1,
                              ///< fig. 4e: 9000); (0, inf)
   double k_norm = 10;        ///< normal scale constant [rad x points] ([Paper004] Table 1: 10);
@@ -33,8 +33,8 @@ struct GraphSegmentationParams {
   double normal_radius_m = 0.02;  ///< normals from vision/normals/normals.hpp with this support
                                   ///< [m]; 0 = the paper's PlanePCA over the 8 mesh neighbours
                                   ///< (noisy at full LMS4000 density; [Paper004] downsampled
-                                  ///< first); [0, 0.5]
-  int threads = 0;                ///< 0 = all cores; results do not depend on it
+                                  ///< first); [0, 0.05]
+  int threads = 0;                ///< 0 = all cores; results do not depend on it; [0, 256]
   Status Validate() const;
 };
 

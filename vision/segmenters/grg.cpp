@@ -16,6 +16,7 @@ namespace stevedore {
 namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr size_t kMaxMaskPoints = 320;
 
 /// One frame of the search mask (Fig. 2): cell offsets at Chebyshev distance `d`, every
 /// `step`-th along the frame, in angular order.
@@ -157,8 +158,9 @@ const ParamTable<GrgParams>& GrgParamTable() {
           "s_f, the distance between mask frames; <= mask_radius."),
       Row("mask_point_step", &P::mask_point_step, "cells", Closed(1, 16), "[Paper003] Table I",
           "s_p, the mask point spacing along a frame."),
-      Row("mask_radius", &P::mask_radius, "cells", Closed(1, 64), "[Paper003] Table I",
-          "s_r, the outermost mask frame."),
+      Row("mask_radius", &P::mask_radius, "cells", Closed(1, 32), "[Paper003] Table I",
+          "s_r, the outermost mask frame; the mask may hold at most 320 points (4 x Table I's "
+          "80), each read for every cell: see Validate()."),
       Row("c", &P::c, "1/m", OpenClosed(0, 1), "[Paper003] Table I",
           "Depth threshold factor, d_th = c |p|^2, times the frame distance of a mask point."),
       Row("alpha_th_rad", &P::alpha_th_rad, "rad", OpenClosed(0, M_PI / 2), "[Paper003] Table I",
@@ -177,8 +179,7 @@ const ParamTable<GrgParams>& GrgParamTable() {
           "Per point: pc2 < this x pc1 = cylinder, else complex."),
       Row("hull_spacing_m", &P::hull_spacing_m, "m", OpenClosed(0, 1), "ours",
           "Hull resampling step along the border."),
-      Row("threads", &P::threads, "", AtLeast(0), "ours",
-          "0 = all cores; results do not depend on it."),
+      segmenters::ThreadsRow<P>(),
   };
   return table;
 }
@@ -188,6 +189,16 @@ Status GrgParams::Validate() const {
   if (mask_frame_step > mask_radius)
     return OutOfRange("grg.mask_frame_step = " + std::to_string(mask_frame_step) +
                       ", must be <= mask_radius (" + std::to_string(mask_radius) + ")");
+  // Every cell reads every mask point (normal and depth test), so the mask size is the cost:
+  // at most 4 x Table I's 80 points.
+  size_t points = 0;
+  for (const Frame& f : BuildMask(*this)) points += f.cells.size();
+  if (points > kMaxMaskPoints)
+    return OutOfRange("grg.mask_radius = " + std::to_string(mask_radius) +
+                      " with mask_frame_step = " + std::to_string(mask_frame_step) +
+                      " and mask_point_step = " + std::to_string(mask_point_step) +
+                      " makes a mask of " + std::to_string(points) +
+                      " points, must be <= " + std::to_string(kMaxMaskPoints));
   return {};
 }
 

@@ -31,7 +31,8 @@ struct GrgParams {
                                ///< 2); [1, 16]
   int mask_point_step = 2;     ///< s_p, mask point spacing along a frame [cells] (Table I: 2);
                                ///< [1, 16]
-  int mask_radius = 8;         ///< s_r, outermost frame [cells] (Table I: 8); [1, 64]
+  int mask_radius = 8;         ///< s_r, outermost frame [cells] (Table I: 8); [1, 32]; the mask
+                               ///< (the three together) holds at most 320 points
   double c = 0.006;            ///< depth threshold factor d_th = c |p|^2 [1/m] (Table I:
                                ///< 0.006); (0, 1]; mask points are tested against d_th times
                                ///< their frame distance
@@ -48,7 +49,7 @@ struct GrgParams {
   double cylinder_ratio = 0.3;    ///< per point: pc2 < this x pc1 = cylinder, else complex
                                   ///< (ours); (0, 1]
   double hull_spacing_m = 0.01;   ///< hull resampling step along the border [m] (ours); (0, 1]
-  int threads = 0;                ///< 0 = all cores; results do not depend on it
+  int threads = 0;                ///< 0 = all cores; results do not depend on it; [0, 256]
   Status Validate() const;
 };
 

@@ -48,8 +48,9 @@ const ParamTable<RansacParams>& RansacParamTable() {
   static const ParamTable<P> table = {
       Row("distance_threshold", &P::distance_threshold, "m", Positive(), "[Paper001] sec. 3.1",
           "Inlier distance to the plane; 0.03 m for noisy laser data."),
-      Row("max_iterations", &P::max_iterations, "", Closed(1, 1e7), "ours",
-          "Hypotheses per plane at most."),
+      Row("max_iterations", &P::max_iterations, "", Closed(1, 10000), "ours",
+          "Hypotheses per plane at most; 10000 covers the adaptive count (probability 0.99) of a "
+          "plane holding 8 % of the points. Cost: see Validate()."),
       Row("probability", &P::probability, "", Open(0, 1), "PCL",
           "Adaptive stop: chance that one hypothesis was drawn from inliers only."),
       Row("min_inliers", &P::min_inliers, "points", AtLeast(3), "ours",
@@ -57,9 +58,12 @@ const ParamTable<RansacParams>& RansacParamTable() {
       Row("min_remaining_fraction", &P::min_remaining_fraction, "", ClosedOpen(0, 1), "ours",
           "Stop when fewer than this share of the valid points is left (PCL's tutorial: 0.3, "
           "which stops before the carton faces)."),
-      Row("max_planes", &P::max_planes, "", Closed(1, 100000), "ours", "At most this many planes."),
-      Row("score_sample", &P::score_sample, "points", AtLeast(0), "ours",
-          "Hypotheses are scored on this many random remaining points; 0 = on all (as PCL)."),
+      Row("max_planes", &P::max_planes, "", Closed(1, 200), "ours",
+          "At most this many planes; a container face shows fewer than 100 carton faces and "
+          "walls, and each plane costs a pass over the remaining points."),
+      Row("score_sample", &P::score_sample, "points", Closed(100, 1000000), "ours",
+          "Hypotheses are scored on this many random remaining points (all of them if fewer); "
+          "PCL scores on all."),
       BoolRow("refit", &P::refit, "PCL",
               "Least-squares refit on the inliers, then select the inliers again."),
       Row("seed", &P::seed, "", AtLeast(0), "ours",
@@ -68,7 +72,21 @@ const ParamTable<RansacParams>& RansacParamTable() {
   return table;
 }
 
-Status RansacParams::Validate() const { return CheckParams(RansacParamTable(), *this, "ransac."); }
+// The cost of a run is at most max_planes searches of max_iterations hypotheses, each scored
+// on score_sample points. Their product is bounded by the defaults' (100 x 1000 x 20000), about
+// a second on a full LMS4000 sweep (docs/segmenters.md, "Cost bounds").
+constexpr double kMaxScoredPoints = 2e9;
+
+Status RansacParams::Validate() const {
+  if (Status s = CheckParams(RansacParamTable(), *this, "ransac."); !s.ok()) return s;
+  const double scored = static_cast<double>(max_planes) * max_iterations * score_sample;
+  if (scored > kMaxScoredPoints)
+    return OutOfRange("ransac.max_iterations = " + std::to_string(max_iterations) +
+                      " with max_planes = " + std::to_string(max_planes) + " and score_sample = " +
+                      std::to_string(score_sample) + " scores " + FormatParamBound(scored) +
+                      " points, must be <= " + FormatParamBound(kMaxScoredPoints));
+  return {};
+}
 
 PlaneSegmentation SegmentRansac(const Scan& scan, const RansacParams& params) {
   PlaneSegmentation r;

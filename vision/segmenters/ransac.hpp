@@ -17,7 +17,7 @@ namespace stevedore {
 struct RansacParams {
   double distance_threshold = 0.03;      ///< inlier distance to the plane [m]; (0, inf)
                                          ///< ([Paper001] sec. 3.1: 0.03 m for noisy laser data)
-  int max_iterations = 1000;             ///< hypotheses per plane at most; [1, 1e7]
+  int max_iterations = 1000;             ///< hypotheses per plane at most; [1, 10000]
   double probability = 0.99;             ///< adaptive stop: chance that one hypothesis was drawn
                                          ///< from inliers only (PCL's default 0.99); (0, 1)
   int min_inliers = 100;                 ///< a best plane with fewer inliers ends the search and is
@@ -28,9 +28,11 @@ struct RansacParams {
                                          ///< no value; ours: PCL's tutorial uses 0.3, which
                                          ///< stops before the carton faces of a container
                                          ///< scan); [0, 1)
-  int max_planes = 100;                  ///< at most this many planes; [1, 100000]
+  int max_planes = 100;                  ///< at most this many planes; [1, 200]
   int score_sample = 20000;              ///< hypotheses are scored on this many random remaining
-                                         ///< points (ours); 0 = on all of them (as PCL); >= 0
+                                         ///< points (ours; PCL: on all); [100, 1e6]. The cost
+                                         ///< bound: max_planes x max_iterations x score_sample
+                                         ///< <= 2e9 (the defaults' product)
   bool refit = true;                     ///< least-squares refit on the inliers, then select the
                       ///< inliers again (PCL's optimize_coefficients, default on)
   int seed = 1;  ///< random seed; results are deterministic per seed; >= 0

@@ -14,8 +14,10 @@ namespace {}  // namespace
 const ParamTable<RegionGrowingParams>& RegionGrowingParamTable() {
   using P = RegionGrowingParams;
   static const ParamTable<P> table = {
-      Row("neighbours", &P::neighbours, "points", Closed(2, 1000), "[Paper001] sec. 3.1",
-          "k nearest, counting the point itself as PCL does (PCL's tutorial: 30)."),
+      Row("neighbours", &P::neighbours, "points", Closed(2, 100), "[Paper001] sec. 3.1",
+          "k nearest, counting the point itself as PCL does (PCL's tutorial: 30); at most 100, "
+          "the points of a 2 cm normal support at the LMS4000's 3 mm spacing (the k-NN graph "
+          "costs k searches and 4 k bytes per point)."),
       Row("smoothness_deg", &P::smoothness_deg, "deg", OpenClosed(0, 90), "[Paper001] sec. 3.1",
           "Max angle between neighbouring normals."),
       Row("curvature_threshold", &P::curvature_threshold, "", Positive(), "[Paper001] sec. 3.1",
@@ -24,12 +26,10 @@ const ParamTable<RegionGrowingParams>& RegionGrowingParamTable() {
           "Smaller regions are dropped (PCL's tutorial: 50)."),
       Row("max_segment_size", &P::max_segment_size, "points", AtLeast(1), "PCL",
           "Larger regions are dropped (PCL's tutorial: 1e6); >= min_segment_size."),
-      Row("normal_radius_m", &P::normal_radius_m, "m", OpenClosed(0, 0.5), "[Thesis] 4.1.3",
-          "Normal support radius."),
+      segmenters::NormalRadiusRow<P>(),
       Row("max_neighbour_distance_m", &P::max_neighbour_distance_m, "m", AtLeast(0), "PCL",
           "k-NN beyond this are ignored; 0 = no limit."),
-      Row("threads", &P::threads, "", AtLeast(0), "ours",
-          "0 = all cores; results do not depend on it."),
+      segmenters::ThreadsRow<P>(),
   };
   return table;
 }

@@ -20,7 +20,7 @@ namespace stevedore {
 
 struct RegionGrowingParams {
   int neighbours = 30;                  ///< k nearest, counting the point itself as PCL does
-                                        ///< ([Paper001] sec. 3.1, PCL's tutorial: 30); [2, 1000]
+                                        ///< ([Paper001] sec. 3.1, PCL's tutorial: 30); [2, 100]
   double smoothness_deg = 3.0;          ///< max angle between neighbouring normals [deg]
                                         ///< ([Paper001]: 3); (0, 90]
   double curvature_threshold = 1.0;     ///< points below this curvature grow further ([Paper001]:
@@ -30,9 +30,9 @@ struct RegionGrowingParams {
   int max_segment_size = 1000000;       ///< larger regions are dropped [points] (PCL tutorial 1e6);
                                         ///< >= min_segment_size
   double normal_radius_m = 0.02;        ///< normal support radius [m] (vision/normals/normals.hpp;
-                                        ///< [Thesis] 4.1.3: 2 cm); (0, 0.5]
+                                        ///< [Thesis] 4.1.3: 2 cm); (0, 0.05]
   double max_neighbour_distance_m = 0;  ///< k-NN beyond this are ignored [m]; 0 = no limit (PCL)
-  int threads = 0;                      ///< 0 = all cores; results do not depend on it
+  int threads = 0;                      ///< 0 = all cores; results do not depend on it; [0, 256]
   Status Validate() const;
 };
 

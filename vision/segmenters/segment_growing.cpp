@@ -26,8 +26,8 @@ Eigen::Vector3f DominantDirection(const std::vector<Eigen::Vector3f>& normals) {
 const ParamTable<SegmentGrowingParams>& SegmentGrowingParamTable() {
   using P = SegmentGrowingParams;
   static const ParamTable<P> table = {
-      Row("neighbours", &P::neighbours, "points", Closed(1, 1000), "[Thesis] 4.1.4",
-          "k nearest neighbours."),
+      Row("neighbours", &P::neighbours, "points", Closed(1, 100), "[Thesis] 4.1.4",
+          "k nearest neighbours; at most 100 as region_growing's."),
       Row("znormal_threshold", &P::znormal_threshold, "", Open(0, 1), "[Thesis] 4.1.4",
           "z-normal below = edge, at or above = surface."),
       Row("similarity", &P::similarity, "", OpenClosed(0, 1), "ours",
@@ -40,12 +40,11 @@ const ParamTable<SegmentGrowingParams>& SegmentGrowingParamTable() {
           "Smaller segments are dissolved before the majority filter ([Thesis]: none given)."),
       BoolRow("majority_filter", &P::majority_filter, "[Thesis] 4.1.4",
               "Label leftover points by the majority around them."),
-      Row("majority_radius_m", &P::majority_radius_m, "m", OpenClosed(0, 2), "[Thesis] 4.1.4",
-          "Majority filter radius (1 m in the thesis' 10x scaled coordinates)."),
-      Row("normal_radius_m", &P::normal_radius_m, "m", OpenClosed(0, 0.5), "[Thesis] 4.1.3",
-          "Normal support radius."),
-      Row("threads", &P::threads, "", AtLeast(0), "ours",
-          "0 = all cores; results do not depend on it."),
+      Row("majority_radius_m", &P::majority_radius_m, "m", OpenClosed(0, 0.2), "[Thesis] 4.1.4",
+          "Majority filter radius (1 m in the thesis' 10x scaled coordinates); at most 0.2 m, "
+          "the smallest carton face: every point within it is read."),
+      segmenters::NormalRadiusRow<P>(),
+      segmenters::ThreadsRow<P>(),
   };
   return table;
 }

@@ -18,7 +18,7 @@
 namespace stevedore {
 
 struct SegmentGrowingParams {
-  int neighbours = 30;              ///< k nearest neighbours ([Thesis] 4.1.4: 30); [1, 1000]
+  int neighbours = 30;              ///< k nearest neighbours ([Thesis] 4.1.4: 30); [1, 100]
   double znormal_threshold = 0.90;  ///< edge below, surface at or above ([Thesis]: 0.90); (0, 1)
   double similarity = 0.10;         ///< a candidate joins when |z-normal - segment mean| is at
                                     ///< most this ([Thesis]: "close to the average", no value;
@@ -30,9 +30,9 @@ struct SegmentGrowingParams {
                                     ///< filter [points] ([Thesis]: none given; ours); >= 1
   bool majority_filter = true;      ///< thesis: on
   double majority_radius_m = 0.10;  ///< majority filter neighbourhood [m] ([Thesis]: 1 m in its
-                                    ///< 10x scaled coordinates = 0.1 m); (0, 2]
-  double normal_radius_m = 0.02;    ///< normal support radius [m] ([Thesis] 4.1.3: 2 cm); (0, 0.5]
-  int threads = 0;                  ///< 0 = all cores; results do not depend on it
+                                    ///< 10x scaled coordinates = 0.1 m); (0, 0.2]
+  double normal_radius_m = 0.02;    ///< normal support radius [m] ([Thesis] 4.1.3: 2 cm); (0, 0.05]
+  int threads = 0;                  ///< 0 = all cores; results do not depend on it; [0, 256]
   Status Validate() const;
 };
 

@@ -16,15 +16,18 @@ namespace {}  // namespace
 const ParamTable<SupervoxelParams>& SupervoxelParamTable() {
   using P = SupervoxelParams;
   static const ParamTable<P> table = {
-      Row("voxel_resolution_m", &P::voxel_resolution_m, "m", Closed(0.001, 1),
-          "[Paper001] sec. 3.1", "R_voxel, the octree leaf size."),
-      Row("seed_resolution_m", &P::seed_resolution_m, "m", OpenClosed(0, 100),
-          "[Paper001] sec. 3.1", "R_seed, the seed grid; > voxel_resolution_m."),
-      Row("colour_importance", &P::colour_importance, "", AtLeast(0), "[Paper001] sec. 3.1",
+      Row("voxel_resolution_m", &P::voxel_resolution_m, "m", Closed(0.008, 1),
+          "[Paper001] sec. 3.1",
+          "R_voxel, the octree leaf size; at least 8 mm, about 3 point spacings at 2 m: finer "
+          "voxels hold few points and multiply the voxels to grow over."),
+      Row("seed_resolution_m", &P::seed_resolution_m, "m", Closed(0.05, 10), "[Paper001] sec. 3.1",
+          "R_seed, the seed grid; > voxel_resolution_m and at most 500 x it (PCL grows the "
+          "supervoxels for 1.8 x seed / voxel steps over every voxel); 10 m holds a container."),
+      Row("colour_importance", &P::colour_importance, "", NonNegative(), "[Paper001] sec. 3.1",
           "w_c (our scans have no colour anyway)."),
-      Row("spatial_importance", &P::spatial_importance, "", AtLeast(0), "[Paper001] sec. 3.1",
+      Row("spatial_importance", &P::spatial_importance, "", NonNegative(), "[Paper001] sec. 3.1",
           "w_s."),
-      Row("normal_importance", &P::normal_importance, "", AtLeast(0), "[Paper001] sec. 3.1",
+      Row("normal_importance", &P::normal_importance, "", NonNegative(), "[Paper001] sec. 3.1",
           "w_n."),
       BoolRow("merge", &P::merge, "ours", "Merge supervoxels into planes (not in [Paper001])."),
       Row("merge_angle_deg", &P::merge_angle_deg, "deg", OpenClosed(0, 90), "ours",
@@ -37,12 +40,20 @@ const ParamTable<SupervoxelParams>& SupervoxelParamTable() {
   return table;
 }
 
+constexpr double kMaxSeedToVoxel = 500;
+
 Status SupervoxelParams::Validate() const {
   if (Status s = CheckParams(SupervoxelParamTable(), *this, "supervoxel."); !s.ok()) return s;
   if (!(seed_resolution_m > voxel_resolution_m))
     return OutOfRange("supervoxel.seed_resolution_m = " + FormatParamDouble(seed_resolution_m) +
                       ", must be > voxel_resolution_m (" + FormatParamDouble(voxel_resolution_m) +
                       ")");
+  // PCL grows every supervoxel for 1.8 x seed / voxel steps, each over all voxels: the ratio is
+  // the cost. 500 is [Paper001]'s (5 m / 0.01 m); 1000 took 18 x as long (docs/segmenters.md).
+  if (seed_resolution_m > kMaxSeedToVoxel * voxel_resolution_m)
+    return OutOfRange("supervoxel.seed_resolution_m = " + FormatParamDouble(seed_resolution_m) +
+                      ", must be <= " + FormatParamBound(kMaxSeedToVoxel) +
+                      " x voxel_resolution_m (" + FormatParamDouble(voxel_resolution_m) + ")");
   return {};
 }
 

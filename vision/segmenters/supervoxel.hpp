@@ -19,9 +19,10 @@ namespace stevedore {
 
 struct SupervoxelParams {
   double voxel_resolution_m = 0.01;  ///< R_voxel, octree leaf size [m] ([Paper001] sec. 3.1: 0.01);
-                                     ///< [0.001, 1]
+                                     ///< [0.008, 1]
   double seed_resolution_m = 5.0;    ///< R_seed, seed grid [m] ([Paper001]: 5.0);
-                                     ///< > voxel_resolution_m
+                                     ///< [0.05, 10], > voxel_resolution_m and <= 500 x it
+                                     ///< (PCL's growth costs seed / voxel steps)
   double colour_importance = 0.0;    ///< w_c ([Paper001]: 0; our scans have no colour anyway); >= 0
   double spatial_importance = 0.0;   ///< w_s ([Paper001]: 0); >= 0
   double normal_importance = 1.0;    ///< w_n ([Paper001]: 1); >= 0
