@@ -1,7 +1,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
+#include <string>
 
+#include "tests/field_count.hpp"
 #include "tests/vision/pose_test_faces.hpp"
 #include "vision/pose/plane_fit.hpp"
 #include "vision/pose/rectangle_fit.hpp"
@@ -52,6 +55,24 @@ TEST(RectangleFitTest, BadParamsNameTheField) {
   p = {};
   p.max_orientation_points = 5;
   expect_named(p, "rectangle_fit.max_orientation_points");
+}
+
+// up and x_reference are vectors (frame conventions), the other members have rows.
+TEST(RectangleFitTest, EveryNumberHasARowWithItsDefaultInRange) {
+  const RectangleFitParams defaults;
+  std::set<std::string> members;
+  for (const ParamRow<RectangleFitParams>& r : RectangleFitParamTable()) {
+    SCOPED_TRACE(r.name);
+    members.insert(r.member);
+    EXPECT_FALSE(r.description.empty());
+    EXPECT_FALSE(r.source.empty());
+    EXPECT_TRUE(CheckRow(r, defaults, "").ok());
+  }
+  EXPECT_EQ(members.size() + 2, testing::FieldCount<RectangleFitParams>());
+  RectangleFitParams p;
+  p.max_orientation_points = 1000000;
+  EXPECT_EQ(p.Validate().message(),
+            "rectangle_fit.max_orientation_points = 1000000, must be in [100, 100000]");
 }
 
 TEST(RectangleFitTest, ResultDefaultsToFailed) { EXPECT_FALSE(RectangleFitResult{}.status.ok()); }

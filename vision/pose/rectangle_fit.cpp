@@ -80,21 +80,30 @@ double Area(const Eigen::Vector4d& e) { return (e(1) - e(0)) * (e(3) - e(2)); }
 
 }  // namespace
 
+// Cost bounds: the robust orientation search evaluates 73 angles over at most
+// max_orientation_points points; the coverage grid holds (side / coverage_cell_m)^2 cells, 2.25 M
+// for a 1.5 m face at the 1 mm lower bound (PoseRefineParams bounds its copies alike).
+const ParamTable<RectangleFitParams>& RectangleFitParamTable() {
+  using P = RectangleFitParams;
+  static const ParamTable<P> table = {
+      Row("trim_fraction", &P::trim_fraction, "", ClosedOpen(0, 0.2), "ours",
+          "Robust extents: share of the points allowed beyond each of the four sides; 0 = the "
+          "exact minimum-area rectangle of all points."),
+      Row("max_orientation_points", &P::max_orientation_points, "points", Closed(100, 100000),
+          "ours", "Robust mode: the orientation is searched on at most this many points."),
+      Row("coverage_cell_m", &P::coverage_cell_m, "m", Closed(0.001, 1), "ours",
+          "Coverage grid cell; must exceed ~2 x the point spacing or scan-line gaps count as "
+          "holes."),
+  };
+  return table;
+}
+
 Status RectangleFitParams::Validate() const {
   if (!up.allFinite() || !(up.norm() > 1e-9))
     return OutOfRange("rectangle_fit.up must be a finite non-zero vector");
   if (!x_reference.allFinite() || !(x_reference.norm() > 1e-9))
     return OutOfRange("rectangle_fit.x_reference must be a finite non-zero vector");
-  if (!(trim_fraction >= 0 && trim_fraction < 0.2))
-    return OutOfRange("rectangle_fit.trim_fraction = " + std::to_string(trim_fraction) +
-                      ", must be in [0, 0.2)");
-  if (max_orientation_points < 100)
-    return OutOfRange("rectangle_fit.max_orientation_points = " +
-                      std::to_string(max_orientation_points) + ", must be >= 100");
-  if (!(coverage_cell_m > 0 && coverage_cell_m <= 1))
-    return OutOfRange("rectangle_fit.coverage_cell_m = " + std::to_string(coverage_cell_m) +
-                      ", must be in (0, 1]");
-  return {};
+  return CheckParams(RectangleFitParamTable(), *this, "rectangle_fit.");
 }
 
 RectangleFitResult FitRectangle(const std::vector<Eigen::Vector3d>& points,

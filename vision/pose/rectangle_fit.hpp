@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/geometry.hpp"
 
@@ -30,10 +31,10 @@ struct RectangleFitParams {
                                ///< trim / (1 - 2 trim) of the span on each side, which is exact
                                ///< for uniformly sampled faces (a laser face is close to it)
   int max_orientation_points = 4000;  ///< robust mode only: orientation is searched on at most
-                                      ///< this many points (evenly strided); >= 100
-  double coverage_cell_m = 0.01;      ///< coverage grid cell side [m]; (0, 1]; must be larger than
-                                      ///< about 2 x the point spacing (LMS4000 at 2 m: ~3 mm) or
-                                      ///< empty cells between scan lines count as holes
+                                      ///< this many points (evenly strided); [100, 100000]
+  double coverage_cell_m = 0.01;  ///< coverage grid cell side [m]; [0.001, 1]; must be larger than
+                                  ///< about 2 x the point spacing (LMS4000 at 2 m: ~3 mm) or
+                                  ///< empty cells between scan lines count as holes
   Status Validate() const;
 };
 
@@ -51,6 +52,11 @@ struct RectangleFitResult {
   int num_points = 0;         ///< points used
   int num_hull_vertices = 0;  ///< convex hull of the projected points
 };
+
+/// The rows of the three numbers (named without a prefix; "rectangle_fit." in messages); up and
+/// x_reference are frame conventions set by the caller and checked by Validate(). Detection
+/// does not reach this struct: PoseRefineParams holds its own rect_* rows and copies them in.
+const ParamTable<RectangleFitParams>& RectangleFitParamTable();
 
 /// Fits the rectangle of `points` (any frame) in `plane` (unit normal; the points need not lie
 /// exactly on it, they are projected). Ambiguities, by design: at 45 deg in-plane (both axes
