@@ -1,20 +1,15 @@
 // PLC poll latency and throughput: K clients (1, 2, 4) each reading the whole vision block
 // (FC03, 120 registers at 100) back to back for a fixed time, against
 //   ours       the real ModbusServer (fake backend, results published at 1 kHz meanwhile)
-//   reference  a bare libmodbus server in the same process: one select() thread over the same
-//              clients, modbus_receive + modbus_reply on a mapping, no locks, no checks
+//   reference  a bare libmodbus server in the same process (tests/support/stand_in_plc.hpp): one
+//              select() thread over the same clients, modbus_receive + modbus_reply on a
+//              mapping under one uncontended lock, no checks
 // measured in the same run on loopback. Prints per configuration the median over runs of p50,
 // p99 [us] and reads/s, and the ratios ours / reference (latency > 1: we are slower).
 //
 //   bench_plc [--runs N] [--seconds S]     (defaults 5 runs of 1 s; --benchmark_* ignored)
 
-#include <arpa/inet.h>
 #include <modbus/modbus.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
-#include <sys/select.h>
-#include <sys/socket.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -27,6 +22,7 @@
 
 #include "plc/modbus_server.hpp"
 #include "tests/support/fake_backend.hpp"
+#include "tests/support/stand_in_plc.hpp"
 
 namespace {
 
@@ -34,82 +30,6 @@ using Clock = std::chrono::steady_clock;
 using stevedore::plc::kRegisterCount;
 using stevedore::plc::kVisionBlockSize;
 using stevedore::plc::kVisionBlockStart;
-
-/// The reference: the libmodbus server loop in its plainest form.
-class BareServer {
- public:
-  BareServer() {
-    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-    const int one = 1;
-    ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a));
-    ::listen(listen_fd_, 16);
-    socklen_t len = sizeof(a);
-    ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&a), &len);
-    port_ = ntohs(a.sin_port);
-    ctx_ = modbus_new_tcp("127.0.0.1", port_);
-    mapping_ = modbus_mapping_new_start_address(0, 0, 0, 0, 0, kRegisterCount, 0, 0);
-    thread_ = std::thread([this] { Loop(); });
-  }
-  ~BareServer() {
-    stop_ = true;
-    thread_.join();
-    for (int fd : clients_) ::close(fd);
-    ::close(listen_fd_);
-    modbus_mapping_free(mapping_);
-    modbus_free(ctx_);
-  }
-  uint16_t port() const { return port_; }
-
- private:
-  void Loop() {
-    uint8_t req[MODBUS_TCP_MAX_ADU_LENGTH];
-    while (!stop_) {
-      fd_set rd;
-      FD_ZERO(&rd);
-      FD_SET(listen_fd_, &rd);
-      int max_fd = listen_fd_;
-      for (int fd : clients_) {
-        FD_SET(fd, &rd);
-        max_fd = std::max(max_fd, fd);
-      }
-      timeval tv{0, 20000};
-      if (::select(max_fd + 1, &rd, nullptr, nullptr, &tv) <= 0) continue;
-      for (size_t i = 0; i < clients_.size();) {
-        const int fd = clients_[i];
-        bool keep = true;
-        if (FD_ISSET(fd, &rd)) {
-          modbus_set_socket(ctx_, fd);
-          const int n = modbus_receive(ctx_, req);
-          keep = n > 0 && modbus_reply(ctx_, req, n, mapping_) >= 0;
-        }
-        if (keep) {
-          ++i;
-        } else {
-          ::close(fd);
-          clients_.erase(clients_.begin() + static_cast<long>(i));
-        }
-      }
-      if (FD_ISSET(listen_fd_, &rd)) {
-        const int fd = ::accept(listen_fd_, nullptr, nullptr);
-        const int one = 1;
-        ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
-        if (fd >= 0) clients_.push_back(fd);
-      }
-    }
-  }
-
-  int listen_fd_ = -1;
-  uint16_t port_ = 0;
-  modbus_t* ctx_ = nullptr;
-  modbus_mapping_t* mapping_ = nullptr;
-  std::vector<int> clients_;
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-};
 
 struct Measurement {
   double p50_us = 0, p99_us = 0, reads_per_s = 0;
@@ -201,7 +121,8 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
   });
-  BareServer reference;
+  stevedore::plc::testing::StandInPlc reference(
+      {.registers = kRegisterCount, .tcp_no_delay = true});
   std::printf("PLC poll: FC03 of %d registers back to back, %d runs x %.1f s, medians\n",
               kVisionBlockSize, runs, seconds);
   std::printf("%-8s %-10s %10s %10s %12s\n", "clients", "server", "p50 [us]", "p99 [us]",

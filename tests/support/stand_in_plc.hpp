@@ -1,10 +1,12 @@
 #pragma once
-// A stand-in PLC for push-mode tests: a plain libmodbus mapping server with 1000 holding
-// registers that the test (the PLC program) reads and writes, serving several clients.
+// A stand-in PLC for push-mode tests: a plain libmodbus mapping server with holding registers
+// that the test (the PLC program) reads and writes, serving several clients; also the reference
+// server of bench/plc_bench.cpp.
 
 #include <arpa/inet.h>
 #include <modbus/modbus.h>
 #include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <sys/select.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -19,25 +21,36 @@
 
 namespace stevedore::plc::testing {
 
-/// A PLC's Modbus server: 1000 holding registers the PLC program (the test) reads and writes.
+/// How the stand-in listens and answers.
+struct StandInPlcOptions {
+  uint16_t port = 0;          ///< 0 = ephemeral
+  int registers = 1000;       ///< holding registers from address 0
+  bool tcp_no_delay = false;  ///< TCP_NODELAY on accepted sockets (bench_plc's reference)
+};
+
+/// A PLC's Modbus server: holding registers the PLC program (the test) reads and writes. One
+/// select() thread serves every client with modbus_receive + modbus_reply on the mapping, under
+/// one uncontended lock (Get/Set take it too), so bench/plc_bench.cpp uses it as the plainest
+/// libmodbus server to compare ours with.
 class StandInPlc {
  public:
-  /// Listens on `port` (0 = ephemeral).
-  explicit StandInPlc(uint16_t port = 0) {
+  /// Listens on `port` (0 = ephemeral) with 1000 registers.
+  explicit StandInPlc(uint16_t port = 0) : StandInPlc(StandInPlcOptions{.port = port}) {}
+  explicit StandInPlc(const StandInPlcOptions& options) : options_(options) {
     listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
     const int one = 1;
     ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
     sockaddr_in a{};
     a.sin_family = AF_INET;
-    a.sin_port = htons(port);
+    a.sin_port = htons(options.port);
     a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
     ok_ = ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0 &&
-          ::listen(listen_fd_, 4) == 0;
+          ::listen(listen_fd_, 16) == 0;
     socklen_t len = sizeof(a);
     ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&a), &len);
     port_ = ntohs(a.sin_port);
     ctx_ = modbus_new_tcp("127.0.0.1", port_);
-    mapping_ = modbus_mapping_new(0, 0, 1000, 0);
+    mapping_ = modbus_mapping_new(0, 0, options.registers, 0);
     thread_ = std::thread([this] { Loop(); });
   }
   ~StandInPlc() {
@@ -85,6 +98,10 @@ class StandInPlc {
       if (::select(max_fd + 1, &rd, nullptr, nullptr, &tv) <= 0) continue;
       if (FD_ISSET(listen_fd_, &rd)) {
         const int fd = ::accept(listen_fd_, nullptr, nullptr);
+        if (fd >= 0 && options_.tcp_no_delay) {
+          const int one = 1;
+          ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
+        }
         if (fd >= 0) clients_.push_back(fd);
       }
       for (size_t i = 0; i < clients_.size();) {
@@ -105,6 +122,7 @@ class StandInPlc {
     }
   }
 
+  StandInPlcOptions options_;
   int listen_fd_ = -1;
   uint16_t port_ = 0;
   bool ok_ = false;
