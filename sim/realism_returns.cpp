@@ -187,16 +187,7 @@ void ApplyMixedPixels(const MixedPixelParams& params,
                                      static_cast<float>(1 - w) * scan.intensity[far]);
     cells[far].veil = true;
   };
-  for (int k = 0; k < rows; ++k)
-    for (int c = 0; c + 1 < cols; ++c) {
-      const size_t a = static_cast<size_t>(k) * cols + c;
-      mix(a, a + 1, 2 * a);
-    }
-  for (int k = 0; k + 1 < rows; ++k)
-    for (int c = 0; c < cols; ++c) {
-      const size_t a = static_cast<size_t>(k) * cols + c;
-      mix(a, a + cols, 2 * a + 1);
-    }
+  ForEachNeighbourPair(rows, cols, mix);
 }
 
 }  // namespace stevedore::sim::internal

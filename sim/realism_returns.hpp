@@ -36,6 +36,23 @@ ProfileGeometry TrueProfile(const SweepParams& sweep,
 
 Eigen::Vector3d BeamDirection(const LidarParams& lidar, int beam);
 
+/// Calls fn(a, b, key) once for every pair of neighbouring cells of a rows x cols sweep: along
+/// each profile (b = a + 1, key 2a), then across profiles (b = a + cols, key 2a + 1). The veil
+/// passes draw their random numbers in this order, so it is part of the simulator's output.
+template <typename Fn>
+void ForEachNeighbourPair(int rows, int cols, Fn&& fn) {
+  for (int k = 0; k < rows; ++k)
+    for (int c = 0; c + 1 < cols; ++c) {
+      const size_t a = static_cast<size_t>(k) * cols + c;
+      fn(a, a + 1, 2 * a);
+    }
+  for (int k = 0; k + 1 < rows; ++k)
+    for (int c = 0; c < cols; ++c) {
+      const size_t a = static_cast<size_t>(k) * cols + c;
+      fn(a, a + cols, 2 * a + 1);
+    }
+}
+
 /// Per-cell record of what the beam hit, before labels are assigned.
 struct CellHit {
   float true_range = 0;

@@ -13,6 +13,7 @@ namespace stevedore::sim {
 
 using internal::BeamDirection;
 using internal::CellHit;
+using internal::ForEachNeighbourPair;
 using internal::Profile;
 using internal::ProfileGeometry;
 
@@ -231,16 +232,7 @@ Expected<SimResult> Simulate(const Scene& scene, const SimParams& params, uint64
                                        static_cast<float>(1 - w) * scan.intensity[far]);
       cells[far].veil = true;
     };
-    for (int k = 0; k < rows; ++k)
-      for (int c = 0; c + 1 < cols; ++c) {
-        const size_t a = static_cast<size_t>(k) * cols + c;
-        mix(a, a + 1);
-      }
-    for (int k = 0; k + 1 < rows; ++k)
-      for (int c = 0; c < cols; ++c) {
-        const size_t a = static_cast<size_t>(k) * cols + c;
-        mix(a, a + cols);
-      }
+    ForEachNeighbourPair(rows, cols, [&](size_t a, size_t b, size_t) { mix(a, b); });
   }
   if (realism.multipath.enabled)
     internal::ApplyMultipath(realism.multipath, params, seed, scan, cells);
