@@ -11,6 +11,7 @@
 #include "core/parallel.hpp"
 #include "vision/normals/moments.hpp"
 #include "vision/normals/normals.hpp"
+#include "vision/normals/voxel_grid.hpp"
 
 namespace stevedore {
 
@@ -33,19 +34,12 @@ Expected<Normals> EstimateNormalsUnorganised(const Scan& scan, const NormalParam
     uint64_t key;
     uint32_t index;
   };
-  auto coord = [cell](float v) { return static_cast<int64_t>(std::floor(v / cell)); };
-  auto key_of = [](int64_t x, int64_t y, int64_t z) {
-    const uint64_t ox = static_cast<uint64_t>(x + (1 << 20)) & 0x1FFFFF;
-    const uint64_t oy = static_cast<uint64_t>(y + (1 << 20)) & 0x1FFFFF;
-    const uint64_t oz = static_cast<uint64_t>(z + (1 << 20)) & 0x1FFFFF;
-    return (ox << 42) | (oy << 21) | oz;
-  };
+  const VoxelGrid grid{cell};
   std::vector<Entry> entries;
   entries.reserve(n);
   for (size_t i = 0; i < n; ++i)
     if (scan.IsValid(i))
-      entries.push_back(
-          {key_of(coord(pts[i].x), coord(pts[i].y), coord(pts[i].z)), static_cast<uint32_t>(i)});
+      entries.push_back({grid.KeyOf(pts[i].x, pts[i].y, pts[i].z), static_cast<uint32_t>(i)});
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
     return a.key != b.key ? a.key < b.key : a.index < b.index;
   });
@@ -62,12 +56,12 @@ Expected<Normals> EstimateNormalsUnorganised(const Scan& scan, const NormalParam
     for (size_t k = b; k < e; ++k) {
       const size_t i = entries[k].index;
       const Eigen::Vector3f p = pts[i].getVector3fMap();
-      const int64_t cx = coord(p.x()), cy = coord(p.y()), cz = coord(p.z());
+      const int64_t cx = grid.Coord(p.x()), cy = grid.Coord(p.y()), cz = grid.Coord(p.z());
       Moments m;
       for (int64_t dx = -1; dx <= 1; ++dx)
         for (int64_t dy = -1; dy <= 1; ++dy)
           for (int64_t dz = -1; dz <= 1; ++dz) {
-            auto [lo, hi] = run_of(key_of(cx + dx, cy + dy, cz + dz));
+            auto [lo, hi] = run_of(VoxelGrid::Key(cx + dx, cy + dy, cz + dz));
             for (auto it = lo; it != hi; ++it) {
               const Eigen::Vector3f d = pts[it->index].getVector3fMap() - p;
               if (d.squaredNorm() <= r2) m.Add(d.x(), d.y(), d.z());

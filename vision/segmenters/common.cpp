@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "vision/normals/voxel_grid.hpp"
+
 namespace stevedore {
 
 const char* SurfaceClassName(SurfaceClass c) {
@@ -207,13 +209,7 @@ void MajorityFill(const Scan& scan,
                   std::vector<uint32_t>& labels) {
   const double cell = radius / 2;
   const auto& pts = scan.points->points;
-  auto coord = [cell](float v) { return static_cast<int64_t>(std::floor(v / cell)); };
-  auto key_of = [](int64_t x, int64_t y, int64_t z) {
-    const uint64_t ox = static_cast<uint64_t>(x + (1 << 20)) & 0x1FFFFF;
-    const uint64_t oy = static_cast<uint64_t>(y + (1 << 20)) & 0x1FFFFF;
-    const uint64_t oz = static_cast<uint64_t>(z + (1 << 20)) & 0x1FFFFF;
-    return (ox << 42) | (oy << 21) | oz;
-  };
+  const VoxelGrid grid{cell};
   // Label histograms per voxel, CSR over voxels sorted by key.
   struct Item {
     uint64_t key;
@@ -222,7 +218,7 @@ void MajorityFill(const Scan& scan,
   std::vector<Item> items;
   for (size_t i = 0; i < labels.size(); ++i)
     if (valid[i] && labels[i] > 0)
-      items.push_back({key_of(coord(pts[i].x), coord(pts[i].y), coord(pts[i].z)), labels[i]});
+      items.push_back({grid.KeyOf(pts[i].x, pts[i].y, pts[i].z), labels[i]});
   if (items.empty()) return;
   std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
     return a.key != b.key ? a.key < b.key : a.label < b.label;
@@ -249,7 +245,7 @@ void MajorityFill(const Scan& scan,
   std::vector<std::pair<uint32_t, uint32_t>> tally;
   for (size_t i = 0; i < input.size(); ++i) {
     if (!valid[i] || input[i] > 0) continue;
-    const int64_t cx = coord(pts[i].x), cy = coord(pts[i].y), cz = coord(pts[i].z);
+    const int64_t cx = grid.Coord(pts[i].x), cy = grid.Coord(pts[i].y), cz = grid.Coord(pts[i].z);
     tally.clear();
     for (int64_t dx = -2; dx <= 2; ++dx)
       for (int64_t dy = -2; dy <= 2; ++dy)
@@ -258,7 +254,7 @@ void MajorityFill(const Scan& scan,
           const double ey = (cy + dy + 0.5) * cell - pts[i].y;
           const double ez = (cz + dz + 0.5) * cell - pts[i].z;
           if (ex * ex + ey * ey + ez * ez > r2) continue;
-          const uint64_t key = key_of(cx + dx, cy + dy, cz + dz);
+          const uint64_t key = VoxelGrid::Key(cx + dx, cy + dy, cz + dz);
           auto it = std::lower_bound(keys.begin(), keys.end(), key);
           if (it == keys.end() || *it != key) continue;
           const size_t v = static_cast<size_t>(it - keys.begin());
