@@ -165,23 +165,8 @@ PlaneSegmentation SegmentColorRegionGrowing(const Scan& scan,
   for (size_t i = 0; i < scan.size(); ++i)
     if (valid[i] && std::isfinite(f[i].unstable)) order.emplace_back(f[i].unstable, i);
   std::sort(order.begin(), order.end());
-  uint32_t label = 0;
-  std::deque<uint32_t> front;
-  for (const auto& [u, start] : order) {
-    if (r.labels[start] != 0) continue;
-    r.labels[start] = ++label;
-    front.assign(1, start);
-    while (!front.empty()) {
-      const uint32_t cur = front.front();
-      front.pop_front();
-      for (const uint32_t* it = nb.begin(cur); it != nb.end(cur); ++it) {
-        const uint32_t q = *it;
-        if (r.labels[q] != 0 || !similar(cur, q)) continue;
-        r.labels[q] = label;
-        front.push_back(q);
-      }
-    }
-  }
+  segmenters::GrowRegions(
+      nb, order, similar, [](uint32_t) { return true; }, r.labels);
   clock.Mark(r, "grow");
   segmenters::Finish(scan, static_cast<size_t>(params.min_segment_size), r);
   clock.Mark(r, "segment_stats");

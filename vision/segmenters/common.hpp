@@ -6,8 +6,10 @@
 #include <Eigen/Core>
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <numeric>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/status.hpp"
@@ -142,6 +144,41 @@ Neighbours GridNeighbours(const Scan& scan,
                           const std::vector<uint8_t>& valid,
                           bool four,
                           double max_distance);
+
+/// Breadth-first region growing over `nb` (Rabbani et al. 2006, as pcl::RegionGrowing): every
+/// seed of `order` (by increasing key) that is still unlabelled starts the next region (labels
+/// 1, 2, ... in `labels`, which holds 0 for unlabelled points); a neighbour q of a front point
+/// p joins when joins(p, q), and becomes a front point itself when grows(q). Returns the size of
+/// each region, indexed by label ([0] = 0).
+template <typename Joins, typename Grows>
+std::vector<uint32_t> GrowRegions(const Neighbours& nb,
+                                  const std::vector<std::pair<float, uint32_t>>& order,
+                                  Joins joins,
+                                  Grows grows,
+                                  std::vector<uint32_t>& labels) {
+  std::vector<uint32_t> sizes(1, 0);
+  std::deque<uint32_t> front;
+  for (const auto& [key, start] : order) {
+    if (labels[start] != 0) continue;
+    const uint32_t label = static_cast<uint32_t>(sizes.size());
+    labels[start] = label;
+    uint32_t count = 1;
+    front.assign(1, start);
+    while (!front.empty()) {
+      const uint32_t cur = front.front();
+      front.pop_front();
+      for (const uint32_t* it = nb.begin(cur); it != nb.end(cur); ++it) {
+        const uint32_t q = *it;
+        if (labels[q] != 0 || !joins(cur, q)) continue;
+        labels[q] = label;
+        ++count;
+        if (grows(q)) front.push_back(q);
+      }
+    }
+    sizes.push_back(count);
+  }
+  return sizes;
+}
 
 /// Majority filter: every valid point with label 0 gets the most frequent label > 0 among the
 /// labelled points around it (ties: the smaller label); points with none around keep 0. The

@@ -69,29 +69,9 @@ PlaneSegmentation SegmentRegionGrowing(const Scan& scan, const RegionGrowingPara
   const float cos_thr = static_cast<float>(std::cos(params.smoothness_deg * M_PI / 180.0));
   const float curv_thr = static_cast<float>(params.curvature_threshold);
   const auto& n = normals->normal;
-  uint32_t label = 0;
-  std::vector<uint32_t> sizes(1, 0);
-  std::deque<uint32_t> seeds;
-  for (const auto& [curv, start] : order) {
-    if (r.labels[start] != 0) continue;
-    ++label;
-    r.labels[start] = label;
-    uint32_t count = 1;
-    seeds.assign(1, start);
-    while (!seeds.empty()) {
-      const uint32_t cur = seeds.front();
-      seeds.pop_front();
-      for (const uint32_t* it = nb.begin(cur); it != nb.end(cur); ++it) {
-        const uint32_t q = *it;
-        if (r.labels[q] != 0) continue;
-        if (std::abs(n[q].dot(n[cur])) < cos_thr) continue;
-        r.labels[q] = label;
-        ++count;
-        if (normals->curvature[q] <= curv_thr) seeds.push_back(q);
-      }
-    }
-    sizes.push_back(count);
-  }
+  const std::vector<uint32_t> sizes = segmenters::GrowRegions(
+      nb, order, [&](uint32_t p, uint32_t q) { return !(std::abs(n[q].dot(n[p])) < cos_thr); },
+      [&](uint32_t q) { return normals->curvature[q] <= curv_thr; }, r.labels);
   for (uint32_t& l : r.labels)
     if (l > 0 && sizes[l] > static_cast<uint32_t>(params.max_segment_size)) l = 0;
   clock.Mark(r, "grow");
