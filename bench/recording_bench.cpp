@@ -17,6 +17,7 @@
 #include <tuple>
 #include <vector>
 
+#include "bench/median_reporter.hpp"
 #include "proto/convert.hpp"
 #include "record/crc32c.hpp"
 #include "record/recording.hpp"
@@ -112,16 +113,8 @@ BENCHMARK(BM_Write_Ply)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Read_Recording)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Read_Ply)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-class SummaryReporter : public benchmark::ConsoleReporter {
+class SummaryReporter : public stevedore::bench::MedianReporter {
  public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const auto& run : runs)
-      if (!run.error_occurred &&
-          (run.run_type == Run::RT_Iteration || run.aggregate_name == "median"))
-        times_ms_[run.run_name.function_name + (run.run_type == Run::RT_Iteration ? "" : "@median")]
-            .push_back(run.GetAdjustedRealTime());
-    ConsoleReporter::ReportRuns(runs);
-  }
   void PrintSummary() const {
     std::printf("\nmedian real time, same run (ratio = reference / ours, > 1: ours faster)\n");
     for (const auto& [what, ours, ref] :
@@ -134,19 +127,6 @@ class SummaryReporter : public benchmark::ConsoleReporter {
         std::printf("%-26s ours %7.1f ms   reference %7.1f ms   ratio %4.2fx\n", what, o, r, r / o);
     }
   }
-
- private:
-  /// Of the repetitions, or the median aggregate when only aggregates were reported.
-  double Median(const std::string& name) const {
-    auto it = times_ms_.find(name);
-    if (it == times_ms_.end()) it = times_ms_.find(name + "@median");
-    if (it == times_ms_.end() || it->second.empty()) return 0;
-    std::vector<double> v = it->second;
-    std::sort(v.begin(), v.end());
-    const size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-  }
-  std::map<std::string, std::vector<double>> times_ms_;
 };
 
 }  // namespace

@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/median_reporter.hpp"
 #include "vision/io/scan_io.hpp"
 
 namespace {
@@ -157,16 +158,9 @@ void Pcl(benchmark::State& state, const std::string& kind) {
 
 const char* const kKinds[] = {"ply_organised", "ply_flat", "pcd_binary", "pcd_compressed"};
 
-/// Console output plus the per-iteration-run times, for the summary.
-class SummaryReporter : public benchmark::ConsoleReporter {
+/// Console output plus the times, for the summary.
+class SummaryReporter : public stevedore::bench::MedianReporter {
  public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const auto& run : runs)
-      if (run.run_type == Run::RT_Iteration && !run.error_occurred)
-        times_ms_[run.run_name.function_name].push_back(run.GetAdjustedRealTime());
-    ConsoleReporter::ReportRuns(runs);
-  }
-
   void PrintSummary() const {
     std::printf("\nmedian real time per read, same run (ratio = PCL / ours, > 1: ours faster)\n");
     for (const char* kind : kKinds) {
@@ -182,18 +176,6 @@ class SummaryReporter : public benchmark::ConsoleReporter {
                     cells / ours / 1e3);
     }
   }
-
- private:
-  double Median(const std::string& name) const {
-    auto it = times_ms_.find(name);
-    if (it == times_ms_.end() || it->second.empty()) return 0;
-    std::vector<double> v = it->second;
-    std::sort(v.begin(), v.end());
-    const size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-  }
-
-  std::map<std::string, std::vector<double>> times_ms_;
 };
 
 }  // namespace
