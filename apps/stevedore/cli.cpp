@@ -139,4 +139,18 @@ int FailUsage(const std::string& command, const std::string& message) {
   return Fail(command, InvalidArgument(message));
 }
 
+std::optional<int> StartCommand(const std::string& command,
+                                const Args& args,
+                                const std::vector<std::string>& known,
+                                const char* usage) {
+  if (Status s = args.CheckKnown(known); !s.ok()) return Fail(command, s);
+  if (args.Has("help")) {
+    std::printf("%s", usage);
+    return kExitOk;
+  }
+  if (!args.positionals().empty())
+    return FailUsage(command, "unexpected argument '" + args.positionals()[0] + "'");
+  return std::nullopt;
+}
+
 }  // namespace stevedore::cli

@@ -51,6 +51,14 @@ Status PrepareOutputFile(const std::string& flag, const std::string& path);
 /// An output directory `dir`: a directory in which a file can be created.
 Status PrepareOutputDir(const std::string& flag, const std::string& dir);
 
+/// The start of a subcommand that takes no positional argument: a flag not in `known` fails,
+/// --help prints `usage`, a positional argument fails. The exit code when the command ends
+/// there, else nullopt.
+std::optional<int> StartCommand(const std::string& command,
+                                const Args& args,
+                                const std::vector<std::string>& known,
+                                const char* usage);
+
 /// Prints "stevedore <command>: <message>" on stderr and returns kExitUsage (or kExitInternal
 /// for kInternal statuses).
 int Fail(const std::string& command, const Status& status);

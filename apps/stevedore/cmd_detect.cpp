@@ -26,6 +26,19 @@ Expected<DetectParams> ParamsByName(const std::string& name) {
   return InvalidArgument("--params '" + name + "' is not one of: default, thesis");
 }
 
+Expected<DetectParams> DetectParamsFromArgs(const Args& args) {
+  auto params = ParamsByName(args.GetOr("params", "default"));
+  if (!params) return params.status();
+  if (Status s = ApplyDetectOverrides(*params, args.GetAll("set")); !s.ok()) return s;
+  if (auto file = args.Get("catalogue")) {
+    auto catalogue = ReadCatalogueFile(*file);
+    if (!catalogue) return catalogue.status();
+    params->catalogue = *catalogue;
+    if (Status s = params->Validate(); !s.ok()) return s;
+  }
+  return params;
+}
+
 Expected<std::vector<BoxCatalogueEntry>> ReadCatalogueFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return NotFound(path + ": cannot open");
@@ -134,15 +147,8 @@ int RunDetect(int argc, char** argv) {
     return kExitOk;
   }
   if (args.positionals().size() != 1) return FailUsage(cmd, "expects exactly one scan file");
-  auto params = ParamsByName(args.GetOr("params", "default"));
+  auto params = DetectParamsFromArgs(args);
   if (!params) return Fail(cmd, params.status());
-  if (Status s = ApplyDetectOverrides(*params, args.GetAll("set")); !s.ok()) return Fail(cmd, s);
-  if (auto file = args.Get("catalogue")) {
-    auto catalogue = ReadCatalogueFile(*file);
-    if (!catalogue) return Fail(cmd, catalogue.status());
-    params->catalogue = *catalogue;
-    if (Status s = params->Validate(); !s.ok()) return Fail(cmd, s);
-  }
   auto threads = args.GetInt("threads", 0);
   if (!threads) return Fail(cmd, threads.status());
   params->normals.threads = static_cast<int>(*threads);

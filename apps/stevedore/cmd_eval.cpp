@@ -264,15 +264,8 @@ int RunEval(int argc, char** argv) {
         "range_walk, faces, flaps_tape, film, dust, multipath, mixed_pixels, sweep; none).\n");
     return kExitOk;
   }
-  auto params = ParamsByName(args.GetOr("params", "default"));
+  auto params = DetectParamsFromArgs(args);
   if (!params) return Fail(cmd, params.status());
-  if (Status s = ApplyDetectOverrides(*params, args.GetAll("set")); !s.ok()) return Fail(cmd, s);
-  if (auto file = args.Get("catalogue")) {
-    auto catalogue = ReadCatalogueFile(*file);
-    if (!catalogue) return Fail(cmd, catalogue.status());
-    params->catalogue = *catalogue;
-    if (Status s = params->Validate(); !s.ok()) return Fail(cmd, s);
-  }
   const bool pose_table = args.Has("pose-table");
   const bool explain = args.Has("explain");
   std::vector<std::pair<std::string, PoseErrors>> pose_rows;

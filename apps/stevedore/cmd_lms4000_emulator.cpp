@@ -25,14 +25,9 @@ constexpr const char* kUsage =
 int RunLms4000Emulator(int argc, char** argv) {
   const std::string cmd = "lms4000-emulator";
   Args args(argc, argv, {"help"});
-  if (Status s = args.CheckKnown({"help", "scene", "seed", "port", "rate", "profiles"}); !s.ok())
-    return Fail(cmd, s);
-  if (args.Has("help")) {
-    std::printf("%s", kUsage);
-    return kExitOk;
-  }
-  if (!args.positionals().empty())
-    return FailUsage(cmd, "unexpected argument '" + args.positionals()[0] + "'");
+  if (auto done =
+          StartCommand(cmd, args, {"help", "scene", "seed", "port", "rate", "profiles"}, kUsage))
+    return *done;
   auto preset = sim::FindPreset(args.GetOr("scene", sim::DefaultPreset().name));
   if (!preset) return Fail(cmd, preset.status());
   auto seed = args.GetInt("seed", 1);

@@ -151,16 +151,11 @@ int RunPlcSim(int argc, char** argv) {
   const std::string cmd = "plc-sim";
   const std::vector<std::string> switches = {"help", "pages", "no-ack", "json"};
   Args args(argc, argv, switches);
-  if (Status s = args.CheckKnown({"help", "pages", "no-ack", "json", "connect", "command",
-                                  "parameter-set", "max-objects", "word-order", "timeout-ms"});
-      !s.ok())
-    return Fail(cmd, s);
-  if (args.Has("help")) {
-    std::printf("%s", kUsage);
-    return kExitOk;
-  }
-  if (!args.positionals().empty())
-    return FailUsage(cmd, "unexpected argument '" + args.positionals()[0] + "'");
+  if (auto done = StartCommand(cmd, args,
+                               {"help", "pages", "no-ack", "json", "connect", "command",
+                                "parameter-set", "max-objects", "word-order", "timeout-ms"},
+                               kUsage))
+    return *done;
   const auto connect = args.Get("connect");
   if (!connect) return FailUsage(cmd, "--connect HOST:PORT is required");
   const size_t colon = connect->rfind(':');

@@ -25,16 +25,11 @@ constexpr const char* kUsage =
 int RunSimulate(int argc, char** argv) {
   const std::string cmd = "simulate";
   Args args(argc, argv, {"list", "colour", "help"});
-  if (Status s = args.CheckKnown({"list", "colour", "help", "scene", "seed", "out", "profiles",
-                                  "threads", "sensor-distance", "sensor-y", "sensor-z"});
-      !s.ok())
-    return Fail(cmd, s);
-  if (args.Has("help")) {
-    std::printf("%s", kUsage);
-    return kExitOk;
-  }
-  if (!args.positionals().empty())
-    return FailUsage(cmd, "unexpected argument '" + args.positionals()[0] + "'");
+  if (auto done = StartCommand(cmd, args,
+                               {"list", "colour", "help", "scene", "seed", "out", "profiles",
+                                "threads", "sensor-distance", "sensor-y", "sensor-z"},
+                               kUsage))
+    return *done;
   if (args.Has("list")) {
     std::vector<sim::ScenePreset> presets = sim::ScenePresets();
     for (const auto& p : sim::RealisticPresets()) presets.push_back(p);

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/stevedore/cli.hpp"
 #include "core/status.hpp"
 #include "replay/detect_output.hpp"
 #include "vision/box_eval.hpp"
@@ -15,6 +16,9 @@ namespace stevedore::cli {
 
 /// "default" or "thesis".
 Expected<DetectParams> ParamsByName(const std::string& name);
+/// The detection parameters of a command line: --params (default|thesis), then every --set
+/// STAGE.FIELD=VALUE, then --catalogue FILE.json; validated.
+Expected<DetectParams> DetectParamsFromArgs(const Args& args);
 /// One line per box, then the counts and the stage timings.
 void PrintTable(const Detection& det);
 /// One line: the range-walk curve taken out of the scan (bias in mm at each knot's amplitude
