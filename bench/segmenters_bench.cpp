@@ -12,7 +12,6 @@
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/filters/extract_indices.h>
 #include <pcl/search/kdtree.h>
-#include <pcl/segmentation/conditional_euclidean_clustering.h>
 #include <pcl/segmentation/region_growing.h>
 #include <pcl/segmentation/sac_segmentation.h>
 #include <pcl/segmentation/supervoxel_clustering.h>
@@ -157,30 +156,13 @@ std::vector<uint32_t> PclRegionGrowing(const Dense& d, size_t n, const RegionGro
   return ToScanLabels(d, n, clusters);
 }
 
-/// 001 eq. (3), the same condition as ours (|components|, no normal = no join).
-bool SameDominantAxis(const pcl::PointNormal& a, const pcl::PointNormal& b, float) {
-  auto axis = [](const pcl::PointNormal& q) {
-    const float x = std::abs(q.normal_x), y = std::abs(q.normal_y), z = std::abs(q.normal_z);
-    return x >= y ? (x >= z ? 0 : 2) : (y >= z ? 1 : 2);
-  };
-  return std::isfinite(a.normal_x) && std::isfinite(b.normal_x) && axis(a) == axis(b);
-}
-
 std::vector<uint32_t> PclConditionalEuclidean(const Dense& d,
                                               size_t n,
                                               const ConditionalEuclideanParams& p) {
   auto normals = PclNormals(d, p.normal_radius_m, ResolveThreads(p.threads));
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   pcl::concatenateFields(*d.cloud, *normals, *cloud);
-  pcl::ConditionalEuclideanClustering<pcl::PointNormal> cec(true);
-  cec.setInputCloud(cloud);
-  cec.setConditionFunction(&SameDominantAxis);
-  cec.setClusterTolerance(static_cast<float>(p.radius_m));
-  cec.setMinClusterSize(p.min_cluster_size);
-  cec.setMaxClusterSize(p.max_cluster_size);
-  std::vector<pcl::PointIndices> clusters;
-  cec.segment(clusters);
-  return ToScanLabels(d, n, clusters);
+  return ToScanLabels(d, n, stevedore::testing::PclConditionalEuclideanClusters(cloud, p));
 }
 
 std::vector<uint32_t> PclDifferenceOfNormals(const Dense& d,

@@ -3,8 +3,10 @@
 #include <pcl/features/don.h>
 #include <pcl/filters/conditional_removal.h>
 #include <pcl/search/kdtree.h>
+#include <pcl/segmentation/conditional_euclidean_clustering.h>
 #include <pcl/segmentation/extract_clusters.h>
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 
@@ -47,6 +49,31 @@ std::vector<pcl::PointIndices> PclDifferenceOfNormalsClusters(
   ec.extract(clusters);
   for (auto& c : clusters)
     for (auto& i : c.indices) i = static_cast<int>(kept_to_cloud[static_cast<size_t>(i)]);
+  return clusters;
+}
+
+namespace {
+
+bool SameDominantAxis(const pcl::PointNormal& a, const pcl::PointNormal& b, float) {
+  auto axis = [](const pcl::PointNormal& q) {
+    const float x = std::abs(q.normal_x), y = std::abs(q.normal_y), z = std::abs(q.normal_z);
+    return x >= y ? (x >= z ? 0 : 2) : (y >= z ? 1 : 2);
+  };
+  return std::isfinite(a.normal_x) && std::isfinite(b.normal_x) && axis(a) == axis(b);
+}
+
+}  // namespace
+
+std::vector<pcl::PointIndices> PclConditionalEuclideanClusters(
+    const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, const ConditionalEuclideanParams& p) {
+  pcl::ConditionalEuclideanClustering<pcl::PointNormal> cec;
+  cec.setInputCloud(cloud);
+  cec.setConditionFunction(&SameDominantAxis);
+  cec.setClusterTolerance(static_cast<float>(p.radius_m));
+  cec.setMinClusterSize(p.min_cluster_size);
+  cec.setMaxClusterSize(p.max_cluster_size);
+  std::vector<pcl::PointIndices> clusters;
+  cec.segment(clusters);
   return clusters;
 }
 

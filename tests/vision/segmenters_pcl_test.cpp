@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 #include <pcl/common/io.h>
 #include <pcl/search/kdtree.h>
-#include <pcl/segmentation/conditional_euclidean_clustering.h>
 #include <pcl/segmentation/region_growing.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
@@ -105,14 +104,6 @@ TEST_F(AgainstPcl, RegionGrowingGivenTheSameNormals) {
   ExpectSamePartition(ours.labels, Labels(c, clusters), 0.999);
 }
 
-bool SameDominantAxis(const pcl::PointNormal& a, const pcl::PointNormal& b, float) {
-  auto axis = [](const pcl::PointNormal& q) {
-    const float x = std::abs(q.normal_x), y = std::abs(q.normal_y), z = std::abs(q.normal_z);
-    return x >= y ? (x >= z ? 0 : 2) : (y >= z ? 1 : 2);
-  };
-  return axis(a) == axis(b);
-}
-
 TEST_F(AgainstPcl, ConditionalEuclideanGivenTheSameNormals) {
   ConditionalEuclideanParams p;
   p.min_cluster_size = 200;  // 001's 3000 leaves two clusters here: compare more of them
@@ -125,14 +116,8 @@ TEST_F(AgainstPcl, ConditionalEuclideanGivenTheSameNormals) {
   const Clouds c = WithNormals(*normals);
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   pcl::concatenateFields(*c.xyz, *c.normals, *cloud);
-  pcl::ConditionalEuclideanClustering<pcl::PointNormal> cec;
-  cec.setInputCloud(cloud);
-  cec.setConditionFunction(&SameDominantAxis);
-  cec.setClusterTolerance(static_cast<float>(p.radius_m));
-  cec.setMinClusterSize(p.min_cluster_size);
-  cec.setMaxClusterSize(p.max_cluster_size);
-  std::vector<pcl::PointIndices> clusters;
-  cec.segment(clusters);
+  const std::vector<pcl::PointIndices> clusters =
+      testing::PclConditionalEuclideanClusters(cloud, p);
   ASSERT_GE(clusters.size(), 3u);
   ExpectSamePartition(ours.labels, Labels(c, clusters), 0.999);
 }
