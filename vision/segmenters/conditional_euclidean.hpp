@@ -10,6 +10,7 @@
 // the connected components of the radius graph restricted to same-axis pairs; we build that
 // graph on all cores and join it with a union-find.
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -18,15 +19,18 @@ namespace stevedore {
 
 struct ConditionalEuclideanParams {
   double radius_m = 0.015;         ///< cluster tolerance [m] ([Paper001] sec. 3.1: 0.015, about 30
-                                   ///< neighbours on its data); (0, 1]
+                                   ///< neighbours on its data); (0, 0.025]
   int min_cluster_size = 3000;     ///< smaller clusters are dropped [points] ([Paper001]: 3000);
                                    ///< >= 1
   int max_cluster_size = 1000000;  ///< larger clusters are dropped [points] ([Paper001]: 1e6);
                                    ///< >= min_cluster_size
-  double normal_radius_m = 0.02;   ///< normal support radius [m] ([Thesis] 4.1.3); (0, 0.5]
-  int threads = 0;                 ///< 0 = all cores; results do not depend on it
+  double normal_radius_m = 0.02;   ///< normal support radius [m] ([Thesis] 4.1.3); (0, 0.05]
+  int threads = 0;                 ///< 0 = all cores; results do not depend on it; [0, 256]
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("conditional_euclidean." in messages).
+const ParamTable<ConditionalEuclideanParams>& ConditionalEuclideanParamTable();
 
 PlaneSegmentation SegmentConditionalEuclidean(const Scan& scan,
                                               const ConditionalEuclideanParams& params = {});

@@ -7,6 +7,7 @@
 // all of them), and the number of hypotheses adapts to the inlier share found so far.
 // Known limitation ([Paper001] sec. 3.2.2): coplanar surfaces far apart become one segment.
 
+#include "core/param_table.hpp"
 #include "core/status.hpp"
 #include "vision/scan.hpp"
 #include "vision/segmenters/segmentation.hpp"
@@ -16,7 +17,7 @@ namespace stevedore {
 struct RansacParams {
   double distance_threshold = 0.03;      ///< inlier distance to the plane [m]; (0, inf)
                                          ///< ([Paper001] sec. 3.1: 0.03 m for noisy laser data)
-  int max_iterations = 1000;             ///< hypotheses per plane at most; [1, 1e7]
+  int max_iterations = 1000;             ///< hypotheses per plane at most; [1, 10000]
   double probability = 0.99;             ///< adaptive stop: chance that one hypothesis was drawn
                                          ///< from inliers only (PCL's default 0.99); (0, 1)
   int min_inliers = 100;                 ///< a best plane with fewer inliers ends the search and is
@@ -27,14 +28,19 @@ struct RansacParams {
                                          ///< no value; ours: PCL's tutorial uses 0.3, which
                                          ///< stops before the carton faces of a container
                                          ///< scan); [0, 1)
-  int max_planes = 100;                  ///< at most this many planes; [1, 100000]
+  int max_planes = 100;                  ///< at most this many planes; [1, 200]
   int score_sample = 20000;              ///< hypotheses are scored on this many random remaining
-                                         ///< points (ours); 0 = on all of them (as PCL); >= 0
+                                         ///< points (ours; PCL: on all); [100, 1e6]. The cost
+                                         ///< bound: max_planes x max_iterations x score_sample
+                                         ///< <= 2e9 (the defaults' product)
   bool refit = true;                     ///< least-squares refit on the inliers, then select the
                       ///< inliers again (PCL's optimize_coefficients, default on)
   int seed = 1;  ///< random seed; results are deterministic per seed; >= 0
   Status Validate() const;
 };
+
+/// Its parameters; rows are named without a prefix ("ransac." in messages).
+const ParamTable<RansacParams>& RansacParamTable();
 
 PlaneSegmentation SegmentRansac(const Scan& scan, const RansacParams& params = {});
 

@@ -9,38 +9,34 @@
 
 namespace stevedore {
 
-namespace {
+namespace {}  // namespace
 
-using segmenters::AtLeast;
-using segmenters::Closed;
-using segmenters::OpenClosed;
-using segmenters::Positive;
-
-const segmenters::FieldTable<RegionGrowingParams>& Fields() {
-  static const segmenters::FieldTable<RegionGrowingParams> table = {
-      {"neighbours", &RegionGrowingParams::neighbours, Closed(2, 1000),
-       "k nearest incl. the point (001 / PCL tutorial: 30)"},
-      {"smoothness_deg", &RegionGrowingParams::smoothness_deg, OpenClosed(0, 90),
-       "max angle between neighbouring normals [deg] (001: 3)"},
-      {"curvature_threshold", &RegionGrowingParams::curvature_threshold, Positive(),
-       "points below this curvature grow further (001: 1)"},
-      {"min_segment_size", &RegionGrowingParams::min_segment_size, AtLeast(1),
-       "smaller regions dropped [points] (PCL tutorial: 50)"},
-      {"max_segment_size", &RegionGrowingParams::max_segment_size, AtLeast(1),
-       "larger regions dropped [points] (PCL tutorial: 1e6)"},
-      {"normal_radius_m", &RegionGrowingParams::normal_radius_m, OpenClosed(0, 0.5),
-       "normal support radius [m] (thesis 4.1.3: 0.02)"},
-      {"max_neighbour_distance_m", &RegionGrowingParams::max_neighbour_distance_m, AtLeast(0),
-       "ignore k-NN farther than this [m]; 0 = no limit (PCL)"},
-      {"threads", &RegionGrowingParams::threads, AtLeast(0), "0 = all cores"},
+const ParamTable<RegionGrowingParams>& RegionGrowingParamTable() {
+  using P = RegionGrowingParams;
+  static const ParamTable<P> table = {
+      Row("neighbours", &P::neighbours, "points", Closed(2, 100), "[Paper001] sec. 3.1",
+          "k nearest, counting the point itself as PCL does (PCL's tutorial: 30); at most 100, "
+          "the points of a 2 cm normal support at the LMS4000's 3 mm spacing (the k-NN graph "
+          "costs k searches and 4 k bytes per point)."),
+      Row("smoothness_deg", &P::smoothness_deg, "deg", OpenClosed(0, 90), "[Paper001] sec. 3.1",
+          "Max angle between neighbouring normals."),
+      Row("curvature_threshold", &P::curvature_threshold, "", Positive(), "[Paper001] sec. 3.1",
+          "Points below this curvature grow further; 1 = every point (curvature <= 1/3)."),
+      Row("min_segment_size", &P::min_segment_size, "points", AtLeast(1), "PCL",
+          "Smaller regions are dropped (PCL's tutorial: 50)."),
+      Row("max_segment_size", &P::max_segment_size, "points", AtLeast(1), "PCL",
+          "Larger regions are dropped (PCL's tutorial: 1e6); >= min_segment_size."),
+      segmenters::NormalRadiusRow<P>(),
+      Row("max_neighbour_distance_m", &P::max_neighbour_distance_m, "m", AtLeast(0), "PCL",
+          "k-NN beyond this are ignored; 0 = no limit."),
+      segmenters::ThreadsRow<P>(),
   };
   return table;
 }
 
-}  // namespace
-
 Status RegionGrowingParams::Validate() const {
-  if (Status s = segmenters::ValidateFields(Fields(), *this, "region_growing"); !s.ok()) return s;
+  if (Status s = CheckParams(RegionGrowingParamTable(), *this, "region_growing."); !s.ok())
+    return s;
   if (max_segment_size < min_segment_size)
     return OutOfRange("region_growing.max_segment_size = " + std::to_string(max_segment_size) +
                       ", must be >= min_segment_size (" + std::to_string(min_segment_size) + ")");
@@ -73,29 +69,9 @@ PlaneSegmentation SegmentRegionGrowing(const Scan& scan, const RegionGrowingPara
   const float cos_thr = static_cast<float>(std::cos(params.smoothness_deg * M_PI / 180.0));
   const float curv_thr = static_cast<float>(params.curvature_threshold);
   const auto& n = normals.normal;
-  uint32_t label = 0;
-  std::vector<uint32_t> sizes(1, 0);
-  std::deque<uint32_t> seeds;
-  for (const auto& [curv, start] : order) {
-    if (r.labels[start] != 0) continue;
-    ++label;
-    r.labels[start] = label;
-    uint32_t count = 1;
-    seeds.assign(1, start);
-    while (!seeds.empty()) {
-      const uint32_t cur = seeds.front();
-      seeds.pop_front();
-      for (const uint32_t* it = nb.begin(cur); it != nb.end(cur); ++it) {
-        const uint32_t q = *it;
-        if (r.labels[q] != 0) continue;
-        if (std::abs(n[q].dot(n[cur])) < cos_thr) continue;
-        r.labels[q] = label;
-        ++count;
-        if (normals.curvature[q] <= curv_thr) seeds.push_back(q);
-      }
-    }
-    sizes.push_back(count);
-  }
+  const std::vector<uint32_t> sizes = segmenters::GrowRegions(
+      nb, order, [&](uint32_t p, uint32_t q) { return !(std::abs(n[q].dot(n[p])) < cos_thr); },
+      [&](uint32_t q) { return normals.curvature[q] <= curv_thr; }, r.labels);
   for (uint32_t& l : r.labels)
     if (l > 0 && sizes[l] > static_cast<uint32_t>(params.max_segment_size)) l = 0;
   clock.Mark(r, "grow");
@@ -114,9 +90,9 @@ Entry RegionGrowingEntry() {
   info.summary = "smoothness-constrained region growing over k nearest neighbours";
   info.source = "001 sec. 2.2 (Rabbani et al. 2006); reference pcl::RegionGrowing";
   info.input_note = "any scan; normals on the grid for organised scans";
-  return MakeEntry(info, Fields(), [](const Scan& s, const RegionGrowingParams& p) {
-    return SegmentRegionGrowing(s, p);
-  });
+  return MakeEntry(
+      info, RegionGrowingParamTable(),
+      [](const Scan& s, const RegionGrowingParams& p) { return SegmentRegionGrowing(s, p); });
 }
 
 }  // namespace segmenters
