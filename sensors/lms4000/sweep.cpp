@@ -1,5 +1,6 @@
 #include "sensors/lms4000/sweep.hpp"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <cstdio>
@@ -127,32 +128,120 @@ double SweepAssembler::Progress(const ProfileRow& row) const {
 Status SweepAssembler::Fail(std::string message) {
   const int n = static_cast<int>(rows_.size());
   rows_.clear();
+  counters_.clear();
   in_sweep_ = false;
   ++failed_;
   return {StatusCode::kDataLoss,
           "sweep failed after " + std::to_string(n) + " profiles: " + std::move(message)};
 }
 
-Scan SweepAssembler::Publish() {
-  const int rows = static_cast<int>(rows_.size());
+namespace {
+
+/// Telegrams between two received ones by their 16-bit counter, 1 when the counter says
+/// nothing (it did not advance, or jumped further than a sweep: another stream).
+int CounterStep(uint16_t from, uint16_t to, int max_profiles) {
+  const int d = static_cast<uint16_t>(to - from);
+  return d >= 1 && d <= max_profiles ? d : 1;
+}
+
+}  // namespace
+
+Expected<Scan> SweepAssembler::Publish() {
+  const size_t received = rows_.size();
   const int cols = static_cast<int>(rows_.front().points.size());
+  const bool tilt = params_.axis == SweepParams::Axis::kTilt;
+  SweepCompleteness done;
+  done.received = static_cast<int>(received);
+
+  // The axis step: the median change per telegram between neighbours (robust to the gaps
+  // themselves as long as fewer than half of the neighbour pairs straddle one; the counter
+  // makes even those count right).
+  std::vector<double> steps;
+  for (size_t k = 1; k < received; ++k) {
+    const double d = Progress(rows_[k]) - Progress(rows_[k - 1]);
+    if (d > 0)
+      steps.push_back(d / CounterStep(counters_[k - 1], counters_[k], params_.max_profiles));
+  }
+  if (!steps.empty()) {
+    std::nth_element(steps.begin(), steps.begin() + static_cast<long>(steps.size() / 2),
+                     steps.end());
+    done.step = steps[steps.size() / 2];
+  }
+  // Rows each received profile goes to, and the empty rows before it.
+  std::vector<int> row_of(received, 0);
+  auto missing_between = [&](double distance) {
+    if (!(done.step > 0)) return 0;
+    const double n = std::round(distance / done.step);
+    return n > 1 ? static_cast<int>(std::min(n - 1, double(params_.max_profiles))) : 0;
+  };
+  auto note_gap = [&](int missing, double distance) {
+    done.missing += missing;
+    if (missing > done.longest_gap_profiles) {
+      done.longest_gap_profiles = missing;
+      done.longest_gap = distance - done.step;
+    }
+  };
+  const int leading = missing_between(Progress(rows_.front()) + done.step);
+  note_gap(leading, Progress(rows_.front()) + done.step);
+  row_of[0] = leading;
+  for (size_t k = 1; k < received; ++k) {
+    const double d = Progress(rows_[k]) - Progress(rows_[k - 1]);
+    const int missing = missing_between(d);
+    note_gap(missing, d);
+    row_of[k] = row_of[k - 1] + 1 + missing;
+    const int lost = static_cast<uint16_t>(counters_[k] - counters_[k - 1] - 1);
+    if (CounterStep(counters_[k - 1], counters_[k], params_.max_profiles) == lost + 1)
+      done.lost_telegrams += static_cast<uint64_t>(lost);
+    if (row_of[k] >= params_.max_profiles)
+      return Fail("more than sweep.max_profiles = " + std::to_string(params_.max_profiles) +
+                  " rows with the " + std::to_string(row_of[k] + 1 - static_cast<int>(k + 1)) +
+                  " missing profiles");
+  }
+  const int rows = row_of.back() + 1;
+  done.rows = rows;
+  if (params_.expected_profiles > 0 && rows != params_.expected_profiles)
+    return Fail(std::to_string(received) + " profiles and " + std::to_string(done.missing) +
+                " missing, sweep.expected_profiles = " + std::to_string(params_.expected_profiles));
+
   Scan scan = Scan::Organised(rows, cols);
-  scan.intensity.resize(scan.size());
+  scan.intensity.assign(scan.size(), 0.0F);
+  std::fill(scan.status.begin(), scan.status.end(), ReturnStatus::kInvalid);
   scan.profiles.resize(static_cast<size_t>(rows));
-  for (int k = 0; k < rows; ++k) {
-    ProfileRow& row = rows_[static_cast<size_t>(k)];
-    const size_t base = static_cast<size_t>(k) * static_cast<size_t>(cols);
+  // Empty rows: the axis interpolated between the received neighbours (leading ones: a step
+  // apart before the first), no times, no encoder.
+  const double dir = params_.end > params_.start ? 1.0 : -1.0;
+  auto set_axis = [&](ProfileInfo& info, double axis) {
+    if (tilt)
+      info.sweep_angle_rad = axis * kDeg;
+    else
+      info.sweep_position_m = axis;
+  };
+  for (int r = 0; r < leading; ++r)
+    set_axis(scan.profiles[static_cast<size_t>(r)],
+             rows_.front().axis - dir * done.step * (leading - r));
+  for (size_t k = 0; k < received; ++k) {
+    ProfileRow& row = rows_[k];
+    const int r = row_of[k];
+    if (k + 1 < received) {
+      const int next = row_of[k + 1];
+      for (int g = r + 1; g < next; ++g)
+        set_axis(scan.profiles[static_cast<size_t>(g)],
+                 row.axis + (rows_[k + 1].axis - row.axis) * (g - r) / (next - r));
+    }
+    const size_t base = static_cast<size_t>(r) * static_cast<size_t>(cols);
     for (int c = 0; c < cols; ++c) {
       const size_t i = base + static_cast<size_t>(c);
       (*scan.points)[i] = row.points[static_cast<size_t>(c)];
       scan.intensity[i] = row.intensity[static_cast<size_t>(c)];
       scan.status[i] = row.status[static_cast<size_t>(c)];
     }
-    scan.profiles[static_cast<size_t>(k)] = row.info;
+    scan.profiles[static_cast<size_t>(r)] = row.info;
   }
   rows_.clear();
+  counters_.clear();
   in_sweep_ = false;
   ++completed_;
+  last_completeness_ = done;
   return scan;
 }
 
@@ -196,15 +285,9 @@ std::optional<Expected<Scan>> SweepAssembler::Add(const LmdScanData& telegram,
   last_progress_ = std::max(last_progress_, progress);
   if (rows_.empty()) last_progress_ = progress;
   rows_.push_back(std::move(*row));
+  counters_.push_back(telegram.telegram_counter);
 
-  if (progress >= span - params_.tolerance) {
-    if (params_.expected_profiles > 0 &&
-        static_cast<int>(rows_.size()) != params_.expected_profiles)
-      return Expected<Scan>(Fail(
-          std::to_string(rows_.size()) +
-          " profiles, sweep.expected_profiles = " + std::to_string(params_.expected_profiles)));
-    return Expected<Scan>(Publish());
-  }
+  if (progress >= span - params_.tolerance) return Publish();
   return outcome;
 }
 

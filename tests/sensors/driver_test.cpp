@@ -69,6 +69,10 @@ class Pipeline {
     std::lock_guard lock(mutex_);
     return failures_;
   }
+  std::vector<SweepCompleteness> completeness() {
+    std::lock_guard lock(mutex_);
+    return completeness_;
+  }
   std::vector<Status> interruptions() {
     std::lock_guard lock(mutex_);
     return interruptions_;
@@ -80,10 +84,12 @@ class Pipeline {
     if (!outcome) return;
     {
       std::lock_guard lock(mutex_);
-      if (outcome->ok())
+      if (outcome->ok()) {
         scans_.push_back(std::move(outcome->value()));
-      else
+        completeness_.push_back(assembler_.last_completeness());
+      } else {
         failures_.push_back(outcome->status());
+      }
     }
     cv_.notify_all();
   }
@@ -101,6 +107,7 @@ class Pipeline {
   std::mutex mutex_;
   std::condition_variable cv_;
   std::vector<Scan> scans_;
+  std::vector<SweepCompleteness> completeness_;  ///< one per scan
   std::vector<Status> failures_;
   std::vector<Status> interruptions_;
   Lms4000Driver driver_;  // last: stopped (in ~Pipeline) before the members above go
@@ -190,12 +197,31 @@ TEST(Lms4000Driver, CorruptedFramesAreCountedAndSkipped) {
   ASSERT_TRUE(pipeline.WaitForScans(1));
   pipeline.driver().Stop();
 
+  // The lost profiles leave empty rows at their place; every other row stays where the
+  // simulator put it (before, each loss shifted the rest of the sweep up by a row).
   const Scan scan = pipeline.scans().front();
-  EXPECT_EQ(scan.rows(), testing::kProfiles - testing::kProfiles / 7);
+  ASSERT_EQ(scan.rows(), testing::kProfiles);
   ExpectMatchesSim(scan, SimScan());
-  for (const ProfileInfo& info : scan.profiles)
-    for (int k = 6; k < testing::kProfiles; k += 7)
-      EXPECT_NE(info.encoder_ticks, SimScan().profiles[static_cast<size_t>(k)].encoder_ticks);
+  const size_t cols = static_cast<size_t>(scan.cols());
+  for (int k = 0; k < testing::kProfiles; ++k) {
+    const ProfileInfo& info = scan.profiles[static_cast<size_t>(k)];
+    const ProfileInfo& sim = SimScan().profiles[static_cast<size_t>(k)];
+    EXPECT_NEAR(info.sweep_angle_rad, sim.sweep_angle_rad, 1e-6) << "row " << k;
+    if (k % 7 != 6) {
+      EXPECT_EQ(info.encoder_ticks, sim.encoder_ticks) << "row " << k;
+      continue;
+    }
+    EXPECT_EQ(info.host_time_us, 0) << "row " << k << " is a lost profile";
+    size_t valid = 0;
+    for (size_t c = 0; c < cols; ++c) valid += scan.IsValid(static_cast<size_t>(k) * cols + c);
+    EXPECT_EQ(valid, 0u) << "row " << k;
+  }
+  const SweepCompleteness done = pipeline.completeness().front();
+  EXPECT_EQ(done.rows, testing::kProfiles);
+  EXPECT_EQ(done.missing, testing::kProfiles / 7);
+  EXPECT_EQ(done.longest_gap_profiles, 1);
+  EXPECT_NEAR(done.longest_gap, 62.0 / (testing::kProfiles - 1), 1e-3);
+  EXPECT_EQ(done.lost_telegrams, static_cast<uint64_t>(testing::kProfiles / 7));
   const Lms4000DriverHealth h = pipeline.driver().health();
   EXPECT_GE(h.checksum_errors, static_cast<uint64_t>(testing::kProfiles / 7));
   // Every skipped frame shows up as a gap of the telegram counter (the last may be pending).
@@ -338,6 +364,57 @@ TEST(SweepAssembler, AReversingAxisFailsTheSweepAndInterruptOutsideASweepIsSilen
   EXPECT_EQ(done->value().cols(), 1);
   EXPECT_EQ(a.completed(), 1u);
   EXPECT_EQ(a.failed(), 1u);
+}
+
+TEST(SweepAssembler, MissingProfilesLeaveEmptyRowsAtTheirMeasuredAngle) {
+  SweepParams p;
+  p.start = 0;
+  p.end = 20;
+  p.tolerance = 0.4;
+  SweepAssembler a(p);
+  auto telegram = [](double deg, uint16_t counter) {
+    LmdScanData t;
+    t.telegram_counter = counter;
+    t.encoders.push_back({static_cast<uint32_t>(static_cast<int32_t>(deg * 10000)), 0});
+    t.channels16.push_back({"DIST1", 0.1F, 0.0F, 550000, 833, {10000}});
+    return t;
+  };
+  // One profile a degree; 3, 4 and 9..13 never arrive, and profile 2 comes 0.1 deg late.
+  std::optional<Expected<Scan>> done;
+  for (int k = 0; k <= 20; ++k) {
+    if (k == 3 || k == 4 || (k >= 9 && k <= 13)) continue;
+    done = a.Add(telegram(k == 2 ? 2.1 : k, static_cast<uint16_t>(65530 + k)), 1000 + k);
+    if (k < 20) {
+      ASSERT_FALSE(done.has_value()) << k;
+    }
+  }
+  ASSERT_TRUE(done.has_value() && done->ok());
+  const Scan& scan = done->value();
+  ASSERT_EQ(scan.rows(), 21);
+  for (int k = 0; k <= 20; ++k) {
+    const ProfileInfo& info = scan.profiles[static_cast<size_t>(k)];
+    const bool missing = k == 3 || k == 4 || (k >= 9 && k <= 13);
+    EXPECT_EQ(scan.IsValid(static_cast<size_t>(k)), !missing) << k;
+    EXPECT_EQ(info.host_time_us, missing ? 0 : 1000 + k) << k;
+    EXPECT_NEAR(info.sweep_angle_rad * 180 / M_PI, k == 2 ? 2.1 : k, missing ? 0.1 : 1e-9) << k;
+  }
+  const SweepCompleteness& c = a.last_completeness();
+  EXPECT_EQ(c.rows, 21);
+  EXPECT_EQ(c.received, 14);
+  EXPECT_EQ(c.missing, 7);
+  EXPECT_NEAR(c.missing_fraction(), 7.0 / 21, 1e-12);
+  EXPECT_EQ(c.longest_gap_profiles, 5);
+  EXPECT_NEAR(c.longest_gap, 5.0, 1e-9);
+  EXPECT_NEAR(c.step, 1.0, 1e-9);
+  EXPECT_EQ(c.lost_telegrams, 7u);  // across the wrap of the 16-bit counter
+
+  // A complete sweep says so.
+  for (int k = 0; k <= 20; ++k) done = a.Add(telegram(k, static_cast<uint16_t>(k)), 1);
+  ASSERT_TRUE(done.has_value() && done->ok());
+  EXPECT_EQ(done->value().rows(), 21);
+  EXPECT_EQ(a.last_completeness().missing, 0);
+  EXPECT_EQ(a.last_completeness().longest_gap, 0.0);
+  EXPECT_EQ(a.last_completeness().lost_telegrams, 0u);
 }
 
 TEST(SweepAssembler, DeviceClockIsUnwrappedAcrossItsThirtyTwoBitWrap) {

@@ -99,7 +99,8 @@ class RawClient {
 
 /// Every row of `got` equals the simulator row with the same encoder ticks: same validity, point
 /// error < 0.2 mm (0.1 mm range quantum + float rounding), same intensity, same metadata.
-/// Device times are compared relative to the first row. Returns the number of rows compared.
+/// Device times are compared relative to the first row. Rows of lost profiles (host time 0, the
+/// sweep assembler's mark) are not compared. Returns the number of rows compared.
 inline int ExpectMatchesSim(const Scan& got, const Scan& sim) {
   EXPECT_TRUE(got.Validate().ok()) << got.Validate().ToString();
   EXPECT_EQ(got.cols(), sim.cols());
@@ -110,8 +111,11 @@ inline int ExpectMatchesSim(const Scan& got, const Scan& sim) {
     sim_row[sim.profiles[static_cast<size_t>(k)].encoder_ticks] = k;
   const size_t cols = static_cast<size_t>(sim.cols());
   int failures = 0;
+  int compared = 0;
   for (int k = 0; k < got.rows() && failures < 10; ++k) {
     const ProfileInfo& g = got.profiles[static_cast<size_t>(k)];
+    if (g.host_time_us == 0) continue;
+    ++compared;
     auto it = sim_row.find(g.encoder_ticks);
     if (it == sim_row.end()) {
       ADD_FAILURE() << "row " << k << ": encoder " << g.encoder_ticks << " is no simulator row";
@@ -147,7 +151,7 @@ inline int ExpectMatchesSim(const Scan& got, const Scan& sim) {
       }
     }
   }
-  return got.rows();
+  return compared;
 }
 
 }  // namespace stevedore::sensors::lms4000::testing
