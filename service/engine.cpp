@@ -184,10 +184,12 @@ Outcome Engine::Run(Job& job) {
   std::shared_ptr<const Scan> scan = job.request.scan;
   std::string source_label = job.request.source_label;
   std::shared_ptr<const v1::RawTelegrams> raw;
+  v1::ScanCompleteness completeness;  // not measured for inline and uploaded scans
   double acquire_ms = 0;
   if (!scan && job.request.reuse_last_capture) {
     std::lock_guard state(mutex_);
     scan = last_capture_;
+    completeness = last_capture_completeness_;
     source_label = last_capture_label_ + " (again)";
     if (!scan) {
       out.status =
@@ -212,11 +214,14 @@ Outcome Engine::Run(Job& job) {
     }
     scan = std::make_shared<const Scan>(std::move(acquired.value()));
     raw = source_->TakeRaw();
+    completeness = source_->TakeCompleteness();
     source_label = "trigger:" + source_->Name();
     acquire_ms = MsBetween(started, Clock::now());
     std::lock_guard state(mutex_);
     last_capture_ = scan;
     last_capture_label_ = source_label;
+    last_capture_completeness_ = completeness;
+    last_scan_quality_.completeness = completeness;
   }
   if (job.request.cancel->load()) {
     out.status = Status(StatusCode::kCancelled, "cancelled before detection");
@@ -231,6 +236,7 @@ Outcome Engine::Run(Job& job) {
   wire::ResultOptions options;
   options.euler_convention = config()->output.euler_convention;
   wire::DetectionToProto(det, *scan, options, msg.get());
+  *msg->mutable_completeness() = completeness;
   msg->set_source(source_label);
   msg->set_parameter_set(job.parameter_set);
   AddTiming(*msg, "queue_wait", MsBetween(job.queued_at, started));
@@ -424,6 +430,11 @@ void Engine::FlushRecordings() {
 }
 
 std::string Engine::SourceLastError() const { return source_ ? source_->LastError() : ""; }
+
+Engine::ScanQualityReport Engine::LastScanQuality() const {
+  std::lock_guard lock(mutex_);
+  return last_scan_quality_;
+}
 
 EngineStats Engine::stats() const {
   std::lock_guard lock(mutex_);

@@ -127,6 +127,14 @@ class Engine {
   /// Waits until every submitted recording is on disk (tests, shutdown).
   void FlushRecordings();
   EngineStats stats() const;
+  /// What the last scan acquired from the source looked like (GetStatus): its completeness
+  /// and the quality judged from it; all unset before the first acquisition.
+  struct ScanQualityReport {
+    v1::ScanCompleteness completeness;
+    v1::ScanQuality quality = v1::SCAN_QUALITY_UNKNOWN;
+    std::string reason;
+  };
+  ScanQualityReport LastScanQuality() const;
   /// Stops taking jobs, cancels queued ones, waits for running ones, closes subscriptions.
   void Shutdown();
 
@@ -171,6 +179,8 @@ class Engine {
 
   std::shared_ptr<const Scan> last_capture_;  ///< for "detect the last capture" (PLC command 2)
   std::string last_capture_label_;
+  v1::ScanCompleteness last_capture_completeness_;
+  ScanQualityReport last_scan_quality_;
   std::unique_ptr<record::Recorder> recorder_;
   uint64_t logged_failed_writes_ = 0;
 };

@@ -437,6 +437,12 @@ class StevedoreServiceImpl final
     resp->set_subscribers(static_cast<uint32_t>(st.subscribers));
     resp->set_source(engine_->config()->source.spec);
     resp->set_source_healthy(engine_->SourceHealthy());
+    {
+      Engine::ScanQualityReport last = engine_->LastScanQuality();
+      *resp->mutable_last_scan_completeness() = std::move(last.completeness);
+      resp->set_last_scan_quality(last.quality);
+      resp->set_last_scan_quality_reason(last.reason);
+    }
     for (const auto& [k, v] : engine_->SourceCounters()) (*resp->mutable_source_counters())[k] = v;
     resp->set_source_last_error(engine_->SourceLastError());
     for (const auto& [k, v] : engine_->RecordingCounters()) {

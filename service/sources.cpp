@@ -26,13 +26,23 @@ class SimulatorSource final : public ScanSource {
     const sim::Scene scene = sim::BuildScene(preset_, seed);
     auto result = sim::Simulate(scene, sim::ParamsForPreset(preset_), seed);
     if (!result.ok()) return result.status();
+    rows_ = result.value().scan.rows();
     return std::move(result.value().scan);
+  }
+  /// A simulated sweep loses no profile.
+  v1::ScanCompleteness TakeCompleteness() override {
+    v1::ScanCompleteness c;
+    c.set_measured(true);
+    c.set_rows(static_cast<uint32_t>(rows_));
+    c.set_profiles_received(static_cast<uint32_t>(rows_));
+    return c;
   }
   std::string Name() const override { return "simulator:" + preset_.name; }
 
  private:
   sim::ScenePreset preset_;
   uint64_t seed_;
+  int rows_ = 0;
 };
 
 // Scans (PLY, PCD) and recordings (.stvrec, record/) of a directory, in name order, cycling.
@@ -43,19 +53,24 @@ class ReplaySource final : public ScanSource {
       : dir_(std::move(dir)), files_(std::move(files)) {}
   Expected<Scan> Acquire(int /*timeout_s*/) override {
     const std::string& path = files_[next_++ % files_.size()];
+    completeness_.Clear();
     if (path.size() > 7 && path.compare(path.size() - 7, 7, ".stvrec") == 0) {
       auto cycle = record::ReadRecording(path);
       if (!cycle.ok()) return cycle.status();
+      // A recording keeps the completeness its result was judged with.
+      if (cycle->has_result) completeness_ = cycle->result.completeness();
       return record::ScanOf(cycle.value());
     }
     return ReadScan(path);
   }
+  v1::ScanCompleteness TakeCompleteness() override { return completeness_; }
   std::string Name() const override { return "replay:" + dir_; }
 
  private:
   std::string dir_;
   std::vector<std::string> files_;
   size_t next_ = 0;
+  v1::ScanCompleteness completeness_;
 };
 
 // The live sensor: the driver streams from construction on (reconnecting by itself), the
@@ -78,6 +93,7 @@ class Lms4000Source final : public ScanSource {
                       "end=" + std::to_string(sweep.end),
                       "tolerance=" + std::to_string(sweep.tolerance),
                       "speed=" + std::to_string(sweep.speed)},
+        tilt_(sweep.axis == sensors::lms4000::SweepParams::Axis::kTilt),
         driver_(
             driver,
             [this](const sensors::lms4000::LmdScanData& t, int64_t host_us) {
@@ -115,7 +131,13 @@ class Lms4000Source final : public ScanSource {
       cv_.wait_until(lock, std::min(deadline, now + kDownCheck));
     }
     taken_raw_ = latest_raw_;
+    taken_completeness_ = latest_completeness_;
     return *latest_;
+  }
+
+  v1::ScanCompleteness TakeCompleteness() override {
+    std::lock_guard lock(mutex_);
+    return taken_completeness_;
   }
 
   std::shared_ptr<const v1::RawTelegrams> TakeRaw() override {
@@ -159,6 +181,8 @@ class Lms4000Source final : public ScanSource {
     const bool was_in_sweep = assembler_.in_sweep();
     auto out = assembler_.Add(telegram, host_us);
     if (!was_in_sweep && assembler_.in_sweep()) {
+      // Frames skipped for a bad checksum before this one were counted already.
+      checksum_errors_at_start_ = driver_.health().checksum_errors;
       ++sweeps_started_;
       current_started_ = sweeps_started_;
       if (keep_raw_) {
@@ -185,6 +209,8 @@ class Lms4000Source final : public ScanSource {
     }
     latest_ = std::make_shared<Scan>(std::move(out->value()));
     latest_raw_ = std::move(raw_);
+    latest_completeness_ = ToProto(assembler_.last_completeness(),
+                                   driver_.health().checksum_errors - checksum_errors_at_start_);
     ++completed_;
     failed_in_a_row_ = 0;
     const auto& prof = latest_->profiles;
@@ -217,6 +243,24 @@ class Lms4000Source final : public ScanSource {
            (h.last_error.ok() ? "" : ", driver: " + h.last_error.ToString());
   }
 
+  v1::ScanCompleteness ToProto(const sensors::lms4000::SweepCompleteness& c,
+                               uint64_t bad_checksums) const {
+    v1::ScanCompleteness m;
+    m.set_measured(true);
+    m.set_rows(static_cast<uint32_t>(c.rows));
+    m.set_profiles_received(static_cast<uint32_t>(c.received));
+    m.set_profiles_missing(static_cast<uint32_t>(c.missing));
+    m.set_missing_fraction(c.missing_fraction());
+    m.set_longest_gap_profiles(static_cast<uint32_t>(c.longest_gap_profiles));
+    if (tilt_)
+      m.set_longest_gap_deg(c.longest_gap);
+    else
+      m.set_longest_gap_mm(c.longest_gap * 1e3);
+    m.set_lost_telegrams(c.lost_telegrams);
+    m.set_bad_checksum_telegrams(bad_checksums);
+    return m;
+  }
+
   // Two, not one: a single sweep cut by a reconnect does not flap the health.
   static constexpr uint64_t kUnhealthyAfterFailedSweeps = 2;
 
@@ -228,6 +272,9 @@ class Lms4000Source final : public ScanSource {
   std::shared_ptr<Scan> latest_;
   std::shared_ptr<v1::RawTelegrams> raw_, latest_raw_, taken_raw_;
   std::vector<std::string> sweep_params_;
+  bool tilt_ = true;
+  uint64_t checksum_errors_at_start_ = 0;
+  v1::ScanCompleteness latest_completeness_, taken_completeness_;
   uint64_t sweeps_started_ = 0, current_started_ = 0, latest_started_ = 0;
   uint64_t failed_ = 0, completed_ = 0, failed_in_a_row_ = 0;
   double last_rate_hz_ = 0;

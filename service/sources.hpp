@@ -8,6 +8,7 @@
 
 #include "core/status.hpp"
 #include "service/config.hpp"
+#include "stevedore/v1/detection.pb.h"
 #include "stevedore/v1/recording.pb.h"
 #include "vision/scan.hpp"
 
@@ -34,6 +35,9 @@ class ScanSource {
   /// The raw device telegrams of the scan the last Acquire returned (live sensors), for the
   /// recorder; null for sources without any. Called right after Acquire, same thread.
   virtual std::shared_ptr<const v1::RawTelegrams> TakeRaw() { return nullptr; }
+  /// How complete the scan the last Acquire returned is (lost profiles, gaps); `measured`
+  /// false when the source cannot tell. Called right after Acquire, same thread.
+  virtual v1::ScanCompleteness TakeCompleteness() { return {}; }
 };
 
 /// The source of a spec; INVALID_ARGUMENT/NOT_FOUND naming source.spec when it cannot work

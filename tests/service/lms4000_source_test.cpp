@@ -56,6 +56,11 @@ TEST(Lms4000Source, TriggerAssemblesAFreshSweepAndDetects) {
     }
     // A fresh sweep: at 600 profiles/s, 300 profiles take 0.5 s at least.
     EXPECT_GT(acquire_ms, 400.0);
+    EXPECT_TRUE(r.completeness().measured());
+    EXPECT_EQ(r.completeness().rows(), 300u);
+    EXPECT_EQ(r.completeness().profiles_received(), 300u);
+    EXPECT_EQ(r.completeness().profiles_missing(), 0u);
+    EXPECT_EQ(r.completeness().lost_telegrams(), 0u);
   }
   grpc::ClientContext ctx;
   v1::ServiceStatus st;
@@ -98,6 +103,42 @@ grpc::Status Trigger(const Daemon& d, v1::DetectResult& r) {
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
   return d.Stub()->Trigger(&ctx, v1::TriggerRequest(), &r);
+}
+
+TEST(Lms4000Source, LostProfilesAreCountedInTheResultAndTheStatus) {
+  // Every 7th telegram has a bad checksum: the driver skips it, the sweep keeps its 300 rows
+  // with 42 or 43 of them empty (1 pass in 7 loses the sweep's last profile and fails).
+  sensors::lms4000::Lms4000EmulatorParams ep;
+  ep.rate_hz = 0;
+  ep.corrupt_every = 7;
+  sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
+  ASSERT_TRUE(emulator.Start().ok());
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_lost";
+  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--config",
+            WriteConfig(dir, "cell.yaml",
+                        "source:\n  sweep:\n    tolerance: 0.15\n    expected_profiles: 300\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  v1::DetectResult r;
+  grpc::Status s = Trigger(d, r);
+  ASSERT_TRUE(s.ok()) << s.error_message() << d.Log();
+  EXPECT_EQ(r.rows(), 300u);
+  const v1::ScanCompleteness& c = r.completeness();
+  EXPECT_TRUE(c.measured());
+  EXPECT_EQ(c.rows(), 300u);
+  EXPECT_GE(c.profiles_missing(), 42u);
+  EXPECT_LE(c.profiles_missing(), 43u);
+  EXPECT_EQ(c.profiles_received() + c.profiles_missing(), 300u);
+  EXPECT_NEAR(c.missing_fraction(), c.profiles_missing() / 300.0, 1e-12);
+  EXPECT_EQ(c.longest_gap_profiles(), 1u);
+  EXPECT_NEAR(c.longest_gap_deg(), 62.0 / 299, 1e-3);
+  EXPECT_EQ(c.longest_gap_mm(), 0.0);
+  EXPECT_EQ(c.lost_telegrams(), c.profiles_missing());
+  EXPECT_EQ(c.bad_checksum_telegrams(), c.profiles_missing());
+  grpc::ClientContext ctx;
+  v1::ServiceStatus st;
+  ASSERT_TRUE(d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st).ok());
+  EXPECT_EQ(st.last_scan_completeness().SerializeAsString(), c.SerializeAsString());
+  EXPECT_EQ(d.Stop(), 0);
 }
 
 TEST(Lms4000Source, UnreachableSensorFailsFastWithUnavailableAndHealthSaysSo) {
