@@ -33,6 +33,7 @@ void ColaBFramer::Discontinuity(uint64_t next_stream_offset) {
   buffer_.clear();
   start_ = 0;
   buffer_stream_offset_ = next_stream_offset;
+  bad_checksums_handed_out_ = stats_.bad_checksums;  // they belong to the old stream
 }
 
 void ColaBFramer::DropFront(size_t n, bool garbage) {
@@ -120,6 +121,8 @@ std::vector<ColaBFrame> ColaBFramer::Feed(std::span<const uint8_t> bytes) {
     ColaBFrame frame;
     frame.stream_offset = buffer_stream_offset_ + start_;
     frame.payload.assign(payload.begin(), payload.end());
+    frame.bad_checksums_before = stats_.bad_checksums - bad_checksums_handed_out_;
+    bad_checksums_handed_out_ = stats_.bad_checksums;
     frames.push_back(std::move(frame));
     ++stats_.frames;
     in_resync_ = false;

@@ -53,6 +53,9 @@ struct ColaBFramerStats {
 struct ColaBFrame {
   uint64_t stream_offset = 0;    ///< offset of the frame's first magic byte in the fed byte stream
   std::vector<uint8_t> payload;  ///< without magic, length and checksum
+  /// Frames dropped for a bad checksum between the previous frame handed out and this one, so
+  /// that a reader can tell in stream order where telegrams were lost.
+  uint64_t bad_checksums_before = 0;
 };
 
 /// Streaming CoLa-B deframer (state lives across reads, hence a class).
@@ -88,7 +91,8 @@ class ColaBFramer {
 
   ColaBFramerParams params_;
   ColaBFramerStats stats_;
-  std::vector<uint8_t> buffer_;  ///< bytes received; [start_, size) not yet consumed
+  uint64_t bad_checksums_handed_out_ = 0;  ///< stats_.bad_checksums at the last frame
+  std::vector<uint8_t> buffer_;            ///< bytes received; [start_, size) not yet consumed
   size_t start_ = 0;
   uint64_t buffer_stream_offset_ = 0;  ///< stream offset of buffer_[0]
   bool in_resync_ = false;  ///< the current garbage run has already been counted as one resync

@@ -78,8 +78,8 @@ struct Lms4000Driver::Impl {
   int fd = -1;
   ColaBFramer framer;
   uint64_t stream_offset = 0;
-  uint64_t framer_bad_checksums = 0;         ///< framer count already added to health
-  std::deque<std::vector<uint8_t>> pending;  ///< frames received but not consumed yet
+  uint64_t framer_bad_checksums = 0;  ///< framer count already added to health
+  std::deque<ColaBFrame> pending;     ///< frames received but not consumed yet
   bool have_counter = false;
   uint16_t last_counter = 0;
 
@@ -96,9 +96,19 @@ struct Lms4000Driver::Impl {
     Update([&](Lms4000DriverHealth& h) { h.last_error = s; });
   }
 
+  /// Bad checksums count when the stream reaches them, that is with the next frame consumed
+  /// (so that on_profile sees health.checksum_errors of exactly the frames before its
+  /// telegram), or when the connection closes.
+  void CountBadChecksums(uint64_t n) {
+    if (n == 0) return;
+    framer_bad_checksums += n;
+    Update([&](Lms4000DriverHealth& h) { h.checksum_errors += n; });
+  }
+
   void Close() {
     if (fd >= 0) ::close(fd);
     fd = -1;
+    CountBadChecksums(framer.stats().bad_checksums - framer_bad_checksums);
     framer.Discontinuity(stream_offset);
     pending.clear();
     have_counter = false;
@@ -176,13 +186,7 @@ struct Lms4000Driver::Impl {
         }
         stream_offset += static_cast<uint64_t>(n);
         for (auto& f : framer.Feed(std::span<const uint8_t>(buf, static_cast<size_t>(n))))
-          pending.push_back(std::move(f.payload));
-        const uint64_t bad = framer.stats().bad_checksums;
-        if (bad != framer_bad_checksums) {
-          const uint64_t delta = bad - framer_bad_checksums;
-          framer_bad_checksums = bad;
-          Update([&](Lms4000DriverHealth& h) { h.checksum_errors += delta; });
-        }
+          pending.push_back(std::move(f));
       } else if (r < 0 && errno != EINTR) {
         return Unavailable(std::string("poll: ") + std::strerror(errno));
       } else if (Clock::now() >= deadline) {
@@ -196,7 +200,8 @@ struct Lms4000Driver::Impl {
   /// data met on the way is delivered; unparsable payloads are counted and skipped.
   std::optional<Reply> TakeReply() {
     while (!pending.empty()) {
-      auto reply = ParseReply(pending.front());
+      CountBadChecksums(pending.front().bad_checksums_before);
+      auto reply = ParseReply(pending.front().payload);
       pending.pop_front();
       if (!reply.ok()) {
         Update([](Lms4000DriverHealth& h) { ++h.parse_errors; });

@@ -62,7 +62,8 @@ struct Lms4000DriverHealth {
   uint64_t timeouts = 0;           ///< receive timeouts while streaming
   uint64_t profiles = 0;           ///< telegrams delivered to on_profile
   uint64_t dropped_telegrams = 0;  ///< gaps in the telegram counter (within one connection)
-  uint64_t checksum_errors = 0;    ///< CoLa-B frames with a bad XOR (skipped)
+  uint64_t checksum_errors = 0;    ///< CoLa-B frames with a bad XOR (skipped), counted in
+                                   ///< stream order: on_profile sees those before its telegram
   uint64_t parse_errors = 0;       ///< well-framed payloads that did not parse (skipped)
   uint64_t callback_errors = 0;    ///< exceptions caught from the callbacks
   bool streaming = false;          ///< currently connected and subscribed

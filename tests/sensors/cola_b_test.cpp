@@ -193,6 +193,17 @@ TEST(ColaBTest, BadChecksumIsCountedAndSkipped) {
   EXPECT_EQ(framer.stats().frames, 2u);
   EXPECT_EQ(framer.stats().garbage_bytes, bad.size());
   EXPECT_EQ(framer.stats().resyncs, 1u);
+  // Where it was lost, in stream order: before the second frame handed out.
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].bad_checksums_before, 0u);
+  EXPECT_EQ(frames[1].bad_checksums_before, 1u);
+  // A bad frame at the end of one read is told with the first frame of the next.
+  frames = framer.Feed(Cat({BuildColaBFrame(p[0]), bad}));
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0].bad_checksums_before, 0u);
+  frames = framer.Feed(BuildColaBFrame(p[2]));
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0].bad_checksums_before, 1u);
 }
 
 TEST(ColaBTest, CorruptedPayloadByteInRealStream) {
