@@ -59,6 +59,15 @@ source:
   seed: 1
   # Acquisition deadline. (int [s], in [1, 600]; default 30)
   timeout_s: 30
+  # A scan with a larger share of its profiles lost is degraded: no picks, PLC result
+  # scan_incomplete. (double, in [0, 1]; default 0.01)
+  max_missing_fraction: 0.01
+  # Tilt sweeps: a scan whose longest run of lost profiles spans more is degraded. (double [deg], in
+  # [0, 90]; default 0.5)
+  max_gap_deg: 0.5
+  # Linear sweeps: a scan whose longest run of lost profiles spans more is degraded. (double [mm],
+  # in [0, 10000]; default 22)
+  max_gap_mm: 22
   lms4000:
     # lms4000: TCP connect timeout. (int [ms], in [1, 600000]; default 2000)
     connect_timeout_ms: 2000

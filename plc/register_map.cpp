@@ -65,6 +65,8 @@ const char* ResultCodeName(ResultCode code) {
       return "none_pickable";
     case ResultCode::kInternalError:
       return "internal_error";
+    case ResultCode::kScanIncomplete:
+      return "scan_incomplete";
   }
   return "?";
 }
@@ -133,7 +135,8 @@ std::vector<RegisterEntry> BuildMap() {
       {reg::kResultCode, "result_code", RegType::kU16, "", 1, ro,
        "outcome of the last command: 0 none, 1 ok, 2 no objects, 3 capture failed, 4 busy, "
        "5 unknown command, 6 bad parameter, 7 not calibrated, 8 internal error, 9 boxes found "
-       "but none pickable (see unpickable_reason)"},
+       "but none pickable (see unpickable_reason), 10 scan incomplete (too many profiles lost: "
+       "rescan)"},
       {reg::kResultSeq, "result_seq", RegType::kU16, "", 1, ro,
        "number of the result in the block, 1..65535 then 1 again; 0 = no result yet"},
       {reg::kObjectCount, "object_count", RegType::kU16, "", 1, ro, "objects in the result"},

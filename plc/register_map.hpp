@@ -26,7 +26,8 @@ namespace stevedore::plc {
 /// 2: result code 9 none_pickable with unpickable_count/unpickable_reason (122, 123), the
 /// test pattern (220..223), size_unknown set whenever a size component is unknown. Version 1
 /// PLC programs keep working: no address of version 1 moved.
-inline constexpr uint16_t kInterfaceVersion = 2;
+/// 3: result code 10 scan_incomplete (a degraded scan offers no picks); no address moved.
+inline constexpr uint16_t kInterfaceVersion = 3;
 
 inline constexpr int kPlcBlockStart = 0;
 inline constexpr int kPlcBlockSize = 32;
@@ -159,7 +160,8 @@ enum class ResultCode : uint16_t {
   kBadParameter = 6,
   kNotCalibrated = 7,
   kInternalError = 8,
-  kNonePickable = 9,  ///< boxes found, none offered: unpickable_count, unpickable_reason say why
+  kNonePickable = 9,     ///< boxes found, none offered: unpickable_count, unpickable_reason say why
+  kScanIncomplete = 10,  ///< the scan lost too many profiles (source.max_*): no result, rescan
 };
 
 /// Register `unpickable_reason`: why most of the boxes found were not offered as picks.

@@ -72,6 +72,17 @@ struct SourceConfig {
   sensors::lms4000::Lms4000DriverParams driver;
   /// lms4000: how profiles become one sweep (axis, encoder scale, start/end, tolerance).
   sensors::lms4000::SweepParams sweep;
+  /// A scan whose completeness is measured (docs/api.md, "Scan completeness") is degraded, and
+  /// offers no picks, when more of its profiles are missing than this share; [0, 1]. Ours: 1 %
+  /// (12 of 1200 profiles) is well below the 10 % of bad checksums that miscounted the boxes
+  /// of a 51-box wall by up to 7 (docs/reliability.md).
+  double max_missing_fraction = 0.01;
+  /// ... or when its longest run of missing profiles spans more sweep angle (tilt sweeps)
+  /// [deg]; [0, 90]. Ours: 0.5 deg is 22 mm on a face 2.5 m away, a fifth of the shortest
+  /// carton edge of the presets, and about 10 profiles of a 1200-profile sweep.
+  double max_gap_deg = 0.5;
+  /// ... or more travel (linear sweeps) [mm]; [0, 10000]. Ours: the 22 mm of max_gap_deg.
+  double max_gap_mm = 22.0;
   Status Validate() const;
 };
 

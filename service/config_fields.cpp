@@ -117,6 +117,13 @@ const ParamTable<SourceConfig>& SourceParamTable() {
         Row("seed", &P::seed, "", AtLeast(0), "ours",
             "Simulator: seed of the first scan, +1 per trigger."),
         Row("timeout_s", &P::timeout_s, "s", Closed(1, 600), "ours", "Acquisition deadline."),
+        Row("max_missing_fraction", &P::max_missing_fraction, "", Closed(0, 1), "ours",
+            "A scan with a larger share of its profiles lost is degraded: no picks, PLC "
+            "result scan_incomplete."),
+        Row("max_gap_deg", &P::max_gap_deg, "deg", Closed(0, 90), "ours",
+            "Tilt sweeps: a scan whose longest run of lost profiles spans more is degraded."),
+        Row("max_gap_mm", &P::max_gap_mm, "mm", Closed(0, 10000), "ours",
+            "Linear sweeps: a scan whose longest run of lost profiles spans more is degraded."),
     };
     Append(t, Nest("lms4000.", &P::driver, driver));
     Append(t, Nest("sweep.", &P::sweep, sweep));

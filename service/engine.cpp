@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 
 #include "convert.hpp"
 #include "service/log.hpp"
@@ -39,6 +40,50 @@ std::shared_ptr<const Detection> Slim(Detection&& det) {
   det.point_labels.clear();
   det.point_labels.shrink_to_fit();
   return std::make_shared<const Detection>(std::move(det));
+}
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+// The source.max_* limits applied to a measured completeness; an unmeasured one is UNKNOWN
+// (inline and uploaded scans: the client knows their history, the service does not).
+Engine::ScanQualityReport JudgeScan(const v1::ScanCompleteness& c, const SourceConfig& limits) {
+  Engine::ScanQualityReport q;
+  q.completeness = c;
+  if (!c.measured()) return q;
+  q.quality = v1::SCAN_QUALITY_DEGRADED;
+  const std::string missing = std::to_string(c.profiles_missing()) + " of " +
+                              std::to_string(c.rows()) + " profiles missing";
+  if (c.missing_fraction() > limits.max_missing_fraction) {
+    q.reason = "source.max_missing_fraction = " + Num(limits.max_missing_fraction) +
+               " exceeded: " + missing + " (" + Num(c.missing_fraction()) + ")";
+  } else if (c.longest_gap_deg() > limits.max_gap_deg) {
+    q.reason = "source.max_gap_deg = " + Num(limits.max_gap_deg) +
+               " exceeded: " + std::to_string(c.longest_gap_profiles()) +
+               " profiles in a row missing (" + Num(c.longest_gap_deg()) + " deg)";
+  } else if (c.longest_gap_mm() > limits.max_gap_mm) {
+    q.reason = "source.max_gap_mm = " + Num(limits.max_gap_mm) +
+               " exceeded: " + std::to_string(c.longest_gap_profiles()) +
+               " profiles in a row missing (" + Num(c.longest_gap_mm()) + " mm)";
+  } else {
+    q.quality = v1::SCAN_QUALITY_COMPLETE;
+  }
+  return q;
+}
+
+// A degraded scan offers no picks: the boxes stay (an operator sees what was found), each
+// saying why it is not offered. Not "none from the affected band": a lost profile can cut a
+// face anywhere its extent reaches, and a face that looks whole beside a gap may be two.
+void WithholdPicks(Detection& det, const std::string& reason) {
+  det.picks.clear();
+  det.pick_order.clear();
+  for (DetectedBox& b : det.boxes) {
+    b.pick_rank = 0;
+    b.not_pickable_reason = "scan incomplete: " + reason;
+  }
 }
 
 }  // namespace
@@ -221,7 +266,11 @@ Outcome Engine::Run(Job& job) {
     last_capture_ = scan;
     last_capture_label_ = source_label;
     last_capture_completeness_ = completeness;
-    last_scan_quality_.completeness = completeness;
+  }
+  const ScanQualityReport quality = JudgeScan(completeness, config()->source);
+  if (!job.request.scan && !job.request.reuse_last_capture) {
+    std::lock_guard state(mutex_);
+    last_scan_quality_ = quality;
   }
   if (job.request.cancel->load()) {
     out.status = Status(StatusCode::kCancelled, "cancelled before detection");
@@ -232,11 +281,14 @@ Outcome Engine::Run(Job& job) {
     out.status = Status(StatusCode::kCancelled, "cancelled during detection; result discarded");
     return out;
   }
+  if (quality.quality == v1::SCAN_QUALITY_DEGRADED) WithholdPicks(det, quality.reason);
   auto msg = std::make_shared<v1::DetectResult>();
   wire::ResultOptions options;
   options.euler_convention = config()->output.euler_convention;
   wire::DetectionToProto(det, *scan, options, msg.get());
   *msg->mutable_completeness() = completeness;
+  msg->set_scan_quality(quality.quality);
+  msg->set_scan_quality_reason(quality.reason);
   msg->set_source(source_label);
   msg->set_parameter_set(job.parameter_set);
   AddTiming(*msg, "queue_wait", MsBetween(job.queued_at, started));
@@ -284,7 +336,14 @@ Outcome Engine::Run(Job& job) {
   Log(LogLevel::kInfo, "detect",
       {F("result_id", static_cast<unsigned long long>(out.result.message->result_id())),
        F("source", source_label), F("boxes", out.result.message->boxes_size()),
-       F("status", StatusCodeName(out.status.code())), F("ms", MsBetween(started, Clock::now()))});
+       F("status", StatusCodeName(out.status.code())),
+       F("scan_quality", v1::ScanQuality_Name(quality.quality)),
+       F("ms", MsBetween(started, Clock::now()))});
+  if (quality.quality == v1::SCAN_QUALITY_DEGRADED) {
+    Log(LogLevel::kWarning, "scan_degraded",
+        {F("result_id", static_cast<unsigned long long>(out.result.message->result_id())),
+         F("why", quality.reason), F("picks", "none offered")});
+  }
   return out;
 }
 

@@ -9,6 +9,10 @@ namespace stevedore::service {
 
 plc::PlcResult ToPlcResult(const Result& result, plc::Frame frame) {
   plc::PlcResult out = plc::PlcResultOf(*result.detection, frame);
+  if (result.message->scan_quality() == v1::SCAN_QUALITY_DEGRADED) {
+    out = plc::PlcResult{};  // a degraded scan offers nothing to pick (engine.cpp)
+    out.code = plc::ResultCode::kScanIncomplete;
+  }
   out.id = static_cast<uint32_t>(result.message->result_id());
   for (const auto& t : result.message->timing_ms()) {
     if (t.stage() == "service_total") out.processing_ms = t.ms();

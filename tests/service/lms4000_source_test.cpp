@@ -12,6 +12,7 @@
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "tests/support/daemon.hpp"
+#include "tests/support/modbus_test_client.hpp"
 
 namespace stevedore {
 namespace {
@@ -61,6 +62,9 @@ TEST(Lms4000Source, TriggerAssemblesAFreshSweepAndDetects) {
     EXPECT_EQ(r.completeness().profiles_received(), 300u);
     EXPECT_EQ(r.completeness().profiles_missing(), 0u);
     EXPECT_EQ(r.completeness().lost_telegrams(), 0u);
+    EXPECT_EQ(r.scan_quality(), v1::SCAN_QUALITY_COMPLETE) << r.scan_quality_reason();
+    EXPECT_EQ(r.scan_quality_reason(), "");
+    EXPECT_GT(r.picks_size(), 0);
   }
   grpc::ClientContext ctx;
   v1::ServiceStatus st;
@@ -105,22 +109,34 @@ grpc::Status Trigger(const Daemon& d, v1::DetectResult& r) {
   return d.Stub()->Trigger(&ctx, v1::TriggerRequest(), &r);
 }
 
-TEST(Lms4000Source, LostProfilesAreCountedInTheResultAndTheStatus) {
+TEST(Lms4000Source, LostProfilesAreCountedAndTheScanIsDegradedWithoutPicks) {
   // Every 7th telegram has a bad checksum: the driver skips it, the sweep keeps its 300 rows
-  // with 42 or 43 of them empty (1 pass in 7 loses the sweep's last profile and fails).
+  // with 42 or 43 of them empty (1 pass in 7 loses the sweep's last profile and fails). 14 %
+  // missing is far over source.max_missing_fraction (1 %): degraded, no picks, for gRPC and
+  // for the PLC.
   sensors::lms4000::Lms4000EmulatorParams ep;
   ep.rate_hz = 0;
   ep.corrupt_every = 7;
   sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
   ASSERT_TRUE(emulator.Start().ok());
   const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_lost";
-  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--config",
+  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--modbus-listen",
+            "127.0.0.1:0", "--config",
             WriteConfig(dir, "cell.yaml",
                         "source:\n  sweep:\n    tolerance: 0.15\n    expected_profiles: 300\n")});
   ASSERT_TRUE(d.running()) << d.Log();
   v1::DetectResult r;
   grpc::Status s = Trigger(d, r);
   ASSERT_TRUE(s.ok()) << s.error_message() << d.Log();
+  EXPECT_EQ(r.scan_quality(), v1::SCAN_QUALITY_DEGRADED);
+  EXPECT_THAT(r.scan_quality_reason(), ::testing::HasSubstr("source.max_missing_fraction = 0.01"));
+  EXPECT_EQ(r.picks_size(), 0);
+  EXPECT_EQ(r.pick_order_size(), 0);
+  EXPECT_GT(r.boxes_size(), 0);  // still reported, for the operator
+  for (const v1::Box& b : r.boxes()) {
+    EXPECT_EQ(b.pick_rank(), 0u);
+    EXPECT_THAT(b.not_pickable_reason(), ::testing::StartsWith("scan incomplete"));
+  }
   EXPECT_EQ(r.rows(), 300u);
   const v1::ScanCompleteness& c = r.completeness();
   EXPECT_TRUE(c.measured());
@@ -138,6 +154,20 @@ TEST(Lms4000Source, LostProfilesAreCountedInTheResultAndTheStatus) {
   v1::ServiceStatus st;
   ASSERT_TRUE(d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st).ok());
   EXPECT_EQ(st.last_scan_completeness().SerializeAsString(), c.SerializeAsString());
+  EXPECT_EQ(st.last_scan_quality(), v1::SCAN_QUALITY_DEGRADED);
+  EXPECT_EQ(st.last_scan_quality_reason(), r.scan_quality_reason());
+
+  // The PLC's capture of such a sweep: "scan incomplete", no result in the block.
+  plc::testing::PlcClient plc_client(static_cast<uint16_t>(d.modbus_port()));
+  ASSERT_TRUE(plc_client.connected());
+  ASSERT_TRUE(plc_client.Command(plc::Command::kCaptureDetect, 1, 0));
+  const auto v = plc_client.PollUntil(
+      [](const auto& b) { return plc::testing::At(b, plc::reg::kDoneSeq) == 1; });
+  EXPECT_EQ(plc::testing::At(v, plc::reg::kResultCode), uint16_t(plc::ResultCode::kScanIncomplete));
+  EXPECT_EQ(plc::testing::At(v, plc::reg::kState), uint16_t(plc::State::kDoneNotOk));
+  EXPECT_TRUE(plc::testing::At(v, plc::reg::kStatusBits) & plc::status_bit::kError);
+  EXPECT_FALSE(plc::testing::At(v, plc::reg::kStatusBits) & plc::status_bit::kResultValid);
+  EXPECT_EQ(plc::testing::At(v, plc::reg::kObjectCount), 0);
   EXPECT_EQ(d.Stop(), 0);
 }
 
