@@ -54,23 +54,22 @@ Engine::ScanQualityReport JudgeScan(const v1::ScanCompleteness& c, const SourceC
   Engine::ScanQualityReport q;
   q.completeness = c;
   if (!c.measured()) return q;
-  q.quality = v1::SCAN_QUALITY_DEGRADED;
   const std::string missing = std::to_string(c.profiles_missing()) + " of " +
                               std::to_string(c.rows()) + " profiles missing";
-  if (c.missing_fraction() > limits.max_missing_fraction) {
-    q.reason = "source.max_missing_fraction = " + Num(limits.max_missing_fraction) +
-               " exceeded: " + missing + " (" + Num(c.missing_fraction()) + ")";
-  } else if (c.longest_gap_deg() > limits.max_gap_deg) {
-    q.reason = "source.max_gap_deg = " + Num(limits.max_gap_deg) +
-               " exceeded: " + std::to_string(c.longest_gap_profiles()) +
-               " profiles in a row missing (" + Num(c.longest_gap_deg()) + " deg)";
-  } else if (c.longest_gap_mm() > limits.max_gap_mm) {
-    q.reason = "source.max_gap_mm = " + Num(limits.max_gap_mm) +
-               " exceeded: " + std::to_string(c.longest_gap_profiles()) +
-               " profiles in a row missing (" + Num(c.longest_gap_mm()) + " mm)";
-  } else {
-    q.quality = v1::SCAN_QUALITY_COMPLETE;
-  }
+  const std::string run = std::to_string(c.longest_gap_profiles()) + " profiles in a row missing (";
+  // Every limit exceeded, so that the operator sees the whole picture.
+  std::vector<std::string> over;
+  if (c.missing_fraction() > limits.max_missing_fraction)
+    over.push_back("source.max_missing_fraction = " + Num(limits.max_missing_fraction) +
+                   " exceeded: " + missing + " (" + Num(c.missing_fraction()) + ")");
+  if (c.longest_gap_deg() > limits.max_gap_deg)
+    over.push_back("source.max_gap_deg = " + Num(limits.max_gap_deg) + " exceeded: " + run +
+                   Num(c.longest_gap_deg()) + " deg)");
+  if (c.longest_gap_mm() > limits.max_gap_mm)
+    over.push_back("source.max_gap_mm = " + Num(limits.max_gap_mm) + " exceeded: " + run +
+                   Num(c.longest_gap_mm()) + " mm)");
+  q.quality = over.empty() ? v1::SCAN_QUALITY_COMPLETE : v1::SCAN_QUALITY_DEGRADED;
+  for (const std::string& o : over) q.reason += (q.reason.empty() ? "" : "; ") + o;
   return q;
 }
 

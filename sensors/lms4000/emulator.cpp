@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <random>
 #include <span>
 #include <string>
 #include <vector>
@@ -57,6 +58,15 @@ Status Lms4000EmulatorParams::Validate() const {
   if (merge_frames < 1)
     return InvalidArgument("emulator.merge_frames = " + std::to_string(merge_frames) +
                            ", must be >= 1");
+  if (Status s = non_negative("drop_burst", drop_burst); !s.ok()) return s;
+  if (drop_burst_row < -1)
+    return InvalidArgument("emulator.drop_burst_row = " + std::to_string(drop_burst_row) +
+                           ", must be >= -1 (-1 = centred)");
+  for (auto [name, v] :
+       {std::pair{"drop_fraction", drop_fraction}, {"corrupt_fraction", corrupt_fraction}})
+    if (!(v >= 0 && v <= 1))
+      return InvalidArgument(std::string("emulator.") + name + " = " + std::to_string(v) +
+                             ", must be in [0, 1]");
   return Status::Ok();
 }
 
@@ -78,6 +88,19 @@ struct Lms4000Emulator::Impl {
   uint16_t scan_counter = 0;
   int64_t sweep_duration_us = 0;
   int streaming_connections = 0;  ///< connections on which streaming started
+  std::mt19937_64 fault_rng;      ///< drop_fraction, corrupt_fraction
+  std::uniform_real_distribution<double> u01{0.0, 1.0};
+
+  /// Whether the telegram of row `r` is lost (drop_burst, drop_fraction).
+  bool Dropped(size_t r) {
+    const int rows = static_cast<int>(scan.profiles.size());
+    const int burst = std::min(params.drop_burst, rows);
+    const int first =
+        params.drop_burst_row >= 0 ? params.drop_burst_row : std::max(0, (rows - burst) / 2);
+    const int k = static_cast<int>(r);
+    if (burst > 0 && k >= first && k < first + burst) return true;
+    return params.drop_fraction > 0 && u01(fault_rng) < params.drop_fraction;
+  }
 
   void Count(uint64_t Lms4000EmulatorStats::*field, uint64_t n = 1) {
     {
@@ -285,6 +308,18 @@ struct Lms4000Emulator::Impl {
           drop = true;
           break;
         }
+        if (Dropped(row)) {
+          // Lost: the device's counters and clock move on, nothing is sent.
+          ++telegram_counter;
+          ++scan_counter;
+          Count(&Lms4000EmulatorStats::dropped);
+          if (++row == scan.profiles.size()) {
+            row = 0;
+            ++sweeps;
+          }
+          if (paced) next += period;
+          break;  // paced: the next one is due a period later; unpaced: look at stop first
+        }
         std::vector<uint8_t> frame = BuildColaBFrame(SerializeLmdScanData(Telegram(row)));
         uint64_t total = 0;
         {
@@ -292,7 +327,9 @@ struct Lms4000Emulator::Impl {
           total = stats.telegrams + static_cast<uint64_t>(in_buffer) + 1;
         }
         bool corrupt = false;
-        if (params.corrupt_every > 0 && total % static_cast<uint64_t>(params.corrupt_every) == 0) {
+        if ((params.corrupt_every > 0 &&
+             total % static_cast<uint64_t>(params.corrupt_every) == 0) ||
+            (params.corrupt_fraction > 0 && u01(fault_rng) < params.corrupt_fraction)) {
           frame.back() ^= 0xFF;
           corrupt = true;
         }
@@ -340,6 +377,7 @@ Lms4000Emulator::Lms4000Emulator(Scan scan, const Lms4000EmulatorParams& params)
     : impl_(std::make_unique<Impl>()) {
   impl_->scan = std::move(scan);
   impl_->params = params;
+  impl_->fault_rng.seed(params.fault_seed);
 }
 
 Lms4000Emulator::~Lms4000Emulator() { Stop(); }

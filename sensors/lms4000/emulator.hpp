@@ -13,7 +13,8 @@
 //   one encoder, position = ProfileInfo::encoder_ticks (two's complement in the u32 field);
 //   telegram and scan counters (u16, wrapping); time since start-up and time of transmission =
 //   ProfileInfo::device_time_us + sweep_index * sweep duration (u32, wrapping).
-// Faults are injected on request (see Lms4000EmulatorParams). One client at a time; a new
+// Faults are injected on request (see Lms4000EmulatorParams): closed connections, stalls,
+// split and merged writes, dropped telegrams and bad checksums. One client at a time; a new
 // connection starts in the "not logged in, not streaming" state but keeps the row cursor (the
 // tilt axis of a real cell keeps moving while the host reconnects).
 
@@ -44,8 +45,17 @@ struct Lms4000EmulatorParams {
   /// After this many telegrams on a connection, send nothing for `stall_ms` (once per
   /// connection that streams, for the first `stall_connections`); 0 = never.
   int stall_after_telegrams = 0;
-  int stall_ms = 0;                   ///< stall duration [ms]; >= 0
-  int stall_connections = 1;          ///< connections the stall applies to; >= 0
+  int stall_ms = 0;           ///< stall duration [ms]; >= 0
+  int stall_connections = 1;  ///< connections the stall applies to; >= 0
+  /// Telegram loss, as a lossy link or a device that skips scans would cause: a dropped
+  /// telegram is never sent, but its counter and time pass, as on the device. Each pass over
+  /// the scan drops rows [drop_burst_row, drop_burst_row + drop_burst) (once per sweep).
+  int drop_burst = 0;           ///< consecutive telegrams dropped per sweep; 0 = none; >= 0
+  int drop_burst_row = -1;      ///< first row of the burst; -1 = centred in the sweep; >= -1
+  double drop_fraction = 0;     ///< each other telegram is dropped with this chance; [0, 1]
+  double corrupt_fraction = 0;  ///< each sent telegram's checksum is flipped with this
+                                ///< chance (the client skips it); [0, 1]
+  uint64_t fault_seed = 1;      ///< seed of drop_fraction and corrupt_fraction (std::mt19937_64)
   uint32_t serial_number = 21280001;  ///< reported in every telegram (made up)
 
   Status Validate() const;
@@ -60,6 +70,7 @@ struct Lms4000EmulatorStats {
   uint64_t corrupted = 0;         ///< telegrams sent with a wrong checksum
   uint64_t drops = 0;             ///< connections closed by fault injection
   uint64_t stalls = 0;            ///< stalls performed
+  uint64_t dropped = 0;           ///< telegrams dropped by drop_burst or drop_fraction
 };
 
 /// The emulated device: a listening socket and one thread (state lives across calls).

@@ -230,6 +230,58 @@ TEST(Lms4000Driver, CorruptedFramesAreCountedAndSkipped) {
   EXPECT_EQ(h.parse_errors, 0u);
 }
 
+TEST(Lms4000Driver, ABurstOfDroppedTelegramsIsOneGapAtItsPlace) {
+  Lms4000EmulatorParams ep;
+  ep.rate_hz = 0;
+  ep.drop_burst = 60;  // rows 70..129 of every pass
+  Lms4000Emulator emulator(SimScan(), ep);
+  ASSERT_TRUE(emulator.Start().ok());
+  Pipeline pipeline(emulator.port(), TestSweep());
+  ASSERT_TRUE(pipeline.Start().ok());
+  ASSERT_TRUE(pipeline.WaitForScans(1));
+  pipeline.driver().Stop();
+  const Scan scan = pipeline.scans().front();
+  ASSERT_EQ(scan.rows(), testing::kProfiles);
+  EXPECT_EQ(ExpectMatchesSim(scan, SimScan()), testing::kProfiles - 60);
+  for (int k = 70; k < 130; ++k) EXPECT_EQ(scan.profiles[static_cast<size_t>(k)].host_time_us, 0);
+  const SweepCompleteness c = pipeline.completeness().front();
+  EXPECT_EQ(c.missing, 60);
+  EXPECT_EQ(c.longest_gap_profiles, 60);
+  EXPECT_NEAR(c.longest_gap, 60 * 62.0 / (testing::kProfiles - 1), 1e-3);
+  EXPECT_EQ(c.lost_telegrams, 60u);
+  EXPECT_EQ(pipeline.driver().health().checksum_errors, 0u);
+  EXPECT_GE(emulator.stats().dropped, 60u);
+}
+
+TEST(Lms4000Driver, RandomDropsAndBadChecksumsAreSeededAndAllAccountedFor) {
+  auto run = [](uint64_t seed) {
+    Lms4000EmulatorParams ep;
+    ep.rate_hz = 0;
+    ep.drop_fraction = 0.2;
+    ep.corrupt_fraction = 0.1;
+    ep.fault_seed = seed;
+    Lms4000Emulator emulator(SimScan(), ep);
+    EXPECT_TRUE(emulator.Start().ok());
+    Pipeline pipeline(emulator.port(), TestSweep());
+    EXPECT_TRUE(pipeline.Start().ok());
+    EXPECT_TRUE(pipeline.WaitForScans(1));
+    pipeline.driver().Stop();
+    const Scan scan = pipeline.scans().front();
+    EXPECT_EQ(scan.rows(), testing::kProfiles);
+    ExpectMatchesSim(scan, SimScan());
+    return pipeline.completeness().front();
+  };
+  const SweepCompleteness a = run(5);
+  // About 28 % of 200 lost (0.2 + 0.8 x 0.1); every loss is an empty row and a counter gap.
+  EXPECT_GT(a.missing, 35);
+  EXPECT_LT(a.missing, 80);
+  EXPECT_EQ(a.lost_telegrams, static_cast<uint64_t>(a.missing));
+  EXPECT_EQ(a.rows, testing::kProfiles);
+  const SweepCompleteness b = run(5);
+  EXPECT_EQ(b.missing, a.missing);  // the same seed loses the same telegrams
+  EXPECT_EQ(b.longest_gap_profiles, a.longest_gap_profiles);
+}
+
 class Lms4000DriverChunking : public ::testing::TestWithParam<std::pair<int, int>> {};
 
 TEST_P(Lms4000DriverChunking, SplitAndMergedFramesGiveTheSameScan) {

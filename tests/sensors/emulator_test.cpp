@@ -22,6 +22,12 @@ TEST(Lms4000Emulator, DefaultParamsValidate) {
   p = {};
   p.rate_hz = -1;
   EXPECT_FALSE(p.Validate().ok());
+  p = {};
+  p.drop_fraction = 1.5;
+  EXPECT_EQ(p.Validate().message(), "emulator.drop_fraction = 1.500000, must be in [0, 1]");
+  p = {};
+  p.drop_burst_row = -2;
+  EXPECT_FALSE(p.Validate().ok());
 }
 
 TEST(Lms4000Emulator, RejectsScanWithoutProfiles) {

@@ -171,6 +171,61 @@ TEST(Lms4000Source, LostProfilesAreCountedAndTheScanIsDegradedWithoutPicks) {
   EXPECT_EQ(d.Stop(), 0);
 }
 
+// The faults of the independent fault-proxy measurement (docs/reliability.md), now from the
+// emulator itself: each used to be detected and picked from as if the wall were complete.
+struct Fault {
+  const char* name;
+  int drop_burst;
+  double drop_fraction;
+  double corrupt_fraction;
+  const char* limit;  ///< the limit the reason must name
+};
+
+class Lms4000Faults : public ::testing::TestWithParam<Fault> {};
+
+TEST_P(Lms4000Faults, TheRealServiceSaysDegradedAndThePlcScanIncomplete) {
+  const Fault& f = GetParam();
+  sensors::lms4000::Lms4000EmulatorParams ep;
+  ep.rate_hz = 0;
+  ep.drop_burst = f.drop_burst;
+  ep.drop_fraction = f.drop_fraction;
+  ep.corrupt_fraction = f.corrupt_fraction;
+  ep.fault_seed = 11;
+  sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
+  ASSERT_TRUE(emulator.Start().ok());
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("stevedored_lms_" + std::string(f.name));
+  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--modbus-listen",
+            "127.0.0.1:0", "--config",
+            WriteConfig(dir, "cell.yaml", "source:\n  sweep:\n    tolerance: 0.15\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  v1::DetectResult r;
+  grpc::Status s = Trigger(d, r);
+  ASSERT_TRUE(s.ok()) << s.error_message() << d.Log();
+  EXPECT_EQ(r.rows(), 300u);  // the lost profiles are empty rows, not a shorter scan
+  EXPECT_GT(r.completeness().profiles_missing(), 0u);
+  EXPECT_EQ(r.scan_quality(), v1::SCAN_QUALITY_DEGRADED);
+  EXPECT_THAT(r.scan_quality_reason(), ::testing::HasSubstr(f.limit));
+  EXPECT_EQ(r.picks_size(), 0);
+
+  plc::testing::PlcClient plc_client(static_cast<uint16_t>(d.modbus_port()));
+  ASSERT_TRUE(plc_client.connected());
+  ASSERT_TRUE(plc_client.Command(plc::Command::kCaptureDetect, 1, 0));
+  const auto v = plc_client.PollUntil(
+      [](const auto& b) { return plc::testing::At(b, plc::reg::kDoneSeq) == 1; });
+  EXPECT_EQ(plc::testing::At(v, plc::reg::kResultCode), uint16_t(plc::ResultCode::kScanIncomplete));
+  EXPECT_EQ(plc::testing::At(v, plc::reg::kObjectCount), 0);
+  EXPECT_EQ(d.Stop(), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Emulator,
+    Lms4000Faults,
+    ::testing::Values(Fault{"burst", 60, 0, 0, "source.max_gap_deg = 0.5"},
+                      Fault{"drops", 0, 0.2, 0, "source.max_missing_fraction = 0.01"},
+                      Fault{"checksums", 0, 0, 0.1, "source.max_missing_fraction = 0.01"}),
+    [](const ::testing::TestParamInfo<Fault>& p) { return std::string(p.param.name); });
+
 TEST(Lms4000Source, UnreachableSensorFailsFastWithUnavailableAndHealthSaysSo) {
   const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_down";
   // Port 1 on loopback: nothing listens, connections are refused and retried. The default
