@@ -28,10 +28,10 @@ void BackendWorker::Stop() {
 
 void BackendWorker::Loop() {
   std::unique_lock<std::mutex> lock(*mu_);
-  while (!stop_) {
+  while (!stop_ || pending_) {
     cv_.wait_for(lock, std::chrono::milliseconds(sensor_poll_ms_),
                  [this] { return stop_ || pending_.has_value(); });
-    if (stop_) break;
+    if (stop_ && !pending_) break;
     std::optional<Work> work = std::move(pending_);
     pending_.reset();
     lock.unlock();

@@ -26,7 +26,9 @@ class BackendWorker {
   void Submit(const Work& work);
   /// Commands finished so far. Call with *mu held.
   uint64_t commands_run() const { return commands_run_; }
-  /// Waits for a running backend call, then ends the thread. Idempotent.
+  /// Runs the command submitted but not started yet, if any, waits for the running one (each
+  /// reaches the handshake), then ends the thread: an accepted command is never dropped. The
+  /// caller refuses new ones first (Handshake::RefuseBackendCommands). Idempotent.
   void Stop();
 
  private:

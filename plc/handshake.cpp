@@ -57,6 +57,10 @@ std::optional<Work> Handshake::OnPlcBlock(const uint16_t* plc, Clock::time_point
     } else if (busy_) {
       overrun_ = true;
       Nack(seq, ResultCode::kBusy);
+    } else if (refuse_backend_ &&
+               (code == Command::kCaptureDetect || code == Command::kDetectLast ||
+                code == Command::kSelectParameterSet)) {
+      Nack(seq, ResultCode::kShuttingDown);
     } else if (code == Command::kGetPage || code == Command::kNextPage) {
       const int page = code == Command::kGetPage ? plc[reg::kRequestPage] : page_ + 1;
       if (result_seq_ == 0 || page >= PageCount()) {

@@ -72,6 +72,10 @@ class Handshake {
   /// Heartbeat, watchdog, result age. Call often (the server: every loop and before each read).
   void Tick(Clock::time_point now);
   void SetSensorOk(bool ok);
+  /// The service is stopping: commands that need the backend (capture, detect last, select
+  /// parameter set) are refused from now on with NACK + shutting_down; paging and clearing
+  /// still work, so the PLC can read the last result. Irreversible.
+  void RefuseBackendCommands() { refuse_backend_ = true; }
 
   /// The vision -> PLC block, kVisionBlockSize registers from kVisionBlockStart.
   const VisionBlock& vision() const { return vision_; }
@@ -102,6 +106,7 @@ class Handshake {
   bool watchdog_lost_ = false;
   // Bridge state.
   bool busy_ = false;
+  bool refuse_backend_ = false;
   bool ack_ = false;
   bool nack_ = false;
   bool error_ = false;

@@ -54,6 +54,7 @@ struct ModbusPushClient::Impl {
   modbus_t* ctx = nullptr;  // client thread only
   mutable std::mutex mu;    // guards handshake, stats, stop
   std::condition_variable stop_cv;
+  std::condition_variable written_cv;  ///< a block write succeeded (Stop waits for one)
   bool stop = false;
   Handshake handshake;
   ModbusPushStats stats;
@@ -84,6 +85,21 @@ ModbusPushClient::ModbusPushClient(std::unique_ptr<Impl> impl) : impl_(std::move
 ModbusPushClient::~ModbusPushClient() { Stop(); }
 
 void ModbusPushClient::Stop() {
+  // As ModbusServer::Stop: refuse new backend commands, finish the accepted one while the
+  // cycle goes on, and let one more block write carry its answer to the PLC (bounded by a
+  // second: a PLC that cannot be reached does not hold up the stop).
+  if (thread_.joinable() && impl_->worker) {
+    {
+      std::lock_guard<std::mutex> lock(impl_->mu);
+      impl_->handshake.RefuseBackendCommands();
+    }
+    impl_->worker->Stop();
+    std::unique_lock<std::mutex> lock(impl_->mu);
+    const uint64_t writes = impl_->stats.block_writes;
+    if (impl_->stats.connected)
+      impl_->written_cv.wait_for(lock, std::chrono::seconds(1),
+                                 [&] { return impl_->stats.block_writes > writes; });
+  }
   {
     std::lock_guard<std::mutex> lock(impl_->mu);
     impl_->stop = true;
@@ -167,6 +183,7 @@ void ModbusPushClient::Loop() {
       if (io_ok) {
         written = *to_write;
         ++s.stats.block_writes;
+        s.written_cv.notify_all();
       }
     }
     if (!io_ok) {

@@ -12,6 +12,8 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <chrono>
+#include <condition_variable>
 #include <cstring>
 #include <vector>
 
@@ -22,6 +24,9 @@ namespace stevedore::plc {
 namespace {
 
 constexpr int kMbapSize = 7;  // transaction id, protocol id, length, unit id
+// How long Stop() lets a connected PLC read the block after the last command finished: a PLC
+// polls every few to a hundred milliseconds; 1 s covers a slow one and bounds the stop.
+constexpr int kStopLingerMs = 1000;
 
 Status RangeError(const std::string& field, long long value, const std::string& bound) {
   return OutOfRange("modbus." + field + " = " + std::to_string(value) + ", must be " + bound);
@@ -236,7 +241,9 @@ struct ModbusServer::Impl {
   std::vector<Client> clients;   // Modbus thread only
   std::vector<Network> allowed;  // from config.allowed_peers; empty = any
 
-  mutable std::mutex mu;  // guards handshake, stats
+  mutable std::mutex mu;            // guards handshake, stats, block_reads
+  std::condition_variable read_cv;  ///< a read request was answered (Stop's linger)
+  uint64_t block_reads = 0;         ///< read requests answered
   Handshake handshake;
   ModbusServerStats stats;
   std::atomic<bool> stop_flag{false};
@@ -301,6 +308,21 @@ ModbusServer::ModbusServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) 
 ModbusServer::~ModbusServer() { Stop(); }
 
 void ModbusServer::Stop() {
+  // The PLC must learn how every command it was acked ends: refuse new backend commands,
+  // finish the accepted one while the Modbus side keeps answering, then give a connected PLC
+  // up to kStopLingerMs to read the final block before the sockets close.
+  if (modbus_thread_.joinable() && impl_->worker) {
+    {
+      std::lock_guard<std::mutex> lock(impl_->mu);
+      impl_->handshake.RefuseBackendCommands();
+    }
+    impl_->worker->Stop();
+    std::unique_lock<std::mutex> lock(impl_->mu);
+    const uint64_t reads = impl_->block_reads;
+    if (impl_->stats.open_connections > 0)
+      impl_->read_cv.wait_for(lock, std::chrono::milliseconds(kStopLingerMs),
+                              [&] { return impl_->block_reads > reads; });
+  }
   impl_->stop_flag = true;
   const uint64_t one = 1;
   if (impl_->wake_fd >= 0) (void)!::write(impl_->wake_fd, &one, sizeof(one));
@@ -376,7 +398,9 @@ void ModbusServer::ModbusLoop() {
       std::copy(s.handshake.vision().begin(), s.handshake.vision().end(),
                 s.mapping->tab_registers + kVisionBlockStart);
       ++s.stats.requests;
+      if (!write) ++s.block_reads;
     }
+    if (!write) s.read_cv.notify_all();
     if (modbus_reply(s.ctx, req, n, s.mapping) < 0) {
       *dropped = errno != ECONNRESET && errno != EPIPE;
       return false;

@@ -104,7 +104,9 @@ class ModbusServer {
   Handshake::VisionBlock VisionBlock() const;
   /// The robot pose the PLC latched with the last capture command, if it sent one.
   std::optional<PoseSlots> LatchedRobotPose() const;
-  /// Stops both threads and closes every socket; waits for a running backend call. Idempotent.
+  /// Refuses new backend commands (NACK shutting_down), finishes the accepted one while the
+  /// Modbus side keeps answering, lets a connected PLC read the final block (up to 1 s), then
+  /// stops both threads and closes every socket. Idempotent.
   void Stop();
 
  private:

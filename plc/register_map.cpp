@@ -67,6 +67,8 @@ const char* ResultCodeName(ResultCode code) {
       return "internal_error";
     case ResultCode::kScanIncomplete:
       return "scan_incomplete";
+    case ResultCode::kShuttingDown:
+      return "shutting_down";
   }
   return "?";
 }
@@ -136,7 +138,7 @@ std::vector<RegisterEntry> BuildMap() {
        "outcome of the last command: 0 none, 1 ok, 2 no objects, 3 capture failed, 4 busy, "
        "5 unknown command, 6 bad parameter, 7 not calibrated, 8 internal error, 9 boxes found "
        "but none pickable (see unpickable_reason), 10 scan incomplete (too many profiles lost: "
-       "rescan)"},
+       "rescan), 11 shutting down (refused: stevedored is stopping)"},
       {reg::kResultSeq, "result_seq", RegType::kU16, "", 1, ro,
        "number of the result in the block, 1..65535 then 1 again; 0 = no result yet"},
       {reg::kObjectCount, "object_count", RegType::kU16, "", 1, ro, "objects in the result"},

@@ -162,6 +162,7 @@ enum class ResultCode : uint16_t {
   kInternalError = 8,
   kNonePickable = 9,     ///< boxes found, none offered: unpickable_count, unpickable_reason say why
   kScanIncomplete = 10,  ///< the scan lost too many profiles (source.max_*): no result, rescan
+  kShuttingDown = 11,    ///< stevedored is stopping: the command was refused (NACK)
 };
 
 /// Register `unpickable_reason`: why most of the boxes found were not offered as picks.

@@ -5,7 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <condition_variable>
 #include <cstring>
+#include <mutex>
+#include <thread>
+
+#include "plc/backend_worker.hpp"
 
 namespace stevedore::plc {
 namespace {
@@ -290,6 +295,87 @@ TEST_F(HandshakeTest, ClearResults) {
   plc_.Command(Command::kGetPage, 2, 0);
   Write();
   EXPECT_TRUE(Bit(status_bit::kNack)) << "no result to page through";
+}
+
+TEST_F(HandshakeTest, StoppingRefusesBackendCommandsButStillPages) {
+  hs_.Publish(ResultWith(6), t0_);
+  hs_.RefuseBackendCommands();
+  uint16_t seq = 0;
+  for (Command c : {Command::kCaptureDetect, Command::kDetectLast, Command::kSelectParameterSet}) {
+    plc_.Command(c, ++seq);
+    EXPECT_FALSE(Write().has_value()) << int(c);
+    EXPECT_EQ(R(reg::kAckSeq), seq);
+    EXPECT_TRUE(Bit(status_bit::kNack));
+    EXPECT_EQ(Code(), ResultCode::kShuttingDown);
+    EXPECT_FALSE(hs_.busy());
+  }
+  EXPECT_STREQ(ResultCodeName(ResultCode::kShuttingDown), "shutting_down");
+  plc_.Command(Command::kNextPage, ++seq);
+  Write();
+  EXPECT_TRUE(Bit(status_bit::kAck)) << "the last result can still be read";
+  EXPECT_EQ(R(reg::kPageIndex), 1);
+}
+
+// A fake backend whose capture blocks until released, so that a second command can be
+// submitted while the first runs.
+class BlockingBackend final : public PlcBackend {
+ public:
+  PlcResult CaptureAndDetect(int) override {
+    std::unique_lock lock(mu_);
+    ++started_;
+    cv_.notify_all();
+    cv_.wait(lock, [&] { return released_; });
+    return ResultWith(2);
+  }
+  PlcResult DetectLast(int) override { return ResultWith(1); }
+  Status SelectParameterSet(int) override { return {}; }
+  bool SensorOk() override { return true; }
+  void WaitStarted(int n) {
+    std::unique_lock lock(mu_);
+    cv_.wait(lock, [&] { return started_ >= n; });
+  }
+  void Release() {
+    std::lock_guard lock(mu_);
+    released_ = true;
+    cv_.notify_all();
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  int started_ = 0;
+  bool released_ = false;
+};
+
+TEST(BackendWorkerStop, ACommandSubmittedBeforeStopIsRunNotDropped) {
+  BlockingBackend backend;
+  std::mutex mu;
+  Handshake hs(HandshakeConfig{}, Clock::now());
+  BackendWorker worker(&backend, &mu, &hs, 1000);
+  Work first;
+  first.command = Command::kCaptureDetect;
+  first.seq = 1;
+  {
+    std::lock_guard lock(mu);
+    worker.Submit(first);
+  }
+  backend.WaitStarted(1);
+  // Queued behind the running one (the handshake would refuse it, the worker must not lose
+  // what it was given), then the stop.
+  Work second;
+  second.command = Command::kDetectLast;
+  second.seq = 2;
+  {
+    std::lock_guard lock(mu);
+    worker.Submit(second);
+  }
+  std::thread stopper([&] { worker.Stop(); });
+  backend.Release();
+  stopper.join();
+  std::lock_guard lock(mu);
+  EXPECT_EQ(worker.commands_run(), 2u);
+  EXPECT_EQ(hs.Register(reg::kDoneSeq), 2);
+  EXPECT_EQ(hs.Register(reg::kResultCode), uint16_t(ResultCode::kOk));
 }
 
 TEST_F(HandshakeTest, WatchdogRaisesFlagAndClearsOnHeartbeat) {

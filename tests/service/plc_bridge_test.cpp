@@ -6,6 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <csignal>
+#include <future>
+#include <thread>
 
 #include "plc/codec.hpp"
 #include "tests/support/daemon.hpp"
@@ -179,6 +182,58 @@ TEST(PlcBridgeCalibration, RobotBaseFrameWithoutCalibrationIsRefusedAtStart) {
 
 // Push mode: stevedored is the Modbus client and writes into a PLC that cannot poll (the
 // stand-in PLC: a plain libmodbus mapping server, as the PLC's own Modbus server is to us).
+TEST(PlcBridgeStop, ACaptureQueuedAtSigtermIsFinishedAndReadBeforeTheExit) {
+  // The only detection worker runs a gRPC Trigger; the PLC's capture waits in the queue behind
+  // it when SIGTERM arrives. The stop must finish it and let the PLC read its answer.
+  const auto dir = std::filesystem::temp_directory_path() / "stevedored_plc_stop";
+  Daemon d({"--modbus-listen", "127.0.0.1:0", "--source", "simulator:standard", "--config",
+            WriteConfig(dir, "cell.yaml", "server:\n  workers: 1\n  queue_depth: 4\n")});
+  ASSERT_TRUE(d.running()) << d.Log();
+  auto status = [&] {
+    grpc::ClientContext ctx;
+    v1::ServiceStatus st;
+    EXPECT_TRUE(d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st).ok());
+    return st;
+  };
+  auto wait_for = [](auto pred) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (!pred()) {
+      if (std::chrono::steady_clock::now() > until) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return true;
+  };
+  auto trigger = std::async(std::launch::async, [&] {
+    grpc::ClientContext ctx;
+    v1::DetectResult r;
+    return d.Stub()->Trigger(&ctx, v1::TriggerRequest(), &r);
+  });
+  ASSERT_TRUE(wait_for([&] { return status().running() == 1; }));
+  PlcClient plc_client(static_cast<uint16_t>(d.modbus_port()));
+  ASSERT_TRUE(plc_client.connected());
+  ASSERT_TRUE(plc_client.Command(Command::kCaptureDetect, 1, 0));
+  ASSERT_TRUE(wait_for([&] { return status().queued() == 1; })) << "the capture is not queued";
+  ASSERT_EQ(::kill(d.pid(), SIGTERM), 0);
+
+  // The PLC keeps polling, as it would, until its capture is done or the server is gone.
+  std::vector<uint16_t> v;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (std::chrono::steady_clock::now() < until) {
+    std::vector<uint16_t> now = plc_client.ReadVision();
+    if (now.empty()) break;  // closed
+    v = std::move(now);
+    if (At(v, reg::kDoneSeq) == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_FALSE(v.empty());
+  EXPECT_EQ(At(v, reg::kDoneSeq), 1)
+      << "the queued capture was dropped: result_code " << At(v, reg::kResultCode);
+  EXPECT_EQ(At(v, reg::kResultCode), uint16_t(plc::ResultCode::kOk));
+  EXPECT_GT(At(v, reg::kObjectCount), 0);
+  EXPECT_TRUE(trigger.get().ok());
+  EXPECT_EQ(d.Wait(), 0) << d.Log();
+}
+
 TEST(PlcBridgePush, StevedoredWritesResultsIntoThePlcsRegisters) {
   plc::testing::StandInPlc plc_program;
   ASSERT_TRUE(plc_program.ok());
