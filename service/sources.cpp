@@ -178,9 +178,16 @@ class Lms4000Source final : public ScanSource {
  private:
   void OnProfile(const sensors::lms4000::LmdScanData& telegram, int64_t host_us) {
     std::lock_guard lock(mutex_);
-    const bool was_in_sweep = assembler_.in_sweep();
     auto out = assembler_.Add(telegram, host_us);
-    if (!was_in_sweep && assembler_.in_sweep()) {
+    if (out && !out->ok()) {
+      ++failed_;
+      ++failed_in_a_row_;
+      last_error_ = out->status();
+      raw_.reset();
+    }
+    // This profile opened a sweep: after the previous one completed, or as the profile that
+    // failed it (an axis that turned back restarts at `start`).
+    if (assembler_.in_sweep() && assembler_.profiles_in_sweep() == 1) {
       // Frames skipped for a bad checksum before this one were counted already.
       checksum_errors_at_start_ = driver_.health().checksum_errors;
       ++sweeps_started_;
@@ -199,24 +206,21 @@ class Lms4000Source final : public ScanSource {
       t->set_host_time_us(host_us);
       t->set_data(bytes.data(), bytes.size());
     }
-    if (!out) return;
-    if (!out->ok()) {
-      ++failed_;
-      ++failed_in_a_row_;
-      last_error_ = out->status();
-      raw_.reset();
-      return;
-    }
+    if (!out || !out->ok()) return;
     latest_ = std::make_shared<Scan>(std::move(out->value()));
     latest_raw_ = std::move(raw_);
     latest_completeness_ = ToProto(assembler_.last_completeness(),
                                    driver_.health().checksum_errors - checksum_errors_at_start_);
     ++completed_;
     failed_in_a_row_ = 0;
+    // Received profiles over their host times (the empty rows of lost ones have none).
     const auto& prof = latest_->profiles;
-    if (prof.size() > 1 && prof.back().host_time_us > prof.front().host_time_us) {
-      last_rate_hz_ = 1e6 * static_cast<double>(prof.size() - 1) /
-                      static_cast<double>(prof.back().host_time_us - prof.front().host_time_us);
+    const auto first = std::find_if(prof.begin(), prof.end(),
+                                    [](const ProfileInfo& p) { return p.host_time_us != 0; });
+    const int received = assembler_.last_completeness().received;
+    if (first != prof.end() && received > 1 && prof.back().host_time_us > first->host_time_us) {
+      last_rate_hz_ = 1e6 * static_cast<double>(received - 1) /
+                      static_cast<double>(prof.back().host_time_us - first->host_time_us);
     }
     latest_started_ = current_started_;
     cv_.notify_all();

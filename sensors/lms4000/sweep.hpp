@@ -113,6 +113,7 @@ class SweepAssembler {
   int profiles_in_sweep() const { return static_cast<int>(rows_.size()); }
   uint64_t completed() const { return completed_; }
   /// The completeness of the last sweep Add() returned as a Scan (all 0 before the first).
+  /// profiles_in_sweep() == 1 right after Add(): that profile opened a sweep.
   const SweepCompleteness& last_completeness() const { return last_completeness_; }
   uint64_t failed() const { return failed_; }
 
