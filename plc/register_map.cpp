@@ -79,17 +79,14 @@ const char* FrameName(Frame frame) {
       return "sensor";
     case Frame::kRobotBase:
       return "robot_base";
-    case Frame::kContainer:
-      return "container";
   }
   return "?";
 }
 
 Expected<Frame> ParseFrame(std::string_view name) {
-  for (Frame f : {Frame::kSensor, Frame::kRobotBase, Frame::kContainer})
+  for (Frame f : {Frame::kSensor, Frame::kRobotBase})
     if (name == FrameName(f)) return f;
-  return InvalidArgument("frame '" + std::string(name) +
-                         "', must be sensor, robot_base or container");
+  return InvalidArgument("frame '" + std::string(name) + "', must be sensor or robot_base");
 }
 
 namespace {
@@ -150,7 +147,7 @@ std::vector<RegisterEntry> BuildMap() {
       {reg::kOrientation, "orientation", RegType::kU16, "", 1, ro,
        "pose orientation convention: 0 zyx_kuka_abc, 1 xyz_fixed, 2 quaternion"},
       {reg::kFrame, "frame", RegType::kU16, "", 1, ro,
-       "frame of the poses: 0 sensor, 1 robot base, 2 container"},
+       "frame of the poses: 0 sensor, 1 robot base (2 is reserved, never sent)"},
       {reg::kActiveParameterSet, "active_parameter_set", RegType::kU16, "", 1, ro,
        "parameter set of the result / selected by command 6"},
       {reg::kPageSize, "page_size", RegType::kU16, "", 1, ro, "objects per page (1..4)"},

@@ -26,7 +26,8 @@ namespace stevedore::plc {
 /// 2: result code 9 none_pickable with unpickable_count/unpickable_reason (122, 123), the
 /// test pattern (220..223), size_unknown set whenever a size component is unknown. Version 1
 /// PLC programs keep working: no address of version 1 moved.
-/// 3: result code 10 scan_incomplete (a degraded scan offers no picks); no address moved.
+/// 3: result codes 10 scan_incomplete (a degraded scan offers no picks) and 11 shutting_down;
+/// frame 2 (container) is no longer documented: it was never sent. No address moved.
 inline constexpr uint16_t kInterfaceVersion = 3;
 
 inline constexpr int kPlcBlockStart = 0;
@@ -186,10 +187,11 @@ constexpr bool IsResultCode(ResultCode code) {
 enum class Frame : uint16_t {
   kSensor = 0,     ///< docs/frames.md sensor frame S
   kRobotBase = 1,  ///< robot base (after hand-eye / extrinsic calibration)
-  kContainer = 2,  ///< container frame C
+  // 2 is kept free for a container frame: the cell configuration has no container calibration
+  // (T_container_sensor) to express poses in, so the service never sends it.
 };
 const char* FrameName(Frame frame);
-/// "sensor", "robot_base", "container" (config files); INVALID_ARGUMENT otherwise.
+/// "sensor", "robot_base" (config files); INVALID_ARGUMENT otherwise.
 Expected<Frame> ParseFrame(std::string_view name);
 
 /// Object flags (register obj<N>_flags).

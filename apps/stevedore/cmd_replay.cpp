@@ -97,7 +97,7 @@ Expected<replay::PlcPushOptions> ParsePlcPushOptions(const Args& args) {
   h.frame = plc::Frame::kSensor;  // replays have no base frame unless their parameters had one
   if (auto f = args.Get("plc-frame")) {
     auto v = plc::ParseFrame(*f);
-    if (!v.ok() || v.value() == plc::Frame::kContainer)
+    if (!v.ok())
       return InvalidArgument("--plc-frame = '" + *f + "' is not one of sensor|robot_base");
     h.frame = v.value();
   }

@@ -95,9 +95,12 @@ TEST(ModbusServerConfigTest, ListenAddressFromHostPort) {
 }
 
 TEST(ModbusServerConfigTest, FrameNamesRoundTrip) {
-  for (Frame f : {Frame::kSensor, Frame::kRobotBase, Frame::kContainer})
-    EXPECT_EQ(*ParseFrame(FrameName(f)), f);
+  for (Frame f : {Frame::kSensor, Frame::kRobotBase}) EXPECT_EQ(*ParseFrame(FrameName(f)), f);
   EXPECT_FALSE(ParseFrame("world").ok());
+  // No container calibration exists to express poses in: the name is refused, not accepted
+  // and then answered in another frame.
+  EXPECT_EQ(ParseFrame("container").status().message(),
+            "frame 'container', must be sensor or robot_base");
 }
 
 TEST(ModbusServerTest, BusyPortIsUnavailable) {

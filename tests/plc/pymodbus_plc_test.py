@@ -118,7 +118,7 @@ def handshake_and_pages(binary):
     try:
         plc = Plc(port)
         r = plc.block()
-        check(r(100) == 2, "interface_version 2")
+        check(r(100) == 3, "interface_version 3")
         f, n, regs = plc.test_pattern()
         check(abs(f - 123.456) < 1e-4 and n == 0x01020304, "test pattern %r %r" % (f, n))
         check(regs == [0x42F6, 0xE979, 0x0102, 0x0304], "abcd test pattern on the wire: %s" % regs)
@@ -144,7 +144,7 @@ def handshake_and_pages(binary):
         check(wr.isError() and getattr(wr, "exception_code", None) == 2, "write to ro -> exception 02: %s" % wr)
         rr = plc.client.read_holding_registers(100, 126, slave=1)
         check(rr.isError() and getattr(rr, "exception_code", None) == 3, "read 126 -> exception 03: %s" % rr)
-        check(plc.block()(100) == 2, "still serving after the exceptions")
+        check(plc.block()(100) == 3, "still serving after the exceptions")
 
         plc.command(42, 3)  # unknown command
         r = plc.poll(lambda r: r(ACK_SEQ) == 3, "ack_seq 3")
