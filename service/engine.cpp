@@ -286,6 +286,12 @@ Outcome Engine::Run(Job& job) {
   options.euler_convention = config()->output.euler_convention;
   wire::DetectionToProto(det, *scan, options, msg.get());
   *msg->mutable_completeness() = completeness;
+  // Empty rows of lost profiles carry host time 0 (sensors/lms4000/sweep.hpp).
+  for (const ProfileInfo& p : scan->profiles) {
+    if (p.host_time_us == 0) continue;
+    if (msg->acquisition_first_unix_us() == 0) msg->set_acquisition_first_unix_us(p.host_time_us);
+    msg->set_acquisition_last_unix_us(p.host_time_us);
+  }
   msg->set_scan_quality(quality.quality);
   msg->set_scan_quality_reason(quality.reason);
   msg->set_source(source_label);

@@ -12,6 +12,7 @@
 #include "sim/scene.hpp"
 #include "sim/simulator.hpp"
 #include "tests/support/daemon.hpp"
+#include "tests/support/daemon_status.hpp"
 #include "tests/support/modbus_test_client.hpp"
 
 namespace stevedore {
@@ -27,19 +28,44 @@ Scan Sweep(int profiles) {
   return sim::Simulate(sim::BuildScene(preset, 3), params, 3).value().scan;
 }
 
+// 62 deg in 300 profiles is 0.21 deg a profile: a tolerance of 0.15 deg opens and closes the
+// sweep on its first and last profile.
+constexpr const char* kSweep300 =
+    "source:\n  sweep:\n    tolerance: 0.15\n    expected_profiles: 300\n";
+
+/// stevedored's arguments for the emulator `e`, with the cell configuration `yaml` written to a
+/// directory named after the test, plus `extra`.
+std::vector<std::string> OnEmulator(const sensors::lms4000::Lms4000Emulator& e,
+                                    const std::string& name,
+                                    const std::string& yaml = kSweep300,
+                                    std::vector<std::string> extra = {}) {
+  const auto dir = std::filesystem::temp_directory_path() / ("stevedored_lms_" + name);
+  extra.insert(extra.begin(), {"--source", "lms4000:127.0.0.1:" + std::to_string(e.port()),
+                               "--config", WriteConfig(dir, "cell.yaml", yaml)});
+  return extra;
+}
+
+/// A PLC capture (command seq 1) on `d`'s Modbus port; expects result code scan_incomplete with
+/// no objects and returns the vision block (empty when the PLC side failed).
+std::vector<uint16_t> PlcCaptureExpectingScanIncomplete(const Daemon& d) {
+  plc::testing::PlcClient plc_client(static_cast<uint16_t>(d.modbus_port()));
+  EXPECT_TRUE(plc_client.connected());
+  if (!plc_client.Command(plc::Command::kCaptureDetect, 1, 0)) return {};
+  const auto v = plc_client.PollUntil(
+      [](const auto& b) { return plc::testing::At(b, plc::reg::kDoneSeq) == 1; });
+  if (v.empty()) return v;
+  EXPECT_EQ(plc::testing::At(v, plc::reg::kResultCode), uint16_t(plc::ResultCode::kScanIncomplete));
+  EXPECT_EQ(plc::testing::At(v, plc::reg::kObjectCount), 0);
+  return v;
+}
+
 TEST(Lms4000Source, TriggerAssemblesAFreshSweepAndDetects) {
   sensors::lms4000::Lms4000EmulatorParams ep;
   ep.rate_hz = 600;
   sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
   ASSERT_TRUE(emulator.Start().ok());
   const std::string spec = "lms4000:127.0.0.1:" + std::to_string(emulator.port());
-  // 62 deg in 300 profiles is 0.21 deg a profile: a tolerance of 0.15 deg opens and closes the
-  // sweep on its first and last profile (the default 0.5 deg suits 1200-profile sweeps).
-  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_up";
-  Daemon d({"--source", spec, "--config",
-            WriteConfig(dir, "cell.yaml",
-                        "source:\n  sweep:\n    tolerance: 0.15\n"
-                        "    expected_profiles: 300\n")});
+  Daemon d(OnEmulator(emulator, "up"));  // (the default 0.5 deg suits 1200-profile sweeps)
   ASSERT_TRUE(d.running()) << d.Log();
   auto stub = d.Stub();
   for (int i = 0; i < 2; ++i) {
@@ -65,6 +91,10 @@ TEST(Lms4000Source, TriggerAssemblesAFreshSweepAndDetects) {
     EXPECT_EQ(r.scan_quality(), v1::SCAN_QUALITY_COMPLETE) << r.scan_quality_reason();
     EXPECT_EQ(r.scan_quality_reason(), "");
     EXPECT_GT(r.picks_size(), 0);
+    // When the sweep was seen: 299 profile periods at 600 Hz, before the result.
+    EXPECT_GT(r.acquisition_first_unix_us(), 0);
+    EXPECT_NEAR(r.acquisition_last_unix_us() - r.acquisition_first_unix_us(), 498333, 100000);
+    EXPECT_LE(r.acquisition_last_unix_us(), r.finished_unix_us());
   }
   grpc::ClientContext ctx;
   v1::ServiceStatus st;
@@ -119,11 +149,7 @@ TEST(Lms4000Source, LostProfilesAreCountedAndTheScanIsDegradedWithoutPicks) {
   ep.corrupt_every = 7;
   sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
   ASSERT_TRUE(emulator.Start().ok());
-  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_lost";
-  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--modbus-listen",
-            "127.0.0.1:0", "--config",
-            WriteConfig(dir, "cell.yaml",
-                        "source:\n  sweep:\n    tolerance: 0.15\n    expected_profiles: 300\n")});
+  Daemon d(OnEmulator(emulator, "lost", kSweep300, {"--modbus-listen", "127.0.0.1:0"}));
   ASSERT_TRUE(d.running()) << d.Log();
   v1::DetectResult r;
   grpc::Status s = Trigger(d, r);
@@ -150,20 +176,14 @@ TEST(Lms4000Source, LostProfilesAreCountedAndTheScanIsDegradedWithoutPicks) {
   EXPECT_EQ(c.longest_gap_mm(), 0.0);
   EXPECT_EQ(c.lost_telegrams(), c.profiles_missing());
   EXPECT_EQ(c.bad_checksum_telegrams(), c.profiles_missing());
-  grpc::ClientContext ctx;
-  v1::ServiceStatus st;
-  ASSERT_TRUE(d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st).ok());
+  const v1::ServiceStatus st = testing::StatusOf(d);
   EXPECT_EQ(st.last_scan_completeness().SerializeAsString(), c.SerializeAsString());
   EXPECT_EQ(st.last_scan_quality(), v1::SCAN_QUALITY_DEGRADED);
   EXPECT_EQ(st.last_scan_quality_reason(), r.scan_quality_reason());
 
   // The PLC's capture of such a sweep: "scan incomplete", no result in the block.
-  plc::testing::PlcClient plc_client(static_cast<uint16_t>(d.modbus_port()));
-  ASSERT_TRUE(plc_client.connected());
-  ASSERT_TRUE(plc_client.Command(plc::Command::kCaptureDetect, 1, 0));
-  const auto v = plc_client.PollUntil(
-      [](const auto& b) { return plc::testing::At(b, plc::reg::kDoneSeq) == 1; });
-  EXPECT_EQ(plc::testing::At(v, plc::reg::kResultCode), uint16_t(plc::ResultCode::kScanIncomplete));
+  const auto v = PlcCaptureExpectingScanIncomplete(d);
+  ASSERT_FALSE(v.empty());
   EXPECT_EQ(plc::testing::At(v, plc::reg::kState), uint16_t(plc::State::kDoneNotOk));
   EXPECT_TRUE(plc::testing::At(v, plc::reg::kStatusBits) & plc::status_bit::kError);
   EXPECT_FALSE(plc::testing::At(v, plc::reg::kStatusBits) & plc::status_bit::kResultValid);
@@ -193,11 +213,8 @@ TEST_P(Lms4000Faults, TheRealServiceSaysDegradedAndThePlcScanIncomplete) {
   ep.fault_seed = 11;
   sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
   ASSERT_TRUE(emulator.Start().ok());
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("stevedored_lms_" + std::string(f.name));
-  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--modbus-listen",
-            "127.0.0.1:0", "--config",
-            WriteConfig(dir, "cell.yaml", "source:\n  sweep:\n    tolerance: 0.15\n")});
+  Daemon d(OnEmulator(emulator, f.name, "source:\n  sweep:\n    tolerance: 0.15\n",
+                      {"--modbus-listen", "127.0.0.1:0"}));
   ASSERT_TRUE(d.running()) << d.Log();
   v1::DetectResult r;
   grpc::Status s = Trigger(d, r);
@@ -208,13 +225,7 @@ TEST_P(Lms4000Faults, TheRealServiceSaysDegradedAndThePlcScanIncomplete) {
   EXPECT_THAT(r.scan_quality_reason(), ::testing::HasSubstr(f.limit));
   EXPECT_EQ(r.picks_size(), 0);
 
-  plc::testing::PlcClient plc_client(static_cast<uint16_t>(d.modbus_port()));
-  ASSERT_TRUE(plc_client.connected());
-  ASSERT_TRUE(plc_client.Command(plc::Command::kCaptureDetect, 1, 0));
-  const auto v = plc_client.PollUntil(
-      [](const auto& b) { return plc::testing::At(b, plc::reg::kDoneSeq) == 1; });
-  EXPECT_EQ(plc::testing::At(v, plc::reg::kResultCode), uint16_t(plc::ResultCode::kScanIncomplete));
-  EXPECT_EQ(plc::testing::At(v, plc::reg::kObjectCount), 0);
+  EXPECT_FALSE(PlcCaptureExpectingScanIncomplete(d).empty());
   EXPECT_EQ(d.Stop(), 0);
 }
 
@@ -299,17 +310,9 @@ TEST(Lms4000Source, ASensorThatStallsEverySweepIsUnhealthyThoughItReconnects) {
   ep.stall_connections = 1000000;
   sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
   ASSERT_TRUE(emulator.Start().ok());
-  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_stall";
-  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--config",
-            WriteConfig(dir, "cell.yaml",
-                        "source:\n  sweep:\n    tolerance: 0.15\n    expected_profiles: 300\n")});
+  Daemon d(OnEmulator(emulator, "stall"));
   ASSERT_TRUE(d.running()) << d.Log();
-  auto status = [&] {
-    grpc::ClientContext ctx;
-    v1::ServiceStatus st;
-    EXPECT_TRUE(d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st).ok());
-    return st;
-  };
+  auto status = [&] { return testing::StatusOf(d); };
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   while (status().source_counters().at("sweeps_failed") < 2.0) {
     ASSERT_LT(std::chrono::steady_clock::now(), until) << d.Log();
@@ -339,10 +342,7 @@ TEST(Lms4000Source, GetStatusAnswersWhileATriggerWaitsForItsSweep) {
   ep.rate_hz = 200;
   sensors::lms4000::Lms4000Emulator emulator(Sweep(300), ep);
   ASSERT_TRUE(emulator.Start().ok());
-  const auto dir = std::filesystem::temp_directory_path() / "stevedored_lms_busy";
-  Daemon d({"--source", "lms4000:127.0.0.1:" + std::to_string(emulator.port()), "--config",
-            WriteConfig(dir, "cell.yaml",
-                        "source:\n  sweep:\n    tolerance: 0.15\n    expected_profiles: 300\n")});
+  Daemon d(OnEmulator(emulator, "busy"));
   ASSERT_TRUE(d.running()) << d.Log();
   ASSERT_TRUE(WaitForHealth(d, grpc::health::v1::HealthCheckResponse::SERVING)) << d.Log();
   auto trigger = std::async(std::launch::async, [&] {

@@ -12,6 +12,7 @@
 
 #include "plc/codec.hpp"
 #include "tests/support/daemon.hpp"
+#include "tests/support/daemon_status.hpp"
 #include "tests/support/modbus_test_client.hpp"
 #include "tests/support/stand_in_plc.hpp"
 #include "vision/pose/orientation.hpp"
@@ -189,12 +190,7 @@ TEST(PlcBridgeStop, ACaptureQueuedAtSigtermIsFinishedAndReadBeforeTheExit) {
   Daemon d({"--modbus-listen", "127.0.0.1:0", "--source", "simulator:standard", "--config",
             WriteConfig(dir, "cell.yaml", "server:\n  workers: 1\n  queue_depth: 4\n")});
   ASSERT_TRUE(d.running()) << d.Log();
-  auto status = [&] {
-    grpc::ClientContext ctx;
-    v1::ServiceStatus st;
-    EXPECT_TRUE(d.Stub()->GetStatus(&ctx, v1::GetStatusRequest(), &st).ok());
-    return st;
-  };
+  auto status = [&] { return testing::StatusOf(d); };
   auto wait_for = [](auto pred) {
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (!pred()) {
