@@ -65,6 +65,10 @@ const char* ResultCodeName(ResultCode code) {
       return "none_pickable";
     case ResultCode::kInternalError:
       return "internal_error";
+    case ResultCode::kScanIncomplete:
+      return "scan_incomplete";
+    case ResultCode::kShuttingDown:
+      return "shutting_down";
   }
   return "?";
 }
@@ -75,17 +79,14 @@ const char* FrameName(Frame frame) {
       return "sensor";
     case Frame::kRobotBase:
       return "robot_base";
-    case Frame::kContainer:
-      return "container";
   }
   return "?";
 }
 
 Expected<Frame> ParseFrame(std::string_view name) {
-  for (Frame f : {Frame::kSensor, Frame::kRobotBase, Frame::kContainer})
+  for (Frame f : {Frame::kSensor, Frame::kRobotBase})
     if (name == FrameName(f)) return f;
-  return InvalidArgument("frame '" + std::string(name) +
-                         "', must be sensor, robot_base or container");
+  return InvalidArgument("frame '" + std::string(name) + "', must be sensor or robot_base");
 }
 
 namespace {
@@ -133,7 +134,8 @@ std::vector<RegisterEntry> BuildMap() {
       {reg::kResultCode, "result_code", RegType::kU16, "", 1, ro,
        "outcome of the last command: 0 none, 1 ok, 2 no objects, 3 capture failed, 4 busy, "
        "5 unknown command, 6 bad parameter, 7 not calibrated, 8 internal error, 9 boxes found "
-       "but none pickable (see unpickable_reason)"},
+       "but none pickable (see unpickable_reason), 10 scan incomplete (too many profiles lost: "
+       "rescan), 11 shutting down (refused: stevedored is stopping)"},
       {reg::kResultSeq, "result_seq", RegType::kU16, "", 1, ro,
        "number of the result in the block, 1..65535 then 1 again; 0 = no result yet"},
       {reg::kObjectCount, "object_count", RegType::kU16, "", 1, ro, "objects in the result"},
@@ -145,7 +147,7 @@ std::vector<RegisterEntry> BuildMap() {
       {reg::kOrientation, "orientation", RegType::kU16, "", 1, ro,
        "pose orientation convention: 0 zyx_kuka_abc, 1 xyz_fixed, 2 quaternion"},
       {reg::kFrame, "frame", RegType::kU16, "", 1, ro,
-       "frame of the poses: 0 sensor, 1 robot base, 2 container"},
+       "frame of the poses: 0 sensor, 1 robot base (2 is reserved, never sent)"},
       {reg::kActiveParameterSet, "active_parameter_set", RegType::kU16, "", 1, ro,
        "parameter set of the result / selected by command 6"},
       {reg::kPageSize, "page_size", RegType::kU16, "", 1, ro, "objects per page (1..4)"},
