@@ -361,7 +361,7 @@ void DetectionToProto(const Detection& det,
     SetPose(T.translation(), T.rotation(), out->mutable_pose_sensor());
     out->set_width_m(b.width);
     out->set_height_m(b.height);
-    out->set_depth_m(b.depth_m);
+    if (std::isfinite(b.depth_m)) out->set_depth_m(b.depth_m);  // unknown: absent, not NaN
     out->set_depth_source(b.depth_source);
     out->set_inlier_count(static_cast<uint32_t>(b.inlier_count));
     out->set_coverage(b.coverage);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <future>
 #include <map>
 #include <thread>
@@ -211,6 +212,38 @@ TEST_F(ServiceTest, ResultsCarryRefinedPosesAndPicksInTheBaseFrame) {
       EXPECT_FALSE(b.not_pickable_reason().empty()) << b.id();
     }
   }
+}
+
+// An unknown depth is absent from the result (and so from its JSON mapping), never "NaN": a
+// client that reads depth_m without asking has_depth_m() gets 0, not a NaN it may not check.
+TEST_F(ServiceTest, AnUnknownDepthIsAbsentNotNaN) {
+  const Scan& scan = SimScan("standard", 7);
+  auto stub = daemon_->Stub();
+  grpc::ClientContext ctx;
+  v1::DetectResult r;
+  ASSERT_TRUE(stub->Detect(&ctx, InlineRequest(scan), &r).ok());
+  int unknown = 0, known = 0;
+  for (const auto& b : r.boxes()) {
+    if (b.has_depth_m()) {
+      ++known;
+      EXPECT_TRUE(std::isfinite(b.depth_m())) << b.id();
+      EXPECT_NE(b.depth_source(), "unknown") << b.id();
+    } else {
+      ++unknown;
+      EXPECT_EQ(b.depth_source(), "unknown") << b.id();
+    }
+  }
+  EXPECT_GT(unknown, 0) << "the default wall's fronts show no top or side face";
+  // A measured (or catalogue) depth is present, with its value.
+  Detection det = DetectBoxes(scan);
+  ASSERT_TRUE(det.status.ok());
+  ASSERT_GE(det.boxes.size(), 2u);
+  det.boxes[0].depth_m = 0.3, det.boxes[0].depth_source = "catalogue";
+  v1::DetectResult msg;
+  wire::DetectionToProto(det, scan, {}, &msg);
+  ASSERT_TRUE(msg.boxes(0).has_depth_m());
+  EXPECT_EQ(msg.boxes(0).depth_m(), 0.3);
+  EXPECT_FALSE(msg.boxes(1).has_depth_m()) << known << " boxes had a depth";
 }
 
 TEST_F(ServiceTest, PointLabelsOnlyWhenAsked) {
