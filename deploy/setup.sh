@@ -10,7 +10,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${STEVEDORE_BUILD_DIR:-$here/build}
 
 packages=(
-  build-essential cmake ninja-build ccache pkg-config git dpkg-dev debootstrap
+  build-essential cmake ninja-build ccache pkg-config git dpkg-dev file debootstrap
   libeigen3-dev libpcl-dev libopencv-dev libceres-dev libopenmpi-dev
   libmodbus-dev libaravis-dev aravis-tools
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
