@@ -82,11 +82,13 @@ cv::Mat3b FinalRegions(const Detection& det) {
 /// scaled so that the 99th percentile of the pixels is white; the z-normal where the scan has
 /// no intensity or the index does not match it.
 cv::Mat3b IntensityBackground(const Scan& input, const Detection& det, const cv::Mat1b& z8) {
-  // After a regrid the image indexes the grid, which keeps the points' intensity.
-  const Scan& scan = det.regrid.applied ? det.regrid.scan : input;
+  // After a regrid the image indexes the grid, which DetectBoxes does not keep (it releases
+  // det.regrid.scan): the z-normal is shown then, as for a scan without intensity.
+  const Scan& scan = input;
   const ZNormalImage& img = det.image;
   cv::Mat3b out;
-  if (!scan.HasIntensity() || !img.IndexesScan(scan.size(), z8.rows, z8.cols)) {
+  if (det.regrid.applied || !scan.HasIntensity() ||
+      !img.IndexesScan(scan.size(), z8.rows, z8.cols)) {
     cv::cvtColor(z8, out, cv::COLOR_GRAY2BGR);
     return out;
   }
